@@ -1,0 +1,349 @@
+// The Mitsuba 3 shim: one adapter class that registers every lamina model as
+// a Mitsuba BSDF plugin and reaches the models only through the C ABI
+// (include/lamina.h).
+//
+// The adapter maps Mitsuba's conventions once: si.wi / bs.wo are already
+// lamina's wi / wo in the local shading frame, eval includes the cosine on
+// both sides, BSDFFlags bits are lamina's flag bits. Parameters that may be
+// textures are evaluated at the shading point and passed to lamina per call
+// as slots; constant scalars are baked into the material (and re-baked by
+// parameters_changed after mi.traverse edits).
+//
+// Supported variants: scalar_rgb and scalar_spectral. Every other variant is
+// registered with a constructor that throws a message naming the supported
+// ones, so a user sees why the plugin cannot load.
+
+#include "lamina.h"
+
+#include <mitsuba/core/properties.h>
+#include <mitsuba/core/string.h>
+#include <mitsuba/render/bsdf.h>
+#include <mitsuba/render/ior.h>
+#include <mitsuba/render/texture.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+NAMESPACE_BEGIN(mitsuba)
+
+namespace lamina_shim {
+
+enum class Model { Lambert, TorranceSparrow };
+
+/// At most this many texture-valued parameters per material.
+constexpr size_t MaxSlots = 16;
+
+inline std::string json_number(double v) {
+    if (!std::isfinite(v))
+        return "\"NaN\""; // rejected by lamina with the parameter's name
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.9g", v);
+    return buf;
+}
+
+inline std::string json_string(std::string_view s) {
+    std::string out = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') { out += '\\'; out += c; }
+        else if ((unsigned char) c < 0x20) { char b[8]; std::snprintf(b, sizeof(b), "\\u%04x", c); out += b; }
+        else out += c;
+    }
+    return out + "\"";
+}
+
+inline const char *supported_variants() { return "scalar_rgb, scalar_spectral"; }
+
+} // namespace lamina_shim
+
+template <typename Float, typename Spectrum>
+class LaminaBSDF final : public BSDF<Float, Spectrum> {
+public:
+    MI_IMPORT_BASE(BSDF, m_flags, m_components)
+    MI_IMPORT_TYPES(Texture)
+    using Model = lamina_shim::Model;
+
+    LaminaBSDF(const Properties &props, Model model) : Base(props), m_model(model) {
+        switch (model) {
+            case Model::Lambert:
+                m_type = "lambert";
+                add_texture("reflectance", props.get_texture<Texture>("reflectance", .5f), false);
+                break;
+            case Model::TorranceSparrow:
+                m_type = "torrancesparrow";
+                read_torrance_sparrow(props);
+                break;
+        }
+        rebuild();
+    }
+
+    ~LaminaBSDF() override { lamina_material_destroy(m_material); }
+
+    void traverse(TraversalCallback *cb) override {
+        for (size_t i = 0; i < m_textures.size(); ++i)
+            cb->put(m_names[i], m_textures[i], ParamFlags::Differentiable);
+    }
+
+    void parameters_changed(const std::vector<std::string> &keys) override {
+        rebuild();
+        Base::parameters_changed(keys);
+    }
+
+    std::pair<BSDFSample3f, Spectrum> sample(const BSDFContext &ctx, const SurfaceInteraction3f &si,
+                                             Float sample1, const Point2f &sample2,
+                                             Mask /* active */) const override {
+        BSDFSample3f bs = dr::zeros<BSDFSample3f>();
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_bsdf_sample out;
+        if (lamina_sample(m_material, &c, vec(si.wi), sample1, sample2.x(), sample2.y(), &out) != LAMINA_OK ||
+            out.pdf == 0.f)
+            return { bs, 0.f };
+        bs.wo = Vector3f(out.wo.x, out.wo.y, out.wo.z);
+        bs.pdf = out.pdf;
+        bs.eta = out.eta;
+        bs.sampled_type = out.sampled_type;
+        bs.sampled_component = out.sampled_component;
+        return { bs, spectrum(out.weight) };
+    }
+
+    Spectrum eval(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+                  Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_spectrum out;
+        if (lamina_eval(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+            return 0.f;
+        return spectrum(out);
+    }
+
+    Float pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+              Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        float out = 0.f;
+        if (lamina_pdf(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+            return 0.f;
+        return out;
+    }
+
+    std::pair<Spectrum, Float> eval_pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si,
+                                        const Vector3f &wo, Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_spectrum v;
+        float p = 0.f;
+        if (lamina_eval_pdf(m_material, &c, vec(si.wi), vec(wo), &v, &p) != LAMINA_OK)
+            return { 0.f, 0.f };
+        return { spectrum(v), p };
+    }
+
+    std::string to_string() const override {
+        std::ostringstream oss;
+        oss << "lamina::" << m_type << "[" << std::endl << "  material = " << m_json;
+        for (size_t i = 0; i < m_textures.size(); ++i)
+            oss << "," << std::endl << "  " << m_names[i] << " = " << string::indent(m_textures[i]);
+        oss << std::endl << "]";
+        return oss.str();
+    }
+
+    MI_DECLARE_CLASS(LaminaBSDF)
+
+private:
+    /// Register a texture-valued parameter.
+    void add_texture(const std::string &name, ref<Texture> tex, bool scalar) {
+        m_names.push_back(name);
+        m_textures.push_back(tex);
+        m_scalar.push_back(scalar);
+    }
+
+    void read_torrance_sparrow(const Properties &props) {
+        if (props.has_property("distribution"))
+            m_fixed += ",\"distribution\":" +
+                       lamina_shim::json_string(string::to_lower(props.get<std::string_view>("distribution")));
+        if (props.has_property("masking"))
+            m_fixed += ",\"masking\":" +
+                       lamina_shim::json_string(string::to_lower(props.get<std::string_view>("masking")));
+        if (props.has_property("sample_visible"))
+            m_fixed += std::string(",\"sample_visible\":") + (props.get<bool>("sample_visible") ? "true" : "false");
+
+        if (props.has_property("alpha_u") || props.has_property("alpha_v")) {
+            if (props.has_property("alpha"))
+                Throw("torrancesparrow: give either 'alpha' or 'alpha_u'/'alpha_v', not both");
+            if (!props.has_property("alpha_u") || !props.has_property("alpha_v"))
+                Throw("torrancesparrow: 'alpha_u' and 'alpha_v' must be given together");
+            add_texture("alpha_u", props.get_unbounded_texture<Texture>("alpha_u"), true);
+            add_texture("alpha_v", props.get_unbounded_texture<Texture>("alpha_v"), true);
+        } else {
+            add_texture("alpha", props.get_unbounded_texture<Texture>("alpha", 0.1f), true);
+        }
+
+        bool dielectric = props.has_property("int_ior") || props.has_property("ext_ior");
+        std::string_view material = props.get<std::string_view>("material", "none");
+        if (dielectric) {
+            if (props.has_property("eta") || props.has_property("k") || props.has_property("material"))
+                Throw("torrancesparrow: give either a conductor ('eta'/'k' or 'material') or a "
+                      "dielectric ('int_ior'/'ext_ior'), not both");
+            float int_ior = lookup_ior(props, "int_ior", "bk7");
+            float ext_ior = lookup_ior(props, "ext_ior", "air");
+            m_fixed += ",\"int_ior\":" + lamina_shim::json_number(int_ior) +
+                       ",\"ext_ior\":" + lamina_shim::json_number(ext_ior);
+        } else if (props.has_property("eta") || material == "none") {
+            if (material != "none")
+                Throw("torrancesparrow: give either 'eta'/'k' or 'material', not both");
+            add_texture("eta", props.get_unbounded_texture<Texture>("eta", 0.f), false);
+            add_texture("k", props.get_unbounded_texture<Texture>("k", 1.f), false);
+        } else {
+            // Mitsuba's own resolution of named conductors (data/ior/<name>.{eta,k}.spd),
+            // so spectral variants see the per-wavelength data and RGB variants
+            // the same RGB values as roughconductor.
+            auto [eta, k] = complex_ior_from_file<Spectrum, Texture>(material);
+            add_texture("eta", eta, false);
+            add_texture("k", k, false);
+        }
+        if (props.has_property("specular_reflectance"))
+            add_texture("specular_reflectance", props.get_texture<Texture>("specular_reflectance", 1.f), false);
+    }
+
+    /// Compose the JSON description and create the lamina material.
+    void rebuild() {
+        std::string json = "{\"type\":\"" + m_type + "\"" + m_fixed;
+        m_slot_params.clear();
+        for (size_t i = 0; i < m_textures.size(); ++i) {
+            Texture *tex = m_textures[i].get();
+            bool constant = !tex->is_spatially_varying();
+            if (m_scalar[i] && constant) {
+                json += ",\"" + m_names[i] + "\":" + lamina_shim::json_number(tex->mean());
+            } else {
+                if (m_slot_params.size() >= lamina_shim::MaxSlots)
+                    Throw("%s: too many textured parameters", m_type);
+                if (constant) {
+                    // Validate constant spectra once (lamina clamps slot values).
+                    double mean = tex->mean();
+                    if (!std::isfinite(mean) || mean < 0.0)
+                        Throw("%s: parameter '%s' must be >= 0 (got %f)", m_type, m_names[i], mean);
+                }
+                json += ",\"" + m_names[i] + "\":{\"slot\":" + std::to_string(m_slot_params.size()) + "}";
+                m_slot_params.push_back(i);
+            }
+        }
+        json += "}";
+
+        lamina_material *material = nullptr;
+        char err[512];
+        uint32_t mode = is_spectral_v<Spectrum> ? LAMINA_COLOR_SPECTRAL : LAMINA_COLOR_RGB;
+        if (lamina_material_create(json.c_str(), mode, &material, err, sizeof(err)) != LAMINA_OK)
+            Throw("%s: %s", m_type, err);
+        lamina_material_destroy(m_material);
+        m_material = material;
+        m_json = json;
+
+        uint32_t flags = 0, count = 0;
+        lamina_material_flags(m_material, &flags);
+        lamina_material_component_count(m_material, &count);
+        m_flags = flags;
+        m_components.clear();
+        for (uint32_t i = 0; i < count; ++i) {
+            uint32_t f = 0;
+            lamina_material_component_flags(m_material, i, &f);
+            m_components.push_back(f);
+        }
+    }
+
+    lamina_context context(const BSDFContext &ctx, const SurfaceInteraction3f &si, float *slots) const {
+        lamina_context c;
+        c.mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
+        c.type_mask = ctx.type_mask;
+        c.component = ctx.component;
+        for (int i = 0; i < 4; ++i)
+            c.wavelengths[i] = 0.f;
+        if constexpr (is_spectral_v<Spectrum>) {
+            c.n_channels = (uint32_t) dr::size_v<Wavelength>;
+            for (size_t i = 0; i < dr::size_v<Wavelength>; ++i)
+                c.wavelengths[i] = si.wavelengths[i];
+        } else {
+            c.n_channels = 3;
+        }
+        for (size_t k = 0; k < m_slot_params.size(); ++k) {
+            size_t i = m_slot_params[k];
+            float *s = slots + 4 * k;
+            s[0] = s[1] = s[2] = s[3] = 0.f;
+            if (m_scalar[i]) {
+                s[0] = m_textures[i]->eval_1(si);
+            } else {
+                UnpolarizedSpectrum v = m_textures[i]->eval(si);
+                for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum> && j < 4; ++j)
+                    s[j] = v[j];
+            }
+        }
+        c.slots = slots;
+        return c;
+    }
+
+    static lamina_vec3 vec(const Vector3f &v) { return lamina_vec3{ v.x(), v.y(), v.z() }; }
+
+    static Spectrum spectrum(const lamina_spectrum &s) {
+        UnpolarizedSpectrum r;
+        for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum>; ++j)
+            r[j] = s.v[j];
+        return r;
+    }
+
+    Model m_model;
+    std::string m_type, m_fixed, m_json;
+    std::vector<std::string> m_names;
+    std::vector<ref<Texture>> m_textures;
+    std::vector<bool> m_scalar;
+    std::vector<size_t> m_slot_params;
+    lamina_material *m_material = nullptr;
+
+    MI_TRAVERSE_CB(Base, m_textures)
+};
+
+namespace lamina_shim {
+
+template <typename Float, typename Spectrum, Model M>
+ref<Object> create(void *, const Properties &props) {
+    return new LaminaBSDF<Float, Spectrum>(props, M);
+}
+
+template <Model M> ref<Object> unsupported(void *, const Properties &props) {
+    Throw("lamina plugin '%s' supports only the variants %s (not the one requested)",
+          props.plugin_name(), supported_variants());
+}
+
+template <Model M> void register_model(std::string_view name, PluginRegisterFn fn) {
+    using RGB = LaminaBSDF<float, Color<float, 3>>;
+    fn(name, "scalar_rgb", RGB::Type, create<float, Color<float, 3>, M>);
+    fn(name, "scalar_spectral", RGB::Type, create<float, mitsuba::Spectrum<float, 4>, M>);
+    for (const char *v : { "scalar_spectral_polarized", "llvm_ad_rgb", "llvm_ad_mono",
+                           "llvm_ad_mono_polarized", "llvm_ad_spectral", "llvm_ad_spectral_polarized",
+                           "cuda_ad_rgb", "cuda_ad_mono", "cuda_ad_mono_polarized", "cuda_ad_spectral",
+                           "cuda_ad_spectral_polarized" })
+        fn(name, v, RGB::Type, unsupported<M>);
+}
+
+} // namespace lamina_shim
+
+NAMESPACE_END(mitsuba)
+
+/// Called from the Rust-exported `init_plugin` (src/ffi.rs).
+extern "C" void lamina_mitsuba_init_plugin(const char *name, size_t len, void *register_fn) {
+    using namespace mitsuba;
+    using namespace mitsuba::lamina_shim;
+    std::string_view n(name, len);
+    auto fn = (PluginRegisterFn) register_fn;
+    try {
+        if (n == "lambert")
+            register_model<Model::Lambert>(n, fn);
+        else if (n == "torrancesparrow")
+            register_model<Model::TorranceSparrow>(n, fn);
+        else
+            std::fprintf(stderr, "lamina: no plugin named '%.*s' (known: lambert, torrancesparrow)\n",
+                         (int) len, name);
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "lamina: registering '%.*s' failed: %s\n", (int) len, name, e.what());
+    }
+}

@@ -1,0 +1,104 @@
+//! The cxx bridge: the only Rust file that knows about C++.
+//!
+//! It carries the calls that go from Rust into C++: the harness's Mitsuba
+//! host (instantiate any Mitsuba BSDF from XML and query it). The models
+//! themselves are reached by the shim through the C ABI (`capi.rs`). The
+//! Mitsuba loader's entry point `init_plugin` is exported from here, because a
+//! Rust cdylib does not re-export C symbols of the static libraries it links.
+
+#[cxx::bridge(namespace = "lamina::host")]
+pub mod bridge {
+    /// Mitsuba's BSDFContext.
+    #[derive(Clone, Copy, Debug)]
+    struct HostCtx {
+        mode: u32,
+        type_mask: u32,
+        component: u32,
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostDir {
+        x: f32,
+        y: f32,
+        z: f32,
+    }
+
+    /// Up to four channel values, or four wavelengths (nm).
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostSpec {
+        v: [f32; 4],
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostEval {
+        value: HostSpec,
+        pdf: f32,
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostSample {
+        wo: HostDir,
+        pdf: f32,
+        eta: f32,
+        weight: HostSpec,
+        sampled_type: u32,
+        sampled_component: u32,
+    }
+
+    unsafe extern "C++" {
+        include!("lamina/cpp/host.h");
+
+        /// A Mitsuba BSDF instantiated in one variant.
+        type HostBsdf;
+
+        /// Initialise libmitsuba once (threads, logger, colour tables, file
+        /// resolver with the wheel's folder and `plugin_dir`).
+        fn init_host(plugin_dir: &str) -> Result<()>;
+        /// Instantiate one `<bsdf>` from an XML fragment in `variant`
+        /// (scalar_rgb or scalar_spectral).
+        fn load_bsdf(variant: &str, xml: &str) -> Result<UniquePtr<HostBsdf>>;
+
+        fn eval(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<HostSpec>;
+        fn pdf(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<f32>;
+        fn eval_pdf(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<HostEval>;
+        #[allow(clippy::too_many_arguments)]
+        fn sample(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: HostDir,
+            u1: f32,
+            u2x: f32,
+            u2y: f32,
+            wavelengths: HostSpec,
+        ) -> Result<HostSample>;
+        fn flags(self: &HostBsdf) -> u32;
+        fn component_count(self: &HostBsdf) -> u32;
+        fn component_flags(self: &HostBsdf, index: u32) -> u32;
+        /// Number of spectral channels of the variant (3 or 4).
+        fn channels(self: &HostBsdf) -> u32;
+        fn describe(self: &HostBsdf) -> String;
+    }
+}
+
+/// `std::string_view` as libstdc++ lays it out (length, then pointer); it is
+/// trivially copyable, so the Itanium ABI passes it in two registers exactly
+/// like this struct.
+#[repr(C)]
+pub struct CxxStringView {
+    len: usize,
+    ptr: *const std::ffi::c_char,
+}
+
+extern "C" {
+    fn lamina_mitsuba_init_plugin(name: *const std::ffi::c_char, len: usize, register: *const std::ffi::c_void);
+}
+
+/// Mitsuba's plugin entry point: `init_plugin(std::string_view name,
+/// PluginRegisterFn fn)`. The C++ side catches every exception.
+///
+/// # Safety
+/// Called by Mitsuba's plugin manager with a valid name and callback.
+#[no_mangle]
+pub unsafe extern "C" fn init_plugin(name: CxxStringView, register: *const std::ffi::c_void) {
+    lamina_mitsuba_init_plugin(name.ptr, name.len, register);
+}

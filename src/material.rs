@@ -1,0 +1,717 @@
+//! Materials described in JSON: parsing, validation and per-call binding.
+//!
+//! A [`Material`] is immutable after creation. Parameters are constants, or
+//! *slots*: values a renderer supplies with every query (a texture evaluated at
+//! the shading point). Constants are validated once here; slot values are
+//! clamped into range at bind time, never trusted to be sane.
+//!
+//! The field table of every model ([`MODELS`]) is the single source for
+//! unknown-field errors, the README table and `lamina models`.
+
+use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::ior;
+use crate::microfacet::{Beckmann, Distribution, Ggx};
+use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
+use crate::spectrum::{Spectrum, MAX_CHANNELS};
+use glam::{Vec2, Vec3, Vec4};
+use serde_json::{Map, Value};
+use std::fmt;
+
+/// How spectra are represented in queries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorMode {
+    /// Three channels, linear RGB.
+    Rgb,
+    /// One channel per wavelength carried by the query (up to four).
+    Spectral,
+}
+
+/// A description that could not be turned into a material. `field` is the
+/// dotted path of the offending field (e.g. `base.alpha`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "'{}': {}", self.field, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+fn err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
+    Err(ParamError { field: field.to_string(), message: message.into() })
+}
+
+/// Per-call inputs besides the directions.
+#[derive(Clone, Copy, Debug)]
+pub struct Query<'a> {
+    /// Wavelengths in nm (spectral mode); ignored in RGB mode.
+    pub wavelengths: Vec4,
+    /// Slot values, `MAX_CHANNELS` floats per slot (a scalar uses the first).
+    pub slots: &'a [f32],
+}
+
+impl Query<'static> {
+    pub const RGB: Query<'static> = Query { wavelengths: Vec4::ZERO, slots: &[] };
+}
+
+/// A spectrally varying parameter.
+#[derive(Clone, Debug, PartialEq)]
+enum SpecParam {
+    Const(Spectrum),
+    Slot(usize),
+    /// Piecewise-linear in wavelength (nm), spectral mode only.
+    Table { wavelengths: Vec<f32>, values: Vec<f32> },
+}
+
+impl SpecParam {
+    #[inline]
+    fn get(&self, q: &Query) -> Spectrum {
+        match self {
+            SpecParam::Const(s) => *s,
+            SpecParam::Slot(i) => slot4(q, *i),
+            SpecParam::Table { wavelengths, values } => {
+                let w = q.wavelengths.to_array();
+                Vec4::from_array(w.map(|l| interpolate(wavelengths, values, l)))
+            }
+        }
+    }
+}
+
+/// A scalar parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum FloatParam {
+    Const(f32),
+    Slot(usize),
+}
+
+impl FloatParam {
+    #[inline]
+    fn get(&self, q: &Query) -> f32 {
+        match *self {
+            FloatParam::Const(v) => v,
+            FloatParam::Slot(i) => slot4(q, i).x,
+        }
+    }
+}
+
+#[inline]
+fn slot4(q: &Query, i: usize) -> Vec4 {
+    match q.slots.get(i * MAX_CHANNELS..(i + 1) * MAX_CHANNELS) {
+        Some(s) => Vec4::new(s[0], s[1], s[2], s[3]),
+        None => Vec4::ZERO,
+    }
+}
+
+fn interpolate(xs: &[f32], ys: &[f32], x: f32) -> f32 {
+    if !x.is_finite() {
+        return 0.0;
+    }
+    let i = xs.partition_point(|&v| v <= x);
+    if i == 0 {
+        return ys[0];
+    }
+    if i == xs.len() {
+        return ys[xs.len() - 1];
+    }
+    let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
+    ys[i - 1] + t * (ys[i] - ys[i - 1])
+}
+
+/// One documented field of a model.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldDoc {
+    pub name: &'static str,
+    pub ty: &'static str,
+    pub default: &'static str,
+    pub doc: &'static str,
+}
+
+/// The documentation of one model: its JSON `type`, which is also its
+/// Mitsuba plugin name, and its fields.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelDoc {
+    pub name: &'static str,
+    pub summary: &'static str,
+    pub fields: &'static [FieldDoc],
+}
+
+const fn field(name: &'static str, ty: &'static str, default: &'static str, doc: &'static str) -> FieldDoc {
+    FieldDoc { name, ty, default, doc }
+}
+
+/// Every model lamina provides.
+pub const MODELS: &[ModelDoc] = &[
+    ModelDoc {
+        name: "lambert",
+        summary: "Ideal diffuse reflection, f = ρ/π (equals Mitsuba's `diffuse`).",
+        fields: &[field("reflectance", "spectrum", "0.5", "diffuse albedo ρ, ≥ 0 per channel")],
+    },
+    ModelDoc {
+        name: "torrancesparrow",
+        summary: "Microfacet reflection f = F·D·G / (4 cosθi cosθo) (equals Mitsuba's `roughconductor` with Smith masking and conductor Fresnel).",
+        fields: &[
+            field("distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann | ggx"),
+            field("alpha", "float", "0.1", "isotropic roughness α ≥ 0 (clamped to 1e-4)"),
+            field("alpha_u", "float", "—", "roughness along the tangent; give with alpha_v instead of alpha"),
+            field("alpha_v", "float", "—", "roughness along the bitangent"),
+            field("masking", "string", "\"smith\"", "shadowing-masking: smith | vcavity (the lecture's Torrance–Sparrow form)"),
+            field("sample_visible", "bool", "true", "sample visible normals (else all normals)"),
+            field("eta", "spectrum", "0", "conductor IOR, real part (≥ 0)"),
+            field("k", "spectrum", "1", "conductor IOR, imaginary part (≥ 0)"),
+            field("material", "string", "\"none\"", "named conductor; through the C ABI only \"none\" (eta 0, k 1: a perfect mirror) — the Mitsuba plugin resolves every Mitsuba name"),
+            field("int_ior", "float or name", "—", "interior IOR: makes the Fresnel term dielectric (e.g. 1.5 or \"bk7\")"),
+            field("ext_ior", "float or name", "\"air\" if int_ior is given", "exterior IOR of the dielectric Fresnel term"),
+            field("specular_reflectance", "spectrum", "1", "scale factor on the specular lobe"),
+        ],
+    },
+];
+
+/// A parsed model with its parameters (constants or slots).
+#[derive(Clone, Debug, PartialEq)]
+enum Model {
+    Lambert {
+        reflectance: SpecParam,
+    },
+    TorranceSparrow {
+        ggx: bool,
+        alpha_u: FloatParam,
+        alpha_v: FloatParam,
+        masking: Masking,
+        sample_visible: bool,
+        fresnel: FresnelDesc,
+        specular: SpecParam,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum FresnelDesc {
+    Conductor { eta: SpecParam, k: SpecParam },
+    Dielectric { eta: f32 },
+}
+
+/// A model bound to the values of one query: pure maths, static dispatch.
+enum Bound {
+    Lambert(Lambert),
+    TsBeckmann(TorranceSparrow<Beckmann>),
+    TsGgx(TorranceSparrow<Ggx>),
+}
+
+macro_rules! dispatch {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            Bound::Lambert($b) => $e,
+            Bound::TsBeckmann($b) => $e,
+            Bound::TsGgx($b) => $e,
+        }
+    };
+}
+
+/// An immutable, thread-safe material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    model: Model,
+    color: ColorMode,
+    flags: u32,
+    components: Vec<u32>,
+    slot_count: usize,
+}
+
+/// Largest number of slots a material may declare.
+pub const MAX_SLOTS: usize = 64;
+
+impl Material {
+    /// Parse a JSON description (see [`MODELS`] for the fields).
+    pub fn from_json(text: &str, color: ColorMode) -> Result<Self, ParamError> {
+        let value: Value = serde_json::from_str(text).map_err(|e| ParamError {
+            field: String::new(),
+            message: format!("malformed JSON: {e}"),
+        })?;
+        Self::from_value(&value, color)
+    }
+
+    pub fn from_value(value: &Value, color: ColorMode) -> Result<Self, ParamError> {
+        let mut p = Parser { color, max_slot: None };
+        let model = p.model(value, "")?;
+        let (flags, components) = match &model {
+            Model::Lambert { .. } => (Lambert::FLAGS, vec![Lambert::FLAGS]),
+            Model::TorranceSparrow { alpha_u, alpha_v, .. } => {
+                let f = TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v);
+                (f, vec![f])
+            }
+        };
+        Ok(Self { model, color, flags, components, slot_count: p.max_slot.map_or(0, |m| m + 1) })
+    }
+
+    /// Union of the lobe flags (Mitsuba's `BSDFFlags` bits).
+    pub fn flags(&self) -> u32 {
+        self.flags
+    }
+
+    /// Flags of each component.
+    pub fn components(&self) -> &[u32] {
+        &self.components
+    }
+
+    /// Number of slots a query must supply.
+    pub fn slot_count(&self) -> usize {
+        self.slot_count
+    }
+
+    pub fn color_mode(&self) -> ColorMode {
+        self.color
+    }
+
+    /// The JSON `type` of the material.
+    pub fn type_name(&self) -> &'static str {
+        match self.model {
+            Model::Lambert { .. } => "lambert",
+            Model::TorranceSparrow { .. } => "torrancesparrow",
+        }
+    }
+
+    #[inline]
+    fn bind(&self, q: &Query) -> Bound {
+        match &self.model {
+            Model::Lambert { reflectance } => Bound::Lambert(Lambert { reflectance: reflectance.get(q) }),
+            Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular } => {
+                let au = sane_nonneg(alpha_u.get(q));
+                let av = sane_nonneg(alpha_v.get(q));
+                let fresnel = match fresnel {
+                    FresnelDesc::Conductor { eta, k } => FresnelTerm::Conductor {
+                        eta: eta.get(q).max(Vec4::ZERO),
+                        k: k.get(q).max(Vec4::ZERO),
+                    },
+                    FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
+                };
+                let specular = specular.get(q);
+                if *ggx {
+                    Bound::TsGgx(TorranceSparrow {
+                        distribution: Ggx::new(au, av),
+                        fresnel,
+                        masking: *masking,
+                        sample_visible: *sample_visible,
+                        specular,
+                    })
+                } else {
+                    Bound::TsBeckmann(TorranceSparrow {
+                        distribution: Beckmann::new(au, av),
+                        fresnel,
+                        masking: *masking,
+                        sample_visible: *sample_visible,
+                        specular,
+                    })
+                }
+            }
+        }
+    }
+
+    /// f · |cos θo|. Invalid directions (NaN, Inf, or length off 1 by more
+    /// than 1e-3) and non-finite results give zero.
+    pub fn eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
+        if !(unit(wi) && unit(wo)) {
+            return Spectrum::ZERO;
+        }
+        let b = self.bind(q);
+        finite_or_zero(dispatch!(&b, m => m.eval(ctx, wi, wo)))
+    }
+
+    pub fn pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
+        if !(unit(wi) && unit(wo)) {
+            return 0.0;
+        }
+        let b = self.bind(q);
+        let p = dispatch!(&b, m => m.pdf(ctx, wi, wo));
+        if p.is_finite() && p > 0.0 {
+            p
+        } else {
+            0.0
+        }
+    }
+
+    pub fn eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        if !(unit(wi) && unit(wo)) {
+            return (Spectrum::ZERO, 0.0);
+        }
+        let b = self.bind(q);
+        let (v, p) = dispatch!(&b, m => m.eval_pdf(ctx, wi, wo));
+        (finite_or_zero(v), if p.is_finite() && p > 0.0 { p } else { 0.0 })
+    }
+
+    /// Sample `wo`; `None` when no direction could be drawn (including
+    /// invalid input and non-finite results).
+    pub fn sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        if !unit(wi) || !(u1.is_finite() && u2.is_finite()) {
+            return None;
+        }
+        let b = self.bind(q);
+        let s = dispatch!(&b, m => m.sample(ctx, wi, u1, u2))?;
+        (s.pdf.is_finite() && s.pdf > 0.0 && s.weight.is_finite() && s.wo.is_finite()).then_some(s)
+    }
+}
+
+#[inline]
+fn unit(w: Vec3) -> bool {
+    let l2 = w.length_squared();
+    l2.is_finite() && (l2 - 1.0).abs() <= 2e-3
+}
+
+#[inline]
+fn finite_or_zero(s: Spectrum) -> Spectrum {
+    if s.is_finite() {
+        s
+    } else {
+        Spectrum::ZERO
+    }
+}
+
+#[inline]
+fn sane_nonneg(v: f32) -> f32 {
+    if v.is_finite() && v > 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
+struct Parser {
+    color: ColorMode,
+    max_slot: Option<usize>,
+}
+
+/// The fields of one JSON object, checked against the model's table.
+struct Fields<'a> {
+    obj: &'a Map<String, Value>,
+    prefix: String,
+}
+
+impl<'a> Fields<'a> {
+    fn path(&self, name: &str) -> String {
+        format!("{}{name}", self.prefix)
+    }
+    fn get(&self, name: &str) -> Option<&'a Value> {
+        self.obj.get(name)
+    }
+    fn has(&self, name: &str) -> bool {
+        self.obj.contains_key(name)
+    }
+    fn string(&self, name: &str, default: &str) -> Result<String, ParamError> {
+        match self.get(name) {
+            None => Ok(default.to_string()),
+            Some(Value::String(s)) => Ok(s.to_ascii_lowercase()),
+            Some(v) => err(&self.path(name), format!("expected a string, got {v}")),
+        }
+    }
+    fn bool(&self, name: &str, default: bool) -> Result<bool, ParamError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(Value::Bool(b)) => Ok(*b),
+            Some(v) => err(&self.path(name), format!("expected true or false, got {v}")),
+        }
+    }
+    /// A refractive index: a positive number or a name from [`ior`].
+    fn ior(&self, name: &str, default: f32) -> Result<f32, ParamError> {
+        let v = match self.get(name) {
+            None => default,
+            Some(Value::String(s)) => ior::lookup(s).ok_or_else(|| ParamError {
+                field: self.path(name),
+                message: format!(
+                    "unknown IOR name \"{s}\" (known: {})",
+                    ior::names().collect::<Vec<_>>().join(", ")
+                ),
+            })?,
+            Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN) as f32,
+            Some(v) => return err(&self.path(name), format!("expected a number or an IOR name, got {v}")),
+        };
+        if !(v.is_finite() && v > 0.0) {
+            return err(&self.path(name), format!("must be a finite number > 0 (got {v})"));
+        }
+        Ok(v)
+    }
+}
+
+impl Parser {
+    fn model(&mut self, value: &Value, prefix: &str) -> Result<Model, ParamError> {
+        let obj = match value {
+            Value::Object(o) => o,
+            _ => return err(prefix.trim_end_matches('.'), "a material must be a JSON object"),
+        };
+        let ty = match obj.get("type") {
+            Some(Value::String(s)) => s.as_str(),
+            Some(_) => return err(&format!("{prefix}type"), "must be a string"),
+            None => return err(&format!("{prefix}type"), "missing (the model name, e.g. \"lambert\")"),
+        };
+        let doc = MODELS.iter().find(|m| m.name == ty).ok_or_else(|| ParamError {
+            field: format!("{prefix}type"),
+            message: format!(
+                "unknown model \"{ty}\" (known: {})",
+                MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+            ),
+        })?;
+        for key in obj.keys() {
+            if key != "type" && !doc.fields.iter().any(|f| f.name == key) {
+                return err(
+                    &format!("{prefix}{key}"),
+                    format!(
+                        "unknown field of \"{ty}\" (fields: {})",
+                        doc.fields.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
+                    ),
+                );
+            }
+        }
+        let f = Fields { obj, prefix: prefix.to_string() };
+        match ty {
+            "lambert" => Ok(Model::Lambert { reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)? }),
+            "torrancesparrow" => self.torrance_sparrow(&f),
+            _ => unreachable!("every documented model is parsed"),
+        }
+    }
+
+    fn torrance_sparrow(&mut self, f: &Fields) -> Result<Model, ParamError> {
+        let ggx = match f.string("distribution", "beckmann")?.as_str() {
+            "beckmann" => false,
+            "ggx" => true,
+            other => return err(&f.path("distribution"), format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)")),
+        };
+        let (alpha_u, alpha_v) = self.roughness(f)?;
+        let masking = match f.string("masking", "smith")?.as_str() {
+            "smith" => Masking::Smith,
+            "vcavity" => Masking::VCavity,
+            other => return err(&f.path("masking"), format!("unknown masking \"{other}\" (allowed: smith, vcavity)")),
+        };
+        let sample_visible = f.bool("sample_visible", true)?;
+        let dielectric = f.has("int_ior") || f.has("ext_ior");
+        let conductor_keys = ["eta", "k", "material"].into_iter().filter(|k| f.has(k)).collect::<Vec<_>>();
+        let fresnel = if dielectric {
+            if let Some(k) = conductor_keys.first() {
+                return err(&f.path(k), "give either a conductor (eta/k/material) or a dielectric (int_ior/ext_ior), not both");
+            }
+            let int_ior = f.ior("int_ior", 1.5046)?;
+            let ext_ior = f.ior("ext_ior", 1.000277)?;
+            FresnelDesc::Dielectric { eta: int_ior / ext_ior }
+        } else {
+            let material = f.string("material", "none")?;
+            if material != "none" {
+                if f.has("eta") || f.has("k") {
+                    return err(&f.path("material"), "give either eta/k or material, not both");
+                }
+                return err(
+                    &f.path("material"),
+                    format!("named conductor \"{material}\" is not available through the C ABI yet; give eta and k (the Mitsuba plugin accepts every Mitsuba material name)"),
+                );
+            }
+            FresnelDesc::Conductor {
+                eta: self.spectrum(f, "eta", 0.0, Range::NonNeg)?,
+                k: self.spectrum(f, "k", 1.0, Range::NonNeg)?,
+            }
+        };
+        let specular = self.spectrum(f, "specular_reflectance", 1.0, Range::NonNeg)?;
+        Ok(Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular })
+    }
+
+    fn roughness(&mut self, f: &Fields) -> Result<(FloatParam, FloatParam), ParamError> {
+        let (hu, hv) = (f.has("alpha_u"), f.has("alpha_v"));
+        if hu || hv {
+            if f.has("alpha") {
+                return err(&f.path("alpha"), "give either alpha or alpha_u/alpha_v, not both");
+            }
+            if !(hu && hv) {
+                return err(&f.path(if hu { "alpha_v" } else { "alpha_u" }), "alpha_u and alpha_v must be given together");
+            }
+            Ok((self.float(f, "alpha_u", 0.1, Range::NonNeg)?, self.float(f, "alpha_v", 0.1, Range::NonNeg)?))
+        } else {
+            let a = self.float(f, "alpha", 0.1, Range::NonNeg)?;
+            Ok((a, a))
+        }
+    }
+
+    fn slot(&mut self, field: &str, v: &Value) -> Result<usize, ParamError> {
+        let i = v.as_u64().filter(|&i| (i as usize) < MAX_SLOTS).ok_or_else(|| ParamError {
+            field: field.to_string(),
+            message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
+        })? as usize;
+        self.max_slot = Some(self.max_slot.map_or(i, |m| m.max(i)));
+        Ok(i)
+    }
+
+    fn float(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<FloatParam, ParamError> {
+        let path = f.path(name);
+        match f.get(name) {
+            None => Ok(FloatParam::Const(default)),
+            Some(Value::Number(n)) => {
+                let v = n.as_f64().unwrap_or(f64::NAN) as f32;
+                range.check(&path, v)?;
+                Ok(FloatParam::Const(v))
+            }
+            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => {
+                Ok(FloatParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?))
+            }
+            Some(v) => err(&path, format!("expected a number or {{\"slot\": n}}, got {v}")),
+        }
+    }
+
+    fn spectrum(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<SpecParam, ParamError> {
+        let path = f.path(name);
+        let number = |v: &Value| -> Result<f32, ParamError> {
+            let x = v.as_f64().map(|x| x as f32).ok_or_else(|| ParamError {
+                field: path.clone(),
+                message: format!("expected a number, got {v}"),
+            })?;
+            range.check(&path, x)?;
+            Ok(x)
+        };
+        match f.get(name) {
+            None => Ok(SpecParam::Const(Vec4::splat(default))),
+            Some(v @ Value::Number(_)) => Ok(SpecParam::Const(Vec4::splat(number(v)?))),
+            Some(Value::Array(a)) => {
+                if self.color != ColorMode::Rgb {
+                    return err(&path, "an RGB triple needs RGB mode; in spectral mode give a number or {\"wavelengths\": [...], \"values\": [...]}");
+                }
+                if a.len() != 3 {
+                    return err(&path, format!("an RGB triple needs 3 numbers (got {})", a.len()));
+                }
+                Ok(SpecParam::Const(Vec4::new(number(&a[0])?, number(&a[1])?, number(&a[2])?, 0.0)))
+            }
+            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => {
+                Ok(SpecParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?))
+            }
+            Some(Value::Object(o)) if o.contains_key("wavelengths") && o.contains_key("values") && o.len() == 2 => {
+                if self.color != ColorMode::Spectral {
+                    return err(&path, "a tabulated spectrum needs spectral mode; in RGB mode give a number or [r, g, b]");
+                }
+                let list = |key: &str| -> Result<Vec<f32>, ParamError> {
+                    match &o[key] {
+                        Value::Array(a) if !a.is_empty() => a.iter().map(&number).collect(),
+                        _ => err(&format!("{path}.{key}"), "expected a non-empty array of numbers"),
+                    }
+                };
+                let wavelengths = list("wavelengths")?;
+                let values = list("values")?;
+                if wavelengths.len() != values.len() {
+                    return err(&path, "wavelengths and values differ in length");
+                }
+                if wavelengths.windows(2).any(|w| !(w[0] < w[1])) {
+                    return err(&format!("{path}.wavelengths"), "must increase strictly");
+                }
+                Ok(SpecParam::Table { wavelengths, values })
+            }
+            Some(v) => err(&path, format!("expected a number, [r, g, b], {{\"slot\": n}} or {{\"wavelengths\", \"values\"}}, got {v}")),
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Range {
+    NonNeg,
+}
+
+impl Range {
+    fn check(self, field: &str, v: f32) -> Result<(), ParamError> {
+        match self {
+            Range::NonNeg if !(v.is_finite() && v >= 0.0) => err(field, format!("must be a finite number >= 0 (got {v})")),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Markdown table of every model's fields (README, `lamina models`).
+pub fn fields_markdown() -> String {
+    let mut s = String::new();
+    for m in MODELS {
+        s += &format!("#### `{}`\n\n{}\n\n| field | type | default | meaning |\n|---|---|---|---|\n", m.name, m.summary);
+        for f in m.fields {
+            s += &format!("| `{}` | {} | {} | {} |\n", f.name, f.ty, f.default, f.doc);
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// The lobes of `flags` as readable names, for reports.
+pub fn flag_names(f: u32) -> String {
+    let names = [
+        (flags::DIFFUSE_REFLECTION, "diffuse-reflection"),
+        (flags::DIFFUSE_TRANSMISSION, "diffuse-transmission"),
+        (flags::GLOSSY_REFLECTION, "glossy-reflection"),
+        (flags::GLOSSY_TRANSMISSION, "glossy-transmission"),
+        (flags::DELTA_REFLECTION, "delta-reflection"),
+        (flags::DELTA_TRANSMISSION, "delta-transmission"),
+        (flags::ANISOTROPIC, "anisotropic"),
+        (flags::FRONT_SIDE, "front-side"),
+        (flags::BACK_SIDE, "back-side"),
+    ];
+    names.iter().filter(|(b, _)| f & b != 0).map(|(_, n)| *n).collect::<Vec<_>>().join("|")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn e(json: &str) -> ParamError {
+        Material::from_json(json, ColorMode::Rgb).unwrap_err()
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpha":-0.1}"#).field, "alpha");
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpah":0.1}"#).field, "alpah");
+        assert_eq!(e(r#"{"type":"torrancesparrow","distribution":"phong"}"#).field, "distribution");
+        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":0}"#).field, "int_ior");
+        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":"unobtainium"}"#).field, "int_ior");
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpha_u":0.1}"#).field, "alpha_v");
+        assert_eq!(e(r#"{"type":"lambert","reflectance":[0.5,0.5]}"#).field, "reflectance");
+        assert_eq!(e(r#"{"type":"lambert","reflectance":{"slot":999}}"#).field, "reflectance.slot");
+        assert_eq!(e(r#"{"type":"plastic"}"#).field, "type");
+        assert_eq!(e(r#"{"alpha":1}"#).field, "type");
+        assert!(e("{not json").message.contains("malformed JSON"));
+    }
+
+    #[test]
+    fn slots_are_counted_and_read() {
+        let m = Material::from_json(r#"{"type":"lambert","reflectance":{"slot":1}}"#, ColorMode::Rgb).unwrap();
+        assert_eq!(m.slot_count(), 2);
+        let slots = [0.0, 0.0, 0.0, 0.0, 0.2, 0.4, 0.6, 0.0];
+        let q = Query { wavelengths: Vec4::ZERO, slots: &slots };
+        let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z);
+        assert!((v.y - 0.4 / std::f32::consts::PI).abs() < 1e-7);
+    }
+
+    #[test]
+    fn tabulated_spectrum_interpolates() {
+        let m = Material::from_json(
+            r#"{"type":"lambert","reflectance":{"wavelengths":[400,700],"values":[0.0,0.6]}}"#,
+            ColorMode::Spectral,
+        )
+        .unwrap();
+        let q = Query { wavelengths: Vec4::new(400.0, 550.0, 700.0, 800.0), slots: &[] };
+        let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z) * std::f32::consts::PI;
+        assert!((v - Vec4::new(0.0, 0.3, 0.6, 0.6)).abs().max_element() < 1e-6, "{v}");
+    }
+
+    #[test]
+    fn invalid_directions_give_zero() {
+        let m = Material::from_json(r#"{"type":"lambert"}"#, ColorMode::Rgb).unwrap();
+        let c = Context::default();
+        for w in [Vec3::NAN, Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 1.0)] {
+            assert_eq!(m.eval(&c, &Query::RGB, w, Vec3::Z), Spectrum::ZERO);
+            assert_eq!(m.pdf(&c, &Query::RGB, Vec3::Z, w), 0.0);
+            assert!(m.sample(&c, &Query::RGB, w, 0.5, Vec2::splat(0.5)).is_none());
+        }
+    }
+
+    #[test]
+    fn anisotropy_flag() {
+        let iso = Material::from_json(r#"{"type":"torrancesparrow","alpha":0.2}"#, ColorMode::Rgb).unwrap();
+        let aniso = Material::from_json(r#"{"type":"torrancesparrow","alpha_u":0.2,"alpha_v":0.3}"#, ColorMode::Rgb).unwrap();
+        assert_eq!(iso.flags() & flags::ANISOTROPIC, 0);
+        assert_ne!(aniso.flags() & flags::ANISOTROPIC, 0);
+    }
+}

@@ -1,0 +1,346 @@
+//! Microfacet distributions as small `Copy` types: normal distribution `D`,
+//! Smith masking `G1`, and sampling of all normals or of visible normals.
+//!
+//! The forms follow the literature Mitsuba 3 and pbrt-v4 implement:
+//! - Beckmann: D = exp(-tan²θ (cos²φ/αu² + sin²φ/αv²)) / (π αu αv cos⁴θ);
+//!   Smith G1 by Walter et al. 2007's rational approximation (error < 0.35 %,
+//!   used by Mitsuba, hence needed to match `roughconductor`); visible normals
+//!   by Jakob 2014's numerical inversion of the slope CDF.
+//! - GGX (Trowbridge–Reitz): D = 1 / (π αu αv (x²/αu² + y²/αv² + z²)²);
+//!   G1 = 2 / (1 + sqrt(1 + α² tan²θ)); visible normals by Heitz 2018 in the
+//!   slope-space form.
+//! - Anisotropy by stretching (Heitz 2014): αu along x, αv along y.
+//!
+//! Roughness is clamped below at 1e-4 as in Mitsuba; alpha = 0 is a smooth
+//! (delta) interface and is handled by the models, not here.
+
+use crate::frame::sincos_phi;
+use crate::warp::square_to_disk_concentric;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Smallest roughness a distribution represents.
+pub const MIN_ALPHA: f32 = 1e-4;
+
+const INV_SQRT_PI: f32 = 0.564_189_6;
+
+/// What every microfacet distribution provides.
+pub trait Distribution: Copy + Send + Sync {
+    fn new(alpha_u: f32, alpha_v: f32) -> Self;
+    fn alpha_u(&self) -> f32;
+    fn alpha_v(&self) -> f32;
+    /// Normal distribution D(m) (per unit projected area; integrates D cos θm = 1).
+    fn d(&self, m: Vec3) -> f32;
+    /// Smith G1 of `v` given the tangent-space term α² tan²θ of `v`.
+    fn g1_from_tan2(a2tan2: f32) -> f32;
+    /// Slopes of a visible normal for the standard (α = 1) configuration seen
+    /// from an incident direction at cosine `cos_theta_i` with φ = 0.
+    fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2;
+    /// cos θ of a normal sampled ∝ D cos θ, for the squared roughness
+    /// `alpha2` in the sampled azimuth.
+    fn sample_theta(alpha2: f32, u: f32) -> f32;
+
+    /// Smith masking of direction `v` by microfacets of normal `m`; zero when
+    /// `v` sees the back of `m` relative to the macro-surface.
+    #[inline]
+    fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        if v.dot(m) * v.z <= 0.0 {
+            return 0.0;
+        }
+        let xy = (self.alpha_u() * v.x).powi(2) + (self.alpha_v() * v.y).powi(2);
+        if xy == 0.0 {
+            return 1.0;
+        }
+        Self::g1_from_tan2(xy / (v.z * v.z))
+    }
+
+    /// Separable Smith shadowing-masking.
+    #[inline]
+    fn g(&self, wi: Vec3, wo: Vec3, m: Vec3) -> f32 {
+        self.g1(wi, m) * self.g1(wo, m)
+    }
+
+    /// Density of visible normals from `wi`: D(m) G1(wi, m) |wi·m| / cos θi.
+    #[inline]
+    fn pdf_visible(&self, wi: Vec3, m: Vec3) -> f32 {
+        self.d(m) * self.g1(wi, m) * wi.dot(m).abs() / wi.z
+    }
+
+    /// Density of all normals: D(m) cos θm.
+    #[inline]
+    fn pdf_all(&self, m: Vec3) -> f32 {
+        self.d(m) * m.z
+    }
+
+    /// Sample a visible normal from `wi` (wi.z > 0). Returns (m, pdf).
+    #[inline]
+    fn sample_visible(&self, wi: Vec3, u: Vec2) -> (Vec3, f32) {
+        let (au, av) = (self.alpha_u(), self.alpha_v());
+        let wi_s = Vec3::new(au * wi.x, av * wi.y, wi.z).normalize();
+        let (sin_phi, cos_phi) = sincos_phi(wi_s);
+        let s = Self::sample_visible_11(wi_s.z, u);
+        let slope = Vec2::new(
+            (cos_phi * s.x - sin_phi * s.y) * au,
+            (sin_phi * s.x + cos_phi * s.y) * av,
+        );
+        let m = Vec3::new(-slope.x, -slope.y, 1.0).normalize();
+        (m, self.pdf_visible(wi, m))
+    }
+
+    /// Sample a normal ∝ D(m) cos θm. Returns (m, pdf).
+    #[inline]
+    fn sample_all(&self, u: Vec2) -> (Vec3, f32) {
+        let (au, av) = (self.alpha_u(), self.alpha_v());
+        let (sin_phi, cos_phi, alpha2) = if au == av {
+            let (s, c) = (2.0 * PI * u.y).sin_cos();
+            (s, c, au * au)
+        } else {
+            let ratio = av / au;
+            let tmp = ratio * (2.0 * PI * u.y).tan();
+            let mut cos_phi = (tmp * tmp + 1.0).sqrt().recip();
+            cos_phi = cos_phi.copysign((u.y - 0.5).abs() - 0.25);
+            let sin_phi = cos_phi * tmp;
+            let alpha2 = 1.0 / ((cos_phi / au).powi(2) + (sin_phi / av).powi(2));
+            (sin_phi, cos_phi, alpha2)
+        };
+        let cos_theta = Self::sample_theta(alpha2, u.x);
+        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+        let m = Vec3::new(cos_phi * sin_theta, sin_phi * sin_theta, cos_theta);
+        (m, self.pdf_all(m))
+    }
+}
+
+/// Beckmann–Spizzichino distribution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Beckmann {
+    au: f32,
+    av: f32,
+}
+
+impl Distribution for Beckmann {
+    #[inline]
+    fn new(alpha_u: f32, alpha_v: f32) -> Self {
+        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
+    }
+    #[inline]
+    fn alpha_u(&self) -> f32 {
+        self.au
+    }
+    #[inline]
+    fn alpha_v(&self) -> f32 {
+        self.av
+    }
+    #[inline]
+    fn d(&self, m: Vec3) -> f32 {
+        let c2 = m.z * m.z;
+        let r = (-((m.x / self.au).powi(2) + (m.y / self.av).powi(2)) / c2).exp()
+            / (PI * self.au * self.av * c2 * c2);
+        if r * m.z > 1e-20 && r.is_finite() {
+            r
+        } else {
+            0.0
+        }
+    }
+    #[inline]
+    fn g1_from_tan2(a2tan2: f32) -> f32 {
+        let a = a2tan2.sqrt().recip();
+        if a >= 1.6 {
+            return 1.0;
+        }
+        let a2 = a * a;
+        (3.535 * a + 2.181 * a2) / (1.0 + 2.276 * a + 2.577 * a2)
+    }
+    fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
+        let tan_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt() / cos_theta_i;
+        let cot_i = tan_i.recip();
+        let maxval = libm::erff(cot_i);
+        let u = u.clamp(Vec2::splat(1e-6), Vec2::splat(1.0 - 1e-6));
+        let mut x = maxval - (maxval + 1.0) * libm::erff((-u.x.ln()).sqrt());
+        let ux = u.x * (1.0 + maxval + INV_SQRT_PI * tan_i * (-cot_i * cot_i).exp());
+        for _ in 0..3 {
+            let slope = erfinv(x);
+            let value = 1.0 + x + INV_SQRT_PI * tan_i * (-slope * slope).exp() - ux;
+            let derivative = 1.0 - slope * tan_i;
+            x -= value / derivative;
+        }
+        Vec2::new(erfinv(x), erfinv(2.0 * u.y - 1.0))
+    }
+    #[inline]
+    fn sample_theta(alpha2: f32, u: f32) -> f32 {
+        (1.0 - alpha2 * (1.0 - u).ln()).sqrt().recip()
+    }
+}
+
+/// GGX / Trowbridge–Reitz distribution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ggx {
+    au: f32,
+    av: f32,
+}
+
+impl Distribution for Ggx {
+    #[inline]
+    fn new(alpha_u: f32, alpha_v: f32) -> Self {
+        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
+    }
+    #[inline]
+    fn alpha_u(&self) -> f32 {
+        self.au
+    }
+    #[inline]
+    fn alpha_v(&self) -> f32 {
+        self.av
+    }
+    #[inline]
+    fn d(&self, m: Vec3) -> f32 {
+        let t = (m.x / self.au).powi(2) + (m.y / self.av).powi(2) + m.z * m.z;
+        let r = 1.0 / (PI * self.au * self.av * t * t);
+        if r * m.z > 1e-20 && r.is_finite() {
+            r
+        } else {
+            0.0
+        }
+    }
+    #[inline]
+    fn g1_from_tan2(a2tan2: f32) -> f32 {
+        2.0 / (1.0 + (1.0 + a2tan2).sqrt())
+    }
+    fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
+        let mut p = square_to_disk_concentric(u);
+        let s = 0.5 * (1.0 + cos_theta_i);
+        let a = (1.0 - p.x * p.x).max(0.0).sqrt();
+        p.y = a * (1.0 - s) + p.y * s;
+        let z = (1.0 - p.length_squared()).max(0.0).sqrt();
+        let sin_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt();
+        let norm = 1.0 / (sin_i * p.y + cos_theta_i * z);
+        Vec2::new(cos_theta_i * p.y - sin_i * z, p.x) * norm
+    }
+    #[inline]
+    fn sample_theta(alpha2: f32, u: f32) -> f32 {
+        let tan2 = alpha2 * u / (1.0 - u);
+        (1.0 + tan2).sqrt().recip()
+    }
+}
+
+/// Inverse error function in single precision (Giles 2010, "Approximating
+/// the erfinv function", GPU Computing Gems), refined by one Newton step
+/// against `libm::erff`.
+pub fn erfinv(x: f32) -> f32 {
+    if x <= -1.0 {
+        return f32::NEG_INFINITY;
+    }
+    if x >= 1.0 {
+        return f32::INFINITY;
+    }
+    let mut w = -((1.0 - x) * (1.0 + x)).ln();
+    let p = if w < 5.0 {
+        w -= 2.5;
+        let mut p = 2.810_226_4e-8_f32;
+        p = 3.432_739_4e-7 + p * w;
+        p = -3.523_387_7e-6 + p * w;
+        p = -4.391_506_5e-6 + p * w;
+        p = 0.000_218_580_87 + p * w;
+        p = -0.001_253_725 + p * w;
+        p = -0.004_177_681_6 + p * w;
+        p = 0.246_640_72 + p * w;
+        1.501_409_4 + p * w
+    } else {
+        w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_26_f32;
+        p = 0.000_100_950_56 + p * w;
+        p = 0.001_349_343_2 + p * w;
+        p = -0.003_673_428_4 + p * w;
+        p = 0.005_739_507_7 + p * w;
+        p = -0.007_622_461 + p * w;
+        p = 0.009_438_870_5 + p * w;
+        p = 1.001_674_1 + p * w;
+        2.832_976_8 + p * w
+    };
+    let y = p * x;
+    // One Newton step: erf'(y) = 2/sqrt(pi) exp(-y^2).
+    let err = libm::erff(y) - x;
+    let dy = err / (2.0 * INV_SQRT_PI * (-y * y).exp());
+    if dy.is_finite() {
+        y - dy
+    } else {
+        y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::warp::square_to_uniform_sphere;
+    use rand::{Rng, SeedableRng};
+
+    fn projected_area<D: Distribution>(d: D, wi: Vec3) -> f64 {
+        // ∫ D(m) max(0, wi·m) dm over the sphere, estimated with a fixed seed.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let n = 400_000;
+        let mut acc = 0.0f64;
+        for _ in 0..n {
+            let m = square_to_uniform_sphere(Vec2::new(rng.random(), rng.random()));
+            if m.z > 0.0 {
+                acc += (d.d(m) * wi.dot(m).max(0.0)) as f64;
+            }
+        }
+        acc * 4.0 * std::f64::consts::PI / n as f64
+    }
+
+    #[test]
+    fn d_normalised_projected_area() {
+        // ∫ D(m) cos θm dm = 1; 400k uniform samples at alpha 0.5 have a
+        // relative standard error below 0.5 %, so 2 % is a 4-sigma bound.
+        for d in [Ggx::new(0.5, 0.5), Ggx::new(0.3, 0.7)] {
+            let a = projected_area(d, Vec3::Z);
+            assert!((a - 1.0).abs() < 0.02, "GGX {a}");
+        }
+        for d in [Beckmann::new(0.5, 0.5), Beckmann::new(0.4, 0.6)] {
+            let a = projected_area(d, Vec3::Z);
+            assert!((a - 1.0).abs() < 0.02, "Beckmann {a}");
+        }
+    }
+
+    #[test]
+    fn erfinv_inverts_erf() {
+        for i in -99..100 {
+            let x = i as f32 / 100.0;
+            let y = erfinv(x);
+            assert!((libm::erff(y) - x).abs() < 2e-6, "{x}");
+        }
+    }
+
+    #[test]
+    fn visible_normal_pdf_integrates_to_one() {
+        // The visible-normal density over m integrates to 1 for each wi
+        // (GGX's G1 is exact for its distribution). Same bound as above.
+        let d = Ggx::new(0.4, 0.4);
+        let wi = Vec3::new(0.6, 0.0, 0.8);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let n = 400_000;
+        let mut acc = 0.0f64;
+        for _ in 0..n {
+            let m = square_to_uniform_sphere(Vec2::new(rng.random(), rng.random()));
+            if m.z > 0.0 {
+                acc += d.pdf_visible(wi, m) as f64;
+            }
+        }
+        let total = acc * 4.0 * std::f64::consts::PI / n as f64;
+        assert!((total - 1.0).abs() < 0.02, "{total}");
+    }
+
+    #[test]
+    fn sampled_normals_are_visible() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let wi = Vec3::new(0.9, 0.1, 0.2).normalize();
+        let b = Beckmann::new(0.3, 0.3);
+        let g = Ggx::new(0.3, 0.6);
+        for _ in 0..10_000 {
+            let u = Vec2::new(rng.random(), rng.random());
+            for (m, pdf) in [b.sample_visible(wi, u), g.sample_visible(wi, u)] {
+                assert!(m.is_finite() && pdf >= 0.0);
+                assert!(wi.dot(m) >= -1e-4, "{m:?}");
+            }
+        }
+    }
+}

@@ -1,0 +1,241 @@
+//! Torrance–Sparrow / Cook–Torrance microfacet reflection.
+//!
+//! f = F(wi·h) D(h) G(wi, wo, h) / (4 cos θi cos θo), h = normalize(wi + wo)
+//! (Torrance & Sparrow 1967; Cook & Torrance 1982; lecture slide
+//! "Sample BRDF – Torrance-Sparrow"), times an optional specular reflectance.
+//!
+//! - D: Beckmann or GGX ([`crate::microfacet`]), isotropic or anisotropic.
+//! - G: separable Smith (Walter et al. 2007), or the lecture's V-cavity form
+//!   G = min(1, 2(h·n)(wo·n)/(wo·h), 2(h·n)(wi·n)/(wo·h)) (Torrance–Sparrow's
+//!   original; wo·h = wi·h for reflection).
+//! - F: conductor (complex IOR η + ik, per channel) or dielectric (η = int/ext).
+//!
+//! Parameters: α > 0 (clamped to 1e-4), η > 0 for dielectrics, η ≥ 0 and
+//! k ≥ 0 for conductors.
+//! Status: reciprocal (every factor is symmetric in wi, wo); single-scattering
+//! only, so albedo < 1 and energy is lost at high roughness. Sampling: visible
+//! normals (default) or all normals, exact pdf either way. With Smith masking
+//! and conductor Fresnel it is Mitsuba's `roughconductor` (the plugin tests
+//! assert 1e-4 agreement).
+
+use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::fresnel;
+use crate::frame::reflect;
+use crate::microfacet::Distribution;
+use crate::spectrum::Spectrum;
+use glam::{Vec2, Vec3};
+
+/// The Fresnel factor of a microfacet.
+#[derive(Clone, Copy, Debug)]
+pub enum FresnelTerm {
+    Conductor { eta: Spectrum, k: Spectrum },
+    Dielectric { eta: f32 },
+}
+
+impl FresnelTerm {
+    #[inline]
+    fn eval(&self, cos_theta: f32) -> Spectrum {
+        match *self {
+            FresnelTerm::Conductor { eta, k } => fresnel::conductor(cos_theta, eta, k),
+            FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(cos_theta, eta).0),
+        }
+    }
+}
+
+/// Shadowing-masking term.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Masking {
+    Smith,
+    VCavity,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct TorranceSparrow<D: Distribution> {
+    pub distribution: D,
+    pub fresnel: FresnelTerm,
+    pub masking: Masking,
+    pub sample_visible: bool,
+    pub specular: Spectrum,
+}
+
+impl<D: Distribution> TorranceSparrow<D> {
+    pub fn flags(anisotropic: bool) -> u32 {
+        let f = flags::GLOSSY_REFLECTION | flags::FRONT_SIDE;
+        if anisotropic {
+            f | flags::ANISOTROPIC
+        } else {
+            f
+        }
+    }
+
+    /// D G / (4 cos θi) at half vector `h` (no Fresnel, no reflectance);
+    /// zero when a direction sees the back of `h`.
+    #[inline]
+    fn dg(&self, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
+        let d = self.distribution.d(h);
+        if d == 0.0 {
+            return 0.0;
+        }
+        let g = match self.masking {
+            Masking::Smith => self.distribution.g(wi, wo, h),
+            Masking::VCavity => vcavity_g(wi, wo, h),
+        };
+        d * g / (4.0 * wi.z)
+    }
+
+    /// Solid-angle pdf of `wo` given the half vector (both on the front side).
+    #[inline]
+    fn pdf_h(&self, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
+        if self.sample_visible {
+            self.distribution.d(h) * self.distribution.g1(wi, h) / (4.0 * wi.z)
+        } else {
+            self.distribution.pdf_all(h) / (4.0 * wo.dot(h))
+        }
+    }
+
+    #[inline]
+    fn front(wi: Vec3, wo: Vec3, h: Vec3) -> bool {
+        wi.z > 0.0 && wo.z > 0.0 && wi.dot(h) > 0.0 && wo.dot(h) > 0.0
+    }
+}
+
+/// The V-cavity masking of Torrance–Sparrow as the lecture writes it.
+#[inline]
+pub fn vcavity_g(wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
+    let oh = wo.dot(h);
+    if oh <= 0.0 || wi.dot(h) <= 0.0 {
+        return 0.0;
+    }
+    (2.0 * h.z * wo.z / oh).min(2.0 * h.z * wi.z / oh).min(1.0).max(0.0)
+}
+
+impl<D: Distribution> Bsdf for TorranceSparrow<D> {
+    fn flags(&self) -> u32 {
+        Self::flags(self.distribution.alpha_u() != self.distribution.alpha_v())
+    }
+
+    #[inline]
+    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || wi.z <= 0.0 || wo.z <= 0.0 {
+            return Spectrum::ZERO;
+        }
+        let h = (wi + wo).normalize();
+        let dg = self.dg(wi, wo, h);
+        if dg == 0.0 {
+            return Spectrum::ZERO;
+        }
+        self.fresnel.eval(wi.dot(h)) * self.specular * dg
+    }
+
+    #[inline]
+    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
+        let h = (wi + wo).normalize();
+        if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
+            return 0.0;
+        }
+        self.pdf_h(wi, wo, h)
+    }
+
+    #[inline]
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        let h = (wi + wo).normalize();
+        if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
+            return (Spectrum::ZERO, 0.0);
+        }
+        let dg = self.dg(wi, wo, h);
+        let value = if dg == 0.0 { Spectrum::ZERO } else { self.fresnel.eval(wi.dot(h)) * self.specular * dg };
+        (value, self.pdf_h(wi, wo, h))
+    }
+
+    #[inline]
+    fn sample(&self, ctx: &Context, wi: Vec3, _u1: f32, u2: Vec2) -> Option<Sample> {
+        if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || wi.z <= 0.0 {
+            return None;
+        }
+        let (m, pdf_m) = if self.sample_visible {
+            self.distribution.sample_visible(wi, u2)
+        } else {
+            self.distribution.sample_all(u2)
+        };
+        let wo = reflect(wi, m);
+        if pdf_m == 0.0 || wo.z <= 0.0 || !wo.is_finite() {
+            return None;
+        }
+        let dot_om = wo.dot(m);
+        let pdf = pdf_m / (4.0 * dot_om);
+        // f cos / pdf in the simplified forms (the D and the Jacobian cancel).
+        let g_weight = match (self.masking, self.sample_visible) {
+            (Masking::Smith, true) => self.distribution.g1(wo, m),
+            (Masking::Smith, false) => self.distribution.g(wi, wo, m) * wi.dot(m) / (wi.z * m.z),
+            (Masking::VCavity, _) => self.dg(wi, wo, m) / pdf,
+        };
+        let weight = self.fresnel.eval(wi.dot(m)) * self.specular * g_weight;
+        (pdf > 0.0 && pdf.is_finite()).then_some(Sample {
+            wo,
+            pdf,
+            eta: 1.0,
+            weight,
+            sampled_type: flags::GLOSSY_REFLECTION,
+            sampled_component: 0,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::microfacet::{Beckmann, Ggx};
+    use std::f32::consts::PI;
+
+    fn ts<D: Distribution>(d: D, masking: Masking) -> TorranceSparrow<D> {
+        TorranceSparrow {
+            distribution: d,
+            fresnel: FresnelTerm::Conductor { eta: Spectrum::ZERO, k: Spectrum::ONE },
+            masking,
+            sample_visible: true,
+            specular: Spectrum::ONE,
+        }
+    }
+
+    #[test]
+    fn normal_incidence_closed_form() {
+        // wi = wo = n: h = n, D_ggx(n) = 1/(pi a^2), G = 1, F = 1 (eta 0, k 1):
+        // f cos = D / 4.
+        let a = 0.3f32;
+        let m = ts(Ggx::new(a, a), Masking::Smith);
+        let v = m.eval(&Context::default(), Vec3::Z, Vec3::Z);
+        let expect = 1.0 / (PI * a * a) / 4.0;
+        assert!((v.x - expect).abs() / expect < 1e-6, "{} vs {expect}", v.x);
+        // Beckmann: D(n) = 1 / (pi a^2).
+        let m = ts(Beckmann::new(a, a), Masking::VCavity);
+        let v = m.eval(&Context::default(), Vec3::Z, Vec3::Z);
+        assert!((v.x - expect).abs() / expect < 1e-6);
+    }
+
+    #[test]
+    fn vcavity_closed_form() {
+        // Symmetric configuration at 60 degrees either side of the normal in
+        // one plane: h = n, wo.h = cos 60 = 0.5, 2 (h.n)(wo.n)/(wo.h) = 2.
+        let wi = Vec3::new(-(3f32.sqrt()) / 2.0, 0.0, 0.5);
+        let wo = Vec3::new(3f32.sqrt() / 2.0, 0.0, 0.5);
+        assert!((vcavity_g(wi, wo, Vec3::Z) - 1.0).abs() < 1e-6);
+        // wi at 20 deg and wo at 80 deg on opposite sides: h lies at 30 deg,
+        // wo.h = cos 50, so G = 2 cos30 cos80 / cos50.
+        let d = |deg: f32| deg.to_radians();
+        let wi = Vec3::new(-d(20.0).sin(), 0.0, d(20.0).cos());
+        let wo = Vec3::new(d(80.0).sin(), 0.0, d(80.0).cos());
+        let h = (wi + wo).normalize();
+        let expect = 2.0 * d(30.0).cos() * d(80.0).cos() / d(50.0).cos();
+        assert!((vcavity_g(wi, wo, h) - expect.min(1.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn reciprocal() {
+        let m = ts(Ggx::new(0.2, 0.5), Masking::Smith);
+        let wi = Vec3::new(0.3, -0.4, 0.866).normalize();
+        let wo = Vec3::new(-0.5, 0.1, 0.7).normalize();
+        let a = m.eval(&Context::default(), wi, wo) / wo.z;
+        let b = m.eval(&Context::default(), wo, wi) / wi.z;
+        assert!((a - b).abs().max_element() < 1e-5 * a.max_element());
+    }
+}

@@ -1,0 +1,43 @@
+//! Warps from the unit square to directions, with their densities.
+
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4};
+
+/// Shirley–Chiu concentric map of [0,1]^2 onto the unit disk.
+#[inline]
+pub fn square_to_disk_concentric(u: Vec2) -> Vec2 {
+    let x = 2.0 * u.x - 1.0;
+    let y = 2.0 * u.y - 1.0;
+    if x == 0.0 && y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, phi) = if x.abs() > y.abs() {
+        (x, FRAC_PI_4 * (y / x))
+    } else {
+        (y, FRAC_PI_2 - FRAC_PI_4 * (x / y))
+    };
+    let (s, c) = phi.sin_cos();
+    Vec2::new(r * c, r * s)
+}
+
+/// Cosine-weighted hemisphere (Malley's method over the concentric disk).
+#[inline]
+pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
+    let p = square_to_disk_concentric(u);
+    let z = (1.0 - p.length_squared()).max(0.0).sqrt();
+    Vec3::new(p.x, p.y, z)
+}
+
+#[inline]
+pub fn cosine_hemisphere_pdf(w: Vec3) -> f32 {
+    FRAC_1_PI * w.z.max(0.0)
+}
+
+/// Uniform sphere, for tests and the harness.
+#[inline]
+pub fn square_to_uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let (s, c) = (2.0 * std::f32::consts::PI * u.y).sin_cos();
+    Vec3::new(r * c, r * s, z)
+}
