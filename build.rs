@@ -71,6 +71,7 @@ fn main() {
     // Facts the harness, tests and report need at run time.
     println!("cargo:rustc-env=LAMINA_MITSUBA_PYTHON={}", python.display());
     println!("cargo:rustc-env=LAMINA_MITSUBA_DIR={}", sdk.mitsuba.display());
+    println!("cargo:rustc-env=LAMINA_TARGET={}", env::var("TARGET").unwrap());
 
     lay_out_plugin_folder();
 }
@@ -165,7 +166,8 @@ fn run(cmd: &mut Command, what: &str) {
 }
 
 /// `target/<profile>/mitsuba/plugins/<name>.so` are symbolic links to the
-/// cdylib `liblamina.so` that cargo links after this script has run: one
+/// cdylib `deps/liblamina.so` that cargo links after this script has run
+/// (`cargo test` refreshes `deps/` but does not copy the library up): one
 /// library backs every plugin name (its `init_plugin` receives the name).
 fn lay_out_plugin_folder() {
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
@@ -176,6 +178,6 @@ fn lay_out_plugin_folder() {
     for name in PLUGINS {
         let link = plugins.join(format!("{name}.so"));
         let _ = std::fs::remove_file(&link);
-        std::os::unix::fs::symlink("../../liblamina.so", &link).expect("plugin symlink");
+        std::os::unix::fs::symlink("../../deps/liblamina.so", &link).expect("plugin symlink");
     }
 }

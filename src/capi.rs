@@ -15,7 +15,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 use crate::bsdf::{Context, TransportMode};
-use crate::material::{ColorMode, Material, Query};
+use crate::material::{ColorMode, ErrorKind, Material, Query};
 use crate::spectrum::MAX_CHANNELS;
 use glam::{Vec2, Vec3, Vec4};
 use std::ffi::{c_char, CStr};
@@ -187,10 +187,9 @@ pub unsafe extern "C" fn lamina_material_create(
             }
             Err(e) => {
                 write_message(err, err_len, &e.to_string());
-                if e.message.starts_with("malformed JSON") || e.message.starts_with("unknown") || e.field.ends_with("type") {
-                    LAMINA_ERROR_JSON
-                } else {
-                    LAMINA_ERROR_PARAM
+                match e.kind {
+                    ErrorKind::Structure => LAMINA_ERROR_JSON,
+                    ErrorKind::Value => LAMINA_ERROR_PARAM,
                 }
             }
         }

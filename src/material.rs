@@ -32,6 +32,16 @@ pub enum ColorMode {
 pub struct ParamError {
     pub field: String,
     pub message: String,
+    pub kind: ErrorKind,
+}
+
+/// Whether the description itself is malformed or a value is out of range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Malformed JSON, not an object, missing or unknown `type`, unknown field.
+    Structure,
+    /// A field's value is of the wrong kind or out of range.
+    Value,
 }
 
 impl fmt::Display for ParamError {
@@ -47,7 +57,11 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 fn err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError { field: field.to_string(), message: message.into() })
+    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Value })
+}
+
+fn structure_err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
+    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Structure })
 }
 
 /// Per-call inputs besides the directions.
@@ -234,6 +248,7 @@ impl Material {
         let value: Value = serde_json::from_str(text).map_err(|e| ParamError {
             field: String::new(),
             message: format!("malformed JSON: {e}"),
+            kind: ErrorKind::Structure,
         })?;
         Self::from_value(&value, color)
     }
@@ -353,8 +368,9 @@ impl Material {
             return None;
         }
         let b = self.bind(q);
-        let s = dispatch!(&b, m => m.sample(ctx, wi, u1, u2))?;
-        (s.pdf.is_finite() && s.pdf > 0.0 && s.weight.is_finite() && s.wo.is_finite()).then_some(s)
+        let mut s = dispatch!(&b, m => m.sample(ctx, wi, u1, u2))?;
+        s.weight = finite_or_zero(s.weight);
+        (s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite()).then_some(s)
     }
 }
 
@@ -364,13 +380,11 @@ fn unit(w: Vec3) -> bool {
     l2.is_finite() && (l2 - 1.0).abs() <= 2e-3
 }
 
+/// Non-finite channels become zero (channels a query does not use, e.g. the
+/// fourth in RGB mode, may hold anything).
 #[inline]
 fn finite_or_zero(s: Spectrum) -> Spectrum {
-    if s.is_finite() {
-        s
-    } else {
-        Spectrum::ZERO
-    }
+    Vec4::select(s.is_finite_mask(), s, Vec4::ZERO)
 }
 
 #[inline]
@@ -427,6 +441,7 @@ impl<'a> Fields<'a> {
                     "unknown IOR name \"{s}\" (known: {})",
                     ior::names().collect::<Vec<_>>().join(", ")
                 ),
+                kind: ErrorKind::Value,
             })?,
             Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN) as f32,
             Some(v) => return err(&self.path(name), format!("expected a number or an IOR name, got {v}")),
@@ -442,12 +457,12 @@ impl Parser {
     fn model(&mut self, value: &Value, prefix: &str) -> Result<Model, ParamError> {
         let obj = match value {
             Value::Object(o) => o,
-            _ => return err(prefix.trim_end_matches('.'), "a material must be a JSON object"),
+            _ => return structure_err(prefix.trim_end_matches('.'), "a material must be a JSON object"),
         };
         let ty = match obj.get("type") {
             Some(Value::String(s)) => s.as_str(),
-            Some(_) => return err(&format!("{prefix}type"), "must be a string"),
-            None => return err(&format!("{prefix}type"), "missing (the model name, e.g. \"lambert\")"),
+            Some(_) => return structure_err(&format!("{prefix}type"), "must be a string"),
+            None => return structure_err(&format!("{prefix}type"), "missing (the model name, e.g. \"lambert\")"),
         };
         let doc = MODELS.iter().find(|m| m.name == ty).ok_or_else(|| ParamError {
             field: format!("{prefix}type"),
@@ -455,10 +470,11 @@ impl Parser {
                 "unknown model \"{ty}\" (known: {})",
                 MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
             ),
+            kind: ErrorKind::Structure,
         })?;
         for key in obj.keys() {
             if key != "type" && !doc.fields.iter().any(|f| f.name == key) {
-                return err(
+                return structure_err(
                     &format!("{prefix}{key}"),
                     format!(
                         "unknown field of \"{ty}\" (fields: {})",
@@ -537,6 +553,7 @@ impl Parser {
         let i = v.as_u64().filter(|&i| (i as usize) < MAX_SLOTS).ok_or_else(|| ParamError {
             field: field.to_string(),
             message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
+            kind: ErrorKind::Value,
         })? as usize;
         self.max_slot = Some(self.max_slot.map_or(i, |m| m.max(i)));
         Ok(i)
@@ -564,6 +581,7 @@ impl Parser {
             let x = v.as_f64().map(|x| x as f32).ok_or_else(|| ParamError {
                 field: path.clone(),
                 message: format!("expected a number, got {v}"),
+                kind: ErrorKind::Value,
             })?;
             range.check(&path, x)?;
             Ok(x)
