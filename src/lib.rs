@@ -23,6 +23,7 @@ pub mod ior;
 pub mod material;
 pub mod microfacet;
 pub mod models;
+pub mod render;
 pub mod report;
 pub mod spectrum;
 pub mod warp;

@@ -1,0 +1,59 @@
+<!-- torrancesparrow beside roughconductor with an explicit complex IOR (eta, k)
+     and anisotropic Beckmann roughness: -D type=torrancesparrow | roughconductor. -->
+<scene version="3.0.0">
+    <default name="type" value="torrancesparrow"/>
+    <default name="spp" value="32"/>
+    <default name="res" value="64"/>
+    <default name="seed" value="0"/>
+
+    <integrator type="path">
+        <integer name="max_depth" value="4"/>
+    </integrator>
+
+    <sensor type="perspective">
+        <float name="fov" value="30"/>
+        <transform name="to_world">
+            <lookat origin="0, 1.4, 4.2" target="0, 0.45, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+            <integer name="seed" value="$seed"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="$res"/>
+            <integer name="height" value="$res"/>
+            <string name="pixel_format" value="rgb"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+
+    <emitter type="constant">
+        <rgb name="radiance" value="0.35, 0.4, 0.5"/>
+    </emitter>
+    <emitter type="directional">
+        <vector name="direction" value="-0.6, -1, -0.4"/>
+        <rgb name="irradiance" value="2.5, 2.4, 2.2"/>
+    </emitter>
+
+    <shape type="sphere">
+        <point name="center" value="0, 0.5, 0"/>
+        <float name="radius" value="0.5"/>
+        <bsdf type="$type">
+            <string name="distribution" value="beckmann"/>
+            <float name="alpha_u" value="0.08"/>
+            <float name="alpha_v" value="0.3"/>
+            <rgb name="eta" value="0.2, 0.92, 1.1"/>
+            <rgb name="k" value="3.91, 2.45, 2.14"/>
+        </bsdf>
+    </shape>
+
+    <shape type="rectangle">
+        <transform name="to_world">
+            <rotate x="1" angle="-90"/>
+            <scale value="3"/>
+        </transform>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.4"/>
+        </bsdf>
+    </shape>
+</scene>
