@@ -206,7 +206,10 @@ pub unsafe extern "C" fn lamina_material_destroy(material: *mut lamina_material)
 
 /// Union of the lobe flags of a material (Mitsuba's BSDFFlags bits).
 #[no_mangle]
-pub unsafe extern "C" fn lamina_material_flags(material: *const lamina_material, out: *mut u32) -> lamina_status {
+pub unsafe extern "C" fn lamina_material_flags(
+    material: *const lamina_material,
+    out: *mut u32,
+) -> lamina_status {
     guard(|| match (material.as_ref(), out.is_null()) {
         (Some(m), false) => {
             *out = m.inner.flags();
@@ -218,7 +221,10 @@ pub unsafe extern "C" fn lamina_material_flags(material: *const lamina_material,
 
 /// Number of components (lobes that can be selected by index).
 #[no_mangle]
-pub unsafe extern "C" fn lamina_material_component_count(material: *const lamina_material, out: *mut u32) -> lamina_status {
+pub unsafe extern "C" fn lamina_material_component_count(
+    material: *const lamina_material,
+    out: *mut u32,
+) -> lamina_status {
     guard(|| match (material.as_ref(), out.is_null()) {
         (Some(m), false) => {
             *out = m.inner.components().len() as u32;
@@ -249,7 +255,10 @@ pub unsafe extern "C" fn lamina_material_component_flags(
 
 /// Number of slots a query on this material must supply in `slots`.
 #[no_mangle]
-pub unsafe extern "C" fn lamina_material_slot_count(material: *const lamina_material, out: *mut u32) -> lamina_status {
+pub unsafe extern "C" fn lamina_material_slot_count(
+    material: *const lamina_material,
+    out: *mut u32,
+) -> lamina_status {
     guard(|| match (material.as_ref(), out.is_null()) {
         (Some(m), false) => {
             *out = m.inner.slot_count() as u32;
@@ -260,7 +269,11 @@ pub unsafe extern "C" fn lamina_material_slot_count(material: *const lamina_mate
 }
 
 /// Check a context against a material and convert it.
-unsafe fn prepare<'a>(m: &'a Material, ctx: &lamina_context, slots: *const f32) -> Result<(Context, Query<'a>), lamina_status> {
+unsafe fn prepare<'a>(
+    m: &'a Material,
+    ctx: &lamina_context,
+    slots: *const f32,
+) -> Result<(Context, Query<'a>), lamina_status> {
     let ok_channels = match m.color_mode() {
         ColorMode::Rgb => ctx.n_channels == 3,
         ColorMode::Spectral => (1..=LAMINA_MAX_CHANNELS).contains(&ctx.n_channels),
@@ -277,11 +290,21 @@ unsafe fn prepare<'a>(m: &'a Material, ctx: &lamina_context, slots: *const f32) 
         std::slice::from_raw_parts(slots, n)
     };
     let c = Context {
-        mode: if ctx.mode == 1 { TransportMode::Importance } else { TransportMode::Radiance },
+        mode: if ctx.mode == 1 {
+            TransportMode::Importance
+        } else {
+            TransportMode::Radiance
+        },
         type_mask: ctx.type_mask,
         component: ctx.component,
     };
-    Ok((c, Query { wavelengths: Vec4::from_array(ctx.wavelengths), slots }))
+    Ok((
+        c,
+        Query {
+            wavelengths: Vec4::from_array(ctx.wavelengths),
+            slots,
+        },
+    ))
 }
 
 #[inline]
@@ -351,8 +374,12 @@ pub unsafe extern "C" fn lamina_eval_pdf(
     out_pdf: *mut f32,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false, false) = (material.as_ref(), ctx.as_ref(), out_value.is_null(), out_pdf.is_null())
-        else {
+        let (Some(m), Some(c), false, false) = (
+            material.as_ref(),
+            ctx.as_ref(),
+            out_value.is_null(),
+            out_pdf.is_null(),
+        ) else {
             return LAMINA_ERROR_NULL;
         };
         match prepare(&m.inner, c, c.slots) {
@@ -395,17 +422,32 @@ pub unsafe extern "C" fn lamina_sample(
 }
 
 #[inline]
-fn sample_one(m: &Material, c: &Context, q: &Query, wi: lamina_vec3, u1: f32, u2x: f32, u2y: f32) -> lamina_bsdf_sample {
+fn sample_one(
+    m: &Material,
+    c: &Context,
+    q: &Query,
+    wi: lamina_vec3,
+    u1: f32,
+    u2x: f32,
+    u2y: f32,
+) -> lamina_bsdf_sample {
     match m.sample(c, q, v3(wi), u1, Vec2::new(u2x, u2y)) {
         Some(s) => lamina_bsdf_sample {
-            wo: lamina_vec3 { x: s.wo.x, y: s.wo.y, z: s.wo.z },
+            wo: lamina_vec3 {
+                x: s.wo.x,
+                y: s.wo.y,
+                z: s.wo.z,
+            },
             pdf: s.pdf,
             eta: s.eta,
             sampled_type: s.sampled_type,
             sampled_component: s.sampled_component,
             weight: spec(s.weight),
         },
-        None => lamina_bsdf_sample { eta: 1.0, ..Default::default() },
+        None => lamina_bsdf_sample {
+            eta: 1.0,
+            ..Default::default()
+        },
     }
 }
 
@@ -436,7 +478,11 @@ pub unsafe extern "C" fn lamina_eval_batch(
         }
         let stride = m.inner.slot_count() * MAX_CHANNELS;
         for i in 0..n {
-            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
+            let item_slots = if slots.is_null() {
+                c.slots
+            } else {
+                slots.add(i * stride)
+            };
             let (cc, q) = match prepare(&m.inner, c, item_slots) {
                 Ok(x) => x,
                 Err(e) => return e,
@@ -475,7 +521,11 @@ pub unsafe extern "C" fn lamina_sample_batch(
         }
         let stride = m.inner.slot_count() * MAX_CHANNELS;
         for i in 0..n {
-            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
+            let item_slots = if slots.is_null() {
+                c.slots
+            } else {
+                slots.add(i * stride)
+            };
             let (cc, q) = match prepare(&m.inner, c, item_slots) {
                 Ok(x) => x,
                 Err(e) => return e,

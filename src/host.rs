@@ -1,7 +1,7 @@
 //! Safe access to the Mitsuba host of the harness (through [`crate::ffi`]).
 
-use crate::ffi::bridge::{self, HostCtx, HostDir, HostSpec};
 use crate::bsdf::Context;
+use crate::ffi::bridge::{self, HostCtx, HostDir, HostSpec};
 use glam::{Vec3, Vec4};
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -23,7 +23,9 @@ pub fn plugin_dir() -> Option<PathBuf> {
 
 /// The Python interpreter with the pinned Mitsuba SDK that the build used.
 pub fn mitsuba_python() -> PathBuf {
-    std::env::var_os("MITSUBA_PYTHON").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("LAMINA_MITSUBA_PYTHON")))
+    std::env::var_os("MITSUBA_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("LAMINA_MITSUBA_PYTHON")))
 }
 
 /// The wheel's folder (libmitsuba.so, plugins/, data/ and the renderer binary).
@@ -36,7 +38,8 @@ static INIT: OnceLock<Result<(), String>> = OnceLock::new();
 /// Initialise libmitsuba once for this process.
 pub fn init() -> Result<(), String> {
     INIT.get_or_init(|| {
-        let dir = plugin_dir().ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?;
+        let dir = plugin_dir()
+            .ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?;
         bridge::init_host(&dir.to_string_lossy()).map_err(|e| e.what().to_string())
     })
     .clone()
@@ -54,11 +57,19 @@ unsafe impl Send for MitsubaBsdf {}
 unsafe impl Sync for MitsubaBsdf {}
 
 fn ctx(c: &Context) -> HostCtx {
-    HostCtx { mode: c.mode as u32, type_mask: c.type_mask, component: c.component }
+    HostCtx {
+        mode: c.mode as u32,
+        type_mask: c.type_mask,
+        component: c.component,
+    }
 }
 
 fn dir(v: Vec3) -> HostDir {
-    HostDir { x: v.x, y: v.y, z: v.z }
+    HostDir {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
 }
 
 fn spec(v: Vec4) -> HostSpec {
@@ -70,18 +81,32 @@ impl MitsubaBsdf {
     pub fn load(variant: &str, xml: &str) -> Result<Self, String> {
         init()?;
         let inner = bridge::load_bsdf(variant, xml).map_err(|e| e.what().to_string())?;
-        Ok(Self { inner, variant: variant.to_string() })
+        Ok(Self {
+            inner,
+            variant: variant.to_string(),
+        })
     }
 
     pub fn eval(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<Vec4, String> {
-        self.inner.eval(&ctx(c), dir(wi), dir(wo), spec(wavelengths)).map(|s| Vec4::from_array(s.v)).map_err(|e| e.what().to_string())
+        self.inner
+            .eval(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
+            .map(|s| Vec4::from_array(s.v))
+            .map_err(|e| e.what().to_string())
     }
 
     pub fn pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<f32, String> {
-        self.inner.pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths)).map_err(|e| e.what().to_string())
+        self.inner
+            .pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
+            .map_err(|e| e.what().to_string())
     }
 
-    pub fn eval_pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<(Vec4, f32), String> {
+    pub fn eval_pdf(
+        &self,
+        c: &Context,
+        wi: Vec3,
+        wo: Vec3,
+        wavelengths: Vec4,
+    ) -> Result<(Vec4, f32), String> {
         self.inner
             .eval_pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
             .map(|e| (Vec4::from_array(e.value.v), e.pdf))
@@ -89,8 +114,17 @@ impl MitsubaBsdf {
     }
 
     /// Mitsuba's (BSDFSample, weight): a failed sample has pdf 0.
-    pub fn sample(&self, c: &Context, wi: Vec3, u1: f32, u2: glam::Vec2, wavelengths: Vec4) -> Result<HostSample, String> {
-        self.inner.sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths)).map_err(|e| e.what().to_string())
+    pub fn sample(
+        &self,
+        c: &Context,
+        wi: Vec3,
+        u1: f32,
+        u2: glam::Vec2,
+        wavelengths: Vec4,
+    ) -> Result<HostSample, String> {
+        self.inner
+            .sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths))
+            .map_err(|e| e.what().to_string())
     }
 
     pub fn flags(&self) -> u32 {

@@ -3,7 +3,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "lamina", version, about = "Physically based BSDFs for Mitsuba 3, with a conformance harness")]
+#[command(
+    name = "lamina",
+    version,
+    about = "Physically based BSDFs for Mitsuba 3, with a conformance harness"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

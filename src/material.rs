@@ -57,11 +57,19 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 fn err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Value })
+    Err(ParamError {
+        field: field.to_string(),
+        message: message.into(),
+        kind: ErrorKind::Value,
+    })
 }
 
 fn structure_err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Structure })
+    Err(ParamError {
+        field: field.to_string(),
+        message: message.into(),
+        kind: ErrorKind::Structure,
+    })
 }
 
 /// Per-call inputs besides the directions.
@@ -74,7 +82,10 @@ pub struct Query<'a> {
 }
 
 impl Query<'static> {
-    pub const RGB: Query<'static> = Query { wavelengths: Vec4::ZERO, slots: &[] };
+    pub const RGB: Query<'static> = Query {
+        wavelengths: Vec4::ZERO,
+        slots: &[],
+    };
 }
 
 /// A spectrally varying parameter.
@@ -83,7 +94,10 @@ enum SpecParam {
     Const(Spectrum),
     Slot(usize),
     /// Piecewise-linear in wavelength (nm), spectral mode only.
-    Table { wavelengths: Vec<f32>, values: Vec<f32> },
+    Table {
+        wavelengths: Vec<f32>,
+        values: Vec<f32>,
+    },
 }
 
 impl SpecParam {
@@ -92,7 +106,10 @@ impl SpecParam {
         match self {
             SpecParam::Const(s) => *s,
             SpecParam::Slot(i) => slot4(q, *i),
-            SpecParam::Table { wavelengths, values } => {
+            SpecParam::Table {
+                wavelengths,
+                values,
+            } => {
                 let w = q.wavelengths.to_array();
                 Vec4::from_array(w.map(|l| interpolate(wavelengths, values, l)))
             }
@@ -158,8 +175,18 @@ pub struct ModelDoc {
     pub fields: &'static [FieldDoc],
 }
 
-const fn field(name: &'static str, ty: &'static str, default: &'static str, doc: &'static str) -> FieldDoc {
-    FieldDoc { name, ty, default, doc }
+const fn field(
+    name: &'static str,
+    ty: &'static str,
+    default: &'static str,
+    doc: &'static str,
+) -> FieldDoc {
+    FieldDoc {
+        name,
+        ty,
+        default,
+        doc,
+    }
 }
 
 /// Every model lamina provides.
@@ -173,11 +200,11 @@ pub const MODELS: &[ModelDoc] = &[
         name: "torrancesparrow",
         summary: "Microfacet reflection f = F·D·G / (4 cosθi cosθo) (equals Mitsuba's `roughconductor` with Smith masking and conductor Fresnel).",
         fields: &[
-            field("distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann | ggx"),
+            field("distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann or ggx"),
             field("alpha", "float", "0.1", "isotropic roughness α ≥ 0 (clamped to 1e-4)"),
             field("alpha_u", "float", "—", "roughness along the tangent; give with alpha_v instead of alpha"),
             field("alpha_v", "float", "—", "roughness along the bitangent"),
-            field("masking", "string", "\"smith\"", "shadowing-masking: smith | vcavity (the lecture's Torrance–Sparrow form)"),
+            field("masking", "string", "\"smith\"", "shadowing-masking: smith or vcavity (the lecture's Torrance–Sparrow form)"),
             field("sample_visible", "bool", "true", "sample visible normals (else all normals)"),
             field("eta", "spectrum", "0", "conductor IOR, real part (≥ 0)"),
             field("k", "spectrum", "1", "conductor IOR, imaginary part (≥ 0)"),
@@ -254,16 +281,27 @@ impl Material {
     }
 
     pub fn from_value(value: &Value, color: ColorMode) -> Result<Self, ParamError> {
-        let mut p = Parser { color, max_slot: None };
+        let mut p = Parser {
+            color,
+            max_slot: None,
+        };
         let model = p.model(value, "")?;
         let (flags, components) = match &model {
             Model::Lambert { .. } => (Lambert::FLAGS, vec![Lambert::FLAGS]),
-            Model::TorranceSparrow { alpha_u, alpha_v, .. } => {
+            Model::TorranceSparrow {
+                alpha_u, alpha_v, ..
+            } => {
                 let f = TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v);
                 (f, vec![f])
             }
         };
-        Ok(Self { model, color, flags, components, slot_count: p.max_slot.map_or(0, |m| m + 1) })
+        Ok(Self {
+            model,
+            color,
+            flags,
+            components,
+            slot_count: p.max_slot.map_or(0, |m| m + 1),
+        })
     }
 
     /// Union of the lobe flags (Mitsuba's `BSDFFlags` bits).
@@ -296,8 +334,18 @@ impl Material {
     #[inline]
     fn bind(&self, q: &Query) -> Bound {
         match &self.model {
-            Model::Lambert { reflectance } => Bound::Lambert(Lambert { reflectance: reflectance.get(q) }),
-            Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular } => {
+            Model::Lambert { reflectance } => Bound::Lambert(Lambert {
+                reflectance: reflectance.get(q),
+            }),
+            Model::TorranceSparrow {
+                ggx,
+                alpha_u,
+                alpha_v,
+                masking,
+                sample_visible,
+                fresnel,
+                specular,
+            } => {
                 let au = sane_nonneg(alpha_u.get(q));
                 let av = sane_nonneg(alpha_v.get(q));
                 let fresnel = match fresnel {
@@ -358,13 +406,16 @@ impl Material {
         }
         let b = self.bind(q);
         let (v, p) = dispatch!(&b, m => m.eval_pdf(ctx, wi, wo));
-        (finite_or_zero(v), if p.is_finite() && p > 0.0 { p } else { 0.0 })
+        (
+            finite_or_zero(v),
+            if p.is_finite() && p > 0.0 { p } else { 0.0 },
+        )
     }
 
     /// Sample `wo`; `None` when no direction could be drawn (including
     /// invalid input and non-finite results).
     pub fn sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
-        if !unit(wi) || !(u1.is_finite() && u2.is_finite()) {
+        if !unit(wi) || !u1.is_finite() || !u2.is_finite() {
             return None;
         }
         let b = self.bind(q);
@@ -444,10 +495,18 @@ impl<'a> Fields<'a> {
                 kind: ErrorKind::Value,
             })?,
             Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN) as f32,
-            Some(v) => return err(&self.path(name), format!("expected a number or an IOR name, got {v}")),
+            Some(v) => {
+                return err(
+                    &self.path(name),
+                    format!("expected a number or an IOR name, got {v}"),
+                )
+            }
         };
         if !(v.is_finite() && v > 0.0) {
-            return err(&self.path(name), format!("must be a finite number > 0 (got {v})"));
+            return err(
+                &self.path(name),
+                format!("must be a finite number > 0 (got {v})"),
+            );
         }
         Ok(v)
     }
@@ -457,35 +516,57 @@ impl Parser {
     fn model(&mut self, value: &Value, prefix: &str) -> Result<Model, ParamError> {
         let obj = match value {
             Value::Object(o) => o,
-            _ => return structure_err(prefix.trim_end_matches('.'), "a material must be a JSON object"),
+            _ => {
+                return structure_err(
+                    prefix.trim_end_matches('.'),
+                    "a material must be a JSON object",
+                )
+            }
         };
         let ty = match obj.get("type") {
             Some(Value::String(s)) => s.as_str(),
             Some(_) => return structure_err(&format!("{prefix}type"), "must be a string"),
-            None => return structure_err(&format!("{prefix}type"), "missing (the model name, e.g. \"lambert\")"),
+            None => {
+                return structure_err(
+                    &format!("{prefix}type"),
+                    "missing (the model name, e.g. \"lambert\")",
+                )
+            }
         };
-        let doc = MODELS.iter().find(|m| m.name == ty).ok_or_else(|| ParamError {
-            field: format!("{prefix}type"),
-            message: format!(
-                "unknown model \"{ty}\" (known: {})",
-                MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-            ),
-            kind: ErrorKind::Structure,
-        })?;
+        let doc = MODELS
+            .iter()
+            .find(|m| m.name == ty)
+            .ok_or_else(|| ParamError {
+                field: format!("{prefix}type"),
+                message: format!(
+                    "unknown model \"{ty}\" (known: {})",
+                    MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+                ),
+                kind: ErrorKind::Structure,
+            })?;
         for key in obj.keys() {
             if key != "type" && !doc.fields.iter().any(|f| f.name == key) {
                 return structure_err(
                     &format!("{prefix}{key}"),
                     format!(
                         "unknown field of \"{ty}\" (fields: {})",
-                        doc.fields.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
+                        doc.fields
+                            .iter()
+                            .map(|f| f.name)
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 );
             }
         }
-        let f = Fields { obj, prefix: prefix.to_string() };
+        let f = Fields {
+            obj,
+            prefix: prefix.to_string(),
+        };
         match ty {
-            "lambert" => Ok(Model::Lambert { reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)? }),
+            "lambert" => Ok(Model::Lambert {
+                reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)?,
+            }),
             "torrancesparrow" => self.torrance_sparrow(&f),
             _ => unreachable!("every documented model is parsed"),
         }
@@ -495,29 +576,47 @@ impl Parser {
         let ggx = match f.string("distribution", "beckmann")?.as_str() {
             "beckmann" => false,
             "ggx" => true,
-            other => return err(&f.path("distribution"), format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)")),
+            other => {
+                return err(
+                    &f.path("distribution"),
+                    format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)"),
+                )
+            }
         };
         let (alpha_u, alpha_v) = self.roughness(f)?;
         let masking = match f.string("masking", "smith")?.as_str() {
             "smith" => Masking::Smith,
             "vcavity" => Masking::VCavity,
-            other => return err(&f.path("masking"), format!("unknown masking \"{other}\" (allowed: smith, vcavity)")),
+            other => {
+                return err(
+                    &f.path("masking"),
+                    format!("unknown masking \"{other}\" (allowed: smith, vcavity)"),
+                )
+            }
         };
         let sample_visible = f.bool("sample_visible", true)?;
         let dielectric = f.has("int_ior") || f.has("ext_ior");
-        let conductor_keys = ["eta", "k", "material"].into_iter().filter(|k| f.has(k)).collect::<Vec<_>>();
+        let conductor_keys = ["eta", "k", "material"]
+            .into_iter()
+            .filter(|k| f.has(k))
+            .collect::<Vec<_>>();
         let fresnel = if dielectric {
             if let Some(k) = conductor_keys.first() {
                 return err(&f.path(k), "give either a conductor (eta/k/material) or a dielectric (int_ior/ext_ior), not both");
             }
             let int_ior = f.ior("int_ior", 1.5046)?;
             let ext_ior = f.ior("ext_ior", 1.000277)?;
-            FresnelDesc::Dielectric { eta: int_ior / ext_ior }
+            FresnelDesc::Dielectric {
+                eta: int_ior / ext_ior,
+            }
         } else {
             let material = f.string("material", "none")?;
             if material != "none" {
                 if f.has("eta") || f.has("k") {
-                    return err(&f.path("material"), "give either eta/k or material, not both");
+                    return err(
+                        &f.path("material"),
+                        "give either eta/k or material, not both",
+                    );
                 }
                 return err(
                     &f.path("material"),
@@ -530,19 +629,36 @@ impl Parser {
             }
         };
         let specular = self.spectrum(f, "specular_reflectance", 1.0, Range::NonNeg)?;
-        Ok(Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular })
+        Ok(Model::TorranceSparrow {
+            ggx,
+            alpha_u,
+            alpha_v,
+            masking,
+            sample_visible,
+            fresnel,
+            specular,
+        })
     }
 
     fn roughness(&mut self, f: &Fields) -> Result<(FloatParam, FloatParam), ParamError> {
         let (hu, hv) = (f.has("alpha_u"), f.has("alpha_v"));
         if hu || hv {
             if f.has("alpha") {
-                return err(&f.path("alpha"), "give either alpha or alpha_u/alpha_v, not both");
+                return err(
+                    &f.path("alpha"),
+                    "give either alpha or alpha_u/alpha_v, not both",
+                );
             }
             if !(hu && hv) {
-                return err(&f.path(if hu { "alpha_v" } else { "alpha_u" }), "alpha_u and alpha_v must be given together");
+                return err(
+                    &f.path(if hu { "alpha_v" } else { "alpha_u" }),
+                    "alpha_u and alpha_v must be given together",
+                );
             }
-            Ok((self.float(f, "alpha_u", 0.1, Range::NonNeg)?, self.float(f, "alpha_v", 0.1, Range::NonNeg)?))
+            Ok((
+                self.float(f, "alpha_u", 0.1, Range::NonNeg)?,
+                self.float(f, "alpha_v", 0.1, Range::NonNeg)?,
+            ))
         } else {
             let a = self.float(f, "alpha", 0.1, Range::NonNeg)?;
             Ok((a, a))
@@ -550,16 +666,25 @@ impl Parser {
     }
 
     fn slot(&mut self, field: &str, v: &Value) -> Result<usize, ParamError> {
-        let i = v.as_u64().filter(|&i| (i as usize) < MAX_SLOTS).ok_or_else(|| ParamError {
-            field: field.to_string(),
-            message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
-            kind: ErrorKind::Value,
-        })? as usize;
+        let i = v
+            .as_u64()
+            .filter(|&i| (i as usize) < MAX_SLOTS)
+            .ok_or_else(|| ParamError {
+                field: field.to_string(),
+                message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
+                kind: ErrorKind::Value,
+            })? as usize;
         self.max_slot = Some(self.max_slot.map_or(i, |m| m.max(i)));
         Ok(i)
     }
 
-    fn float(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<FloatParam, ParamError> {
+    fn float(
+        &mut self,
+        f: &Fields,
+        name: &str,
+        default: f32,
+        range: Range,
+    ) -> Result<FloatParam, ParamError> {
         let path = f.path(name);
         match f.get(name) {
             None => Ok(FloatParam::Const(default)),
@@ -568,14 +693,23 @@ impl Parser {
                 range.check(&path, v)?;
                 Ok(FloatParam::Const(v))
             }
-            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => {
-                Ok(FloatParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?))
-            }
-            Some(v) => err(&path, format!("expected a number or {{\"slot\": n}}, got {v}")),
+            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => Ok(
+                FloatParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?),
+            ),
+            Some(v) => err(
+                &path,
+                format!("expected a number or {{\"slot\": n}}, got {v}"),
+            ),
         }
     }
 
-    fn spectrum(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<SpecParam, ParamError> {
+    fn spectrum(
+        &mut self,
+        f: &Fields,
+        name: &str,
+        default: f32,
+        range: Range,
+    ) -> Result<SpecParam, ParamError> {
         let path = f.path(name);
         let number = |v: &Value| -> Result<f32, ParamError> {
             let x = v.as_f64().map(|x| x as f32).ok_or_else(|| ParamError {
@@ -616,7 +750,7 @@ impl Parser {
                 if wavelengths.len() != values.len() {
                     return err(&path, "wavelengths and values differ in length");
                 }
-                if wavelengths.windows(2).any(|w| !(w[0] < w[1])) {
+                if wavelengths.windows(2).any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less)) {
                     return err(&format!("{path}.wavelengths"), "must increase strictly");
                 }
                 Ok(SpecParam::Table { wavelengths, values })
@@ -634,7 +768,9 @@ enum Range {
 impl Range {
     fn check(self, field: &str, v: f32) -> Result<(), ParamError> {
         match self {
-            Range::NonNeg if !(v.is_finite() && v >= 0.0) => err(field, format!("must be a finite number >= 0 (got {v})")),
+            Range::NonNeg if !(v.is_finite() && v >= 0.0) => {
+                err(field, format!("must be a finite number >= 0 (got {v})"))
+            }
             _ => Ok(()),
         }
     }
@@ -644,7 +780,10 @@ impl Range {
 pub fn fields_markdown() -> String {
     let mut s = String::new();
     for m in MODELS {
-        s += &format!("#### `{}`\n\n{}\n\n| field | type | default | meaning |\n|---|---|---|---|\n", m.name, m.summary);
+        s += &format!(
+            "#### `{}`\n\n{}\n\n| field | type | default | meaning |\n|---|---|---|---|\n",
+            m.name, m.summary
+        );
         for f in m.fields {
             s += &format!("| `{}` | {} | {} | {} |\n", f.name, f.ty, f.default, f.doc);
         }
@@ -666,7 +805,12 @@ pub fn flag_names(f: u32) -> String {
         (flags::FRONT_SIDE, "front-side"),
         (flags::BACK_SIDE, "back-side"),
     ];
-    names.iter().filter(|(b, _)| f & b != 0).map(|(_, n)| *n).collect::<Vec<_>>().join("|")
+    names
+        .iter()
+        .filter(|(b, _)| f & b != 0)
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>()
+        .join("|")
 }
 
 #[cfg(test)]
@@ -679,14 +823,38 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        assert_eq!(e(r#"{"type":"torrancesparrow","alpha":-0.1}"#).field, "alpha");
-        assert_eq!(e(r#"{"type":"torrancesparrow","alpah":0.1}"#).field, "alpah");
-        assert_eq!(e(r#"{"type":"torrancesparrow","distribution":"phong"}"#).field, "distribution");
-        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":0}"#).field, "int_ior");
-        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":"unobtainium"}"#).field, "int_ior");
-        assert_eq!(e(r#"{"type":"torrancesparrow","alpha_u":0.1}"#).field, "alpha_v");
-        assert_eq!(e(r#"{"type":"lambert","reflectance":[0.5,0.5]}"#).field, "reflectance");
-        assert_eq!(e(r#"{"type":"lambert","reflectance":{"slot":999}}"#).field, "reflectance.slot");
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","alpha":-0.1}"#).field,
+            "alpha"
+        );
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","alpah":0.1}"#).field,
+            "alpah"
+        );
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","distribution":"phong"}"#).field,
+            "distribution"
+        );
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","int_ior":0}"#).field,
+            "int_ior"
+        );
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","int_ior":"unobtainium"}"#).field,
+            "int_ior"
+        );
+        assert_eq!(
+            e(r#"{"type":"torrancesparrow","alpha_u":0.1}"#).field,
+            "alpha_v"
+        );
+        assert_eq!(
+            e(r#"{"type":"lambert","reflectance":[0.5,0.5]}"#).field,
+            "reflectance"
+        );
+        assert_eq!(
+            e(r#"{"type":"lambert","reflectance":{"slot":999}}"#).field,
+            "reflectance.slot"
+        );
         assert_eq!(e(r#"{"type":"plastic"}"#).field, "type");
         assert_eq!(e(r#"{"alpha":1}"#).field, "type");
         assert!(e("{not json").message.contains("malformed JSON"));
@@ -694,10 +862,17 @@ mod tests {
 
     #[test]
     fn slots_are_counted_and_read() {
-        let m = Material::from_json(r#"{"type":"lambert","reflectance":{"slot":1}}"#, ColorMode::Rgb).unwrap();
+        let m = Material::from_json(
+            r#"{"type":"lambert","reflectance":{"slot":1}}"#,
+            ColorMode::Rgb,
+        )
+        .unwrap();
         assert_eq!(m.slot_count(), 2);
         let slots = [0.0, 0.0, 0.0, 0.0, 0.2, 0.4, 0.6, 0.0];
-        let q = Query { wavelengths: Vec4::ZERO, slots: &slots };
+        let q = Query {
+            wavelengths: Vec4::ZERO,
+            slots: &slots,
+        };
         let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z);
         assert!((v.y - 0.4 / std::f32::consts::PI).abs() < 1e-7);
     }
@@ -709,26 +884,44 @@ mod tests {
             ColorMode::Spectral,
         )
         .unwrap();
-        let q = Query { wavelengths: Vec4::new(400.0, 550.0, 700.0, 800.0), slots: &[] };
+        let q = Query {
+            wavelengths: Vec4::new(400.0, 550.0, 700.0, 800.0),
+            slots: &[],
+        };
         let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z) * std::f32::consts::PI;
-        assert!((v - Vec4::new(0.0, 0.3, 0.6, 0.6)).abs().max_element() < 1e-6, "{v}");
+        assert!(
+            (v - Vec4::new(0.0, 0.3, 0.6, 0.6)).abs().max_element() < 1e-6,
+            "{v}"
+        );
     }
 
     #[test]
     fn invalid_directions_give_zero() {
         let m = Material::from_json(r#"{"type":"lambert"}"#, ColorMode::Rgb).unwrap();
         let c = Context::default();
-        for w in [Vec3::NAN, Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 1.0)] {
+        for w in [
+            Vec3::NAN,
+            Vec3::new(0.0, 0.0, 2.0),
+            Vec3::ZERO,
+            Vec3::new(f32::INFINITY, 0.0, 1.0),
+        ] {
             assert_eq!(m.eval(&c, &Query::RGB, w, Vec3::Z), Spectrum::ZERO);
             assert_eq!(m.pdf(&c, &Query::RGB, Vec3::Z, w), 0.0);
-            assert!(m.sample(&c, &Query::RGB, w, 0.5, Vec2::splat(0.5)).is_none());
+            assert!(m
+                .sample(&c, &Query::RGB, w, 0.5, Vec2::splat(0.5))
+                .is_none());
         }
     }
 
     #[test]
     fn anisotropy_flag() {
-        let iso = Material::from_json(r#"{"type":"torrancesparrow","alpha":0.2}"#, ColorMode::Rgb).unwrap();
-        let aniso = Material::from_json(r#"{"type":"torrancesparrow","alpha_u":0.2,"alpha_v":0.3}"#, ColorMode::Rgb).unwrap();
+        let iso = Material::from_json(r#"{"type":"torrancesparrow","alpha":0.2}"#, ColorMode::Rgb)
+            .unwrap();
+        let aniso = Material::from_json(
+            r#"{"type":"torrancesparrow","alpha_u":0.2,"alpha_v":0.3}"#,
+            ColorMode::Rgb,
+        )
+        .unwrap();
         assert_eq!(iso.flags() & flags::ANISOTROPIC, 0);
         assert_ne!(aniso.flags() & flags::ANISOTROPIC, 0);
     }

@@ -120,7 +120,10 @@ pub struct Beckmann {
 impl Distribution for Beckmann {
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
-        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
+        Self {
+            au: alpha_u.max(MIN_ALPHA),
+            av: alpha_v.max(MIN_ALPHA),
+        }
     }
     #[inline]
     fn alpha_u(&self) -> f32 {
@@ -181,7 +184,10 @@ pub struct Ggx {
 impl Distribution for Ggx {
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
-        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
+        Self {
+            au: alpha_u.max(MIN_ALPHA),
+            av: alpha_v.max(MIN_ALPHA),
+        }
     }
     #[inline]
     fn alpha_u(&self) -> f32 {
@@ -253,7 +259,7 @@ pub fn erfinv(x: f32) -> f32 {
         p = 0.005_739_507_7 + p * w;
         p = -0.007_622_461 + p * w;
         p = 0.009_438_870_5 + p * w;
-        p = 1.001_674_1 + p * w;
+        p = 1.001_674 + p * w;
         2.832_976_8 + p * w
     };
     let y = p * x;

@@ -31,15 +31,35 @@ pub const COMPARISONS: &[SceneComparison] = &[
         id: "ts_ggx_au",
         title: "torrancesparrow vs roughconductor (GGX, α 0.2, material Au)",
         scene: "compare_conductor.xml",
-        ours: &[("type", "torrancesparrow"), ("distribution", "ggx"), ("alpha", "0.2"), ("material", "Au")],
-        theirs: &[("type", "roughconductor"), ("distribution", "ggx"), ("alpha", "0.2"), ("material", "Au")],
+        ours: &[
+            ("type", "torrancesparrow"),
+            ("distribution", "ggx"),
+            ("alpha", "0.2"),
+            ("material", "Au"),
+        ],
+        theirs: &[
+            ("type", "roughconductor"),
+            ("distribution", "ggx"),
+            ("alpha", "0.2"),
+            ("material", "Au"),
+        ],
     },
     SceneComparison {
         id: "ts_beckmann_au",
         title: "torrancesparrow vs roughconductor (Beckmann, α 0.1, material Au)",
         scene: "compare_conductor.xml",
-        ours: &[("type", "torrancesparrow"), ("distribution", "beckmann"), ("alpha", "0.1"), ("material", "Au")],
-        theirs: &[("type", "roughconductor"), ("distribution", "beckmann"), ("alpha", "0.1"), ("material", "Au")],
+        ours: &[
+            ("type", "torrancesparrow"),
+            ("distribution", "beckmann"),
+            ("alpha", "0.1"),
+            ("material", "Au"),
+        ],
+        theirs: &[
+            ("type", "roughconductor"),
+            ("distribution", "beckmann"),
+            ("alpha", "0.1"),
+            ("material", "Au"),
+        ],
     },
     SceneComparison {
         id: "ts_beckmann_etak",
@@ -59,7 +79,11 @@ pub struct ComparisonResult {
     pub figures: Comparison,
 }
 
-fn defines(base: &[(&'static str, &'static str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
+fn defines(
+    base: &[(&'static str, &'static str)],
+    seed: u32,
+    spp: u32,
+) -> Vec<(&'static str, String)> {
     let mut d: Vec<(&str, String)> = base.iter().map(|&(k, v)| (k, v.to_string())).collect();
     d.push(("seed", seed.to_string()));
     d.push(("spp", spp.to_string()));
@@ -68,15 +92,36 @@ fn defines(base: &[(&'static str, &'static str)], seed: u32, spp: u32) -> Vec<(&
 
 /// Render one comparison in `variant` (ours and theirs at seed 0, both again
 /// at seed 1) into `dir`, and compute the figures.
-pub fn run_comparison(c: &SceneComparison, variant: &'static str, spp: u32, dir: &Path) -> Result<ComparisonResult, String> {
+pub fn run_comparison(
+    c: &SceneComparison,
+    variant: &'static str,
+    spp: u32,
+    dir: &Path,
+) -> Result<ComparisonResult, String> {
     let scene = render::scene(c.scene);
     let path = |who: &str, seed: u32| dir.join(format!("{}_{variant}_{who}_{seed}.exr", c.id));
     let ours0 = render::render(&scene, variant, &defines(c.ours, 0, spp), &path("ours", 0))?;
     let ours1 = render::render(&scene, variant, &defines(c.ours, 1, spp), &path("ours", 1))?;
-    let theirs0 = render::render(&scene, variant, &defines(c.theirs, 0, spp), &path("theirs", 0))?;
-    let theirs1 = render::render(&scene, variant, &defines(c.theirs, 1, spp), &path("theirs", 1))?;
+    let theirs0 = render::render(
+        &scene,
+        variant,
+        &defines(c.theirs, 0, spp),
+        &path("theirs", 0),
+    )?;
+    let theirs1 = render::render(
+        &scene,
+        variant,
+        &defines(c.theirs, 1, spp),
+        &path("theirs", 1),
+    )?;
     let figures = Comparison::new(&ours0, &ours1, &theirs0, &theirs1);
-    Ok(ComparisonResult { comparison: *c, variant, ours: ours0, theirs: theirs0, figures })
+    Ok(ComparisonResult {
+        comparison: *c,
+        variant,
+        ours: ours0,
+        theirs: theirs0,
+        figures,
+    })
 }
 
 pub const VARIANTS: [&str; 2] = ["scalar_rgb", "scalar_spectral"];
@@ -104,9 +149,12 @@ pub fn run(out: &Path) -> Result<(), String> {
         for variant in VARIANTS {
             let r = run_comparison(c, variant, 64, &exr_dir)?;
             let stem = format!("{}_{variant}", c.id);
-            r.ours.write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
-            r.theirs.write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
-            r.ours.write_diff_png(&r.theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
+            r.ours
+                .write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
+            r.theirs
+                .write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
+            r.ours
+                .write_diff_png(&r.theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
             let f = &r.figures;
             let pass = f.passes_identical();
             failures += usize::from(!pass);

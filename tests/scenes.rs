@@ -18,12 +18,29 @@ fn plugins_render_like_the_builtins() {
     let dir = std::env::temp_dir().join(format!("lamina-scenes-{}", std::process::id()));
     for c in COMPARISONS {
         for variant in VARIANTS {
-            let r = run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{}: {e}", c.id));
+            let r =
+                run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{}: {e}", c.id));
             let f = &r.figures;
             eprintln!("{} {variant}: {f:?}", c.id);
-            assert!(f.bias_z <= Comparison::MAX_BIAS_Z, "{} {variant}: mean differs by {:.2} standard errors", c.id, f.bias_z);
-            assert!(f.noise_ratio <= Comparison::MAX_NOISE_RATIO, "{} {variant}: noise ratio {:.3}", c.id, f.noise_ratio);
-            assert!(f.passes_identical(), "{} {variant}: same-seed error {:.2e} vs noise {:.2e}", c.id, f.relative_error, f.relative_noise);
+            assert!(
+                f.bias_z <= Comparison::MAX_BIAS_Z,
+                "{} {variant}: mean differs by {:.2} standard errors",
+                c.id,
+                f.bias_z
+            );
+            assert!(
+                f.noise_ratio <= Comparison::MAX_NOISE_RATIO,
+                "{} {variant}: noise ratio {:.3}",
+                c.id,
+                f.noise_ratio
+            );
+            assert!(
+                f.passes_identical(),
+                "{} {variant}: same-seed error {:.2e} vs noise {:.2e}",
+                c.id,
+                f.relative_error,
+                f.relative_noise
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -37,7 +54,11 @@ fn comparison_rejects_a_different_material() {
     let dir = std::env::temp_dir().join(format!("lamina-scenes-neg-{}", std::process::id()));
     let scene = render::scene("compare_diffuse.xml");
     let r = |ty: &str, refl: &str, seed: u32, name: &str| {
-        let d = [("type", ty.to_string()), ("reflectance", refl.to_string()), ("seed", seed.to_string())];
+        let d = [
+            ("type", ty.to_string()),
+            ("reflectance", refl.to_string()),
+            ("seed", seed.to_string()),
+        ];
         render::render(&scene, "scalar_rgb", &d, &dir.join(name)).unwrap()
     };
     let theirs0 = r("diffuse", "0.2, 0.45, 0.8", 0, "t0.exr");
@@ -45,11 +66,17 @@ fn comparison_rejects_a_different_material() {
     let wrong0 = r("lambert", "0.206, 0.4635, 0.824", 0, "w0.exr");
     let wrong1 = r("lambert", "0.206, 0.4635, 0.824", 1, "w1.exr");
     let f = Comparison::new(&wrong0, &wrong1, &theirs0, &theirs1);
-    assert!(!f.passes_identical(), "a 3 % brighter Lambert passed: {f:?}");
+    assert!(
+        !f.passes_identical(),
+        "a 3 % brighter Lambert passed: {f:?}"
+    );
     let wrong0 = r("lambert", "0.23, 0.5175, 0.92", 0, "x0.exr");
     let wrong1 = r("lambert", "0.23, 0.5175, 0.92", 1, "x1.exr");
     let f = Comparison::new(&wrong0, &wrong1, &theirs0, &theirs1);
-    assert!(!f.passes(), "a 15 % brighter Lambert passed the seed-independent test: {f:?}");
+    assert!(
+        !f.passes(),
+        "a 15 % brighter Lambert passed the seed-independent test: {f:?}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -82,8 +109,16 @@ for variant in ["scalar_rgb", "scalar_spectral"]:
     print("ok", variant)
 "#
     );
-    let out = std::process::Command::new(lamina::host::mitsuba_python()).arg("-c").arg(&script).output().unwrap();
+    let out = std::process::Command::new(lamina::host::mitsuba_python())
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("ok scalar_spectral"), "{stdout}");
 }
