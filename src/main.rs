@@ -1,6 +1,9 @@
-//! The `lamina` command: report, models.
+//! The `lamina` command: check, report, models.
 
 use clap::{Parser, Subcommand};
+use lamina::harness::{self, MitsubaSubject, Options};
+use lamina::host::MitsubaBsdf;
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(
@@ -15,11 +18,41 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Check any Mitsuba BSDF: chi-square sampling test, eval/pdf/sample
+    /// consistency, energy, reciprocity, hygiene, flags.
+    ///
+    /// Exit status: 0 all checks passed, 1 a check failed, 2 the BSDF could not
+    /// be loaded or the arguments are wrong.
+    Check {
+        /// An XML fragment ('<bsdf type="roughconductor">...</bsdf>') or a path
+        /// to an XML file holding one <bsdf>.
+        bsdf: String,
+        /// scalar_rgb or scalar_spectral.
+        #[arg(long, default_value = "scalar_rgb")]
+        variant: String,
+        /// Incident zenith angles in degrees, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0,30,60,85")]
+        wi: Vec<f32>,
+        /// Samples per chi-square test (at least 1e6 for the stated power).
+        #[arg(long, default_value_t = 1_000_000)]
+        samples: usize,
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Write the JSON report here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Folder for the PNG images of failed chi-square tests.
+        #[arg(long, default_value = "target/check")]
+        images: PathBuf,
+        /// Judge reciprocity (otherwise it is reported only).
+        #[arg(long)]
+        expect_reciprocal: bool,
+    },
     /// Render the bundled comparison scenes and write target/report/index.html.
     Report {
         /// Output folder.
         #[arg(long, default_value = "target/report")]
-        out: std::path::PathBuf,
+        out: PathBuf,
     },
     /// Print the table of every model's JSON fields (Markdown).
     Models,
@@ -39,6 +72,105 @@ fn main() {
                 1
             }
         },
+        Command::Check {
+            bsdf,
+            variant,
+            wi,
+            samples,
+            seed,
+            json,
+            images,
+            expect_reciprocal,
+        } => check(
+            &bsdf,
+            &variant,
+            wi,
+            samples,
+            seed,
+            json,
+            images,
+            expect_reciprocal,
+        ),
     };
     std::process::exit(code);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn check(
+    bsdf: &str,
+    variant: &str,
+    wi: Vec<f32>,
+    samples: usize,
+    seed: u64,
+    json: Option<PathBuf>,
+    images: PathBuf,
+    expect_reciprocal: bool,
+) -> i32 {
+    if let Some(bad) = wi
+        .iter()
+        .find(|a| !a.is_finite() || **a < 0.0 || **a >= 90.0)
+    {
+        eprintln!(
+            "lamina check: --wi angle {bad} must be a finite zenith angle in [0, 90) degrees"
+        );
+        return 2;
+    }
+    if wi.is_empty() || samples == 0 {
+        eprintln!("lamina check: need at least one --wi angle and --samples > 0");
+        return 2;
+    }
+    let xml = if bsdf.trim_start().starts_with('<') {
+        bsdf.to_string()
+    } else {
+        match std::fs::read_to_string(bsdf) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("lamina check: {bsdf}: {e}");
+                return 2;
+            }
+        }
+    };
+    let subject = match MitsubaBsdf::load(variant, &xml) {
+        Ok(b) => MitsubaSubject(b),
+        Err(e) => {
+            eprintln!("lamina check: cannot load the BSDF: {e}");
+            return 2;
+        }
+    };
+    let opts = Options {
+        wi_deg: wi,
+        samples,
+        seed,
+        expect_reciprocal,
+        progress: true,
+        ..Options::default()
+    };
+    let report = harness::check(&subject, &opts);
+    print!("{}", report.table());
+    for (k, c) in report.failed_chi2.iter().enumerate() {
+        match harness::write_chi2_images(c, &images, &format!("chi2_{k}")) {
+            Ok(paths) => println!(
+                "{}: images {}",
+                c.label,
+                paths
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            Err(e) => eprintln!("lamina check: writing chi-square images: {e}"),
+        }
+    }
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&report.to_json()).unwrap();
+        if let Err(e) = std::fs::write(&path, text) {
+            eprintln!("lamina check: {}: {e}", path.display());
+            return 2;
+        }
+    }
+    if report.passed() {
+        0
+    } else {
+        1
+    }
 }
