@@ -1048,3 +1048,171 @@ pub fn write_chi2_images(
     }
     Ok(paths)
 }
+
+/// A bundled check scene with the BSDF between its `<!-- bsdf:begin -->` and
+/// `<!-- bsdf:end -->` markers replaced by `fragment`, written to `dir`.
+fn scene_with_bsdf(
+    template: &str,
+    fragment: &str,
+    dir: &std::path::Path,
+) -> Result<std::path::PathBuf, String> {
+    let text = std::fs::read_to_string(crate::render::scene(template))
+        .map_err(|e| format!("{template}: {e}"))?;
+    let (b, e) = ("<!-- bsdf:begin -->", "<!-- bsdf:end -->");
+    let (i, j) = (
+        text.find(b).ok_or("no bsdf:begin marker")?,
+        text.find(e).ok_or("no bsdf:end marker")?,
+    );
+    // Drop an XML declaration or version attribute the fragment may carry.
+    let frag = fragment.trim().trim_start_matches(|c| c != '<');
+    let frag = if frag.starts_with("<?xml") {
+        &frag[frag.find("?>").map_or(0, |k| k + 2)..]
+    } else {
+        frag
+    };
+    let out = format!("{}{b}\n{}\n{}", &text[..i], frag.trim(), &text[j..]);
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let path = dir.join(template);
+    std::fs::write(&path, out).map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+/// Per-block means and standard errors of the average of several renders
+/// with different seeds, over `block` × `block` pixels, per channel; `mask`
+/// selects the pixels that count. The standard error comes from the spread of
+/// the block means across renders (k - 1 degrees of freedom), which stays
+/// right when neighbouring pixels' errors are correlated.
+fn block_stats(
+    renders: &[crate::render::Image],
+    block: usize,
+    mask: &dyn Fn(usize, usize) -> bool,
+) -> Vec<(f64, f64, usize)> {
+    let (w, h) = (renders[0].width, renders[0].height);
+    let k = renders.len() as f64;
+    let mut out = Vec::new();
+    for by in (0..h).step_by(block) {
+        for bx in (0..w).step_by(block) {
+            for c in 0..3 {
+                let pixels: Vec<usize> = (by..(by + block).min(h))
+                    .flat_map(|y| (bx..(bx + block).min(w)).map(move |x| (x, y)))
+                    .filter(|&(x, y)| mask(x, y))
+                    .map(|(x, y)| 3 * (y * w + x) + c)
+                    .collect();
+                if pixels.is_empty() {
+                    continue;
+                }
+                let means: Vec<f64> = renders
+                    .iter()
+                    .map(|r| {
+                        pixels.iter().map(|&i| r.data[i] as f64).sum::<f64>() / pixels.len() as f64
+                    })
+                    .collect();
+                let mean = means.iter().sum::<f64>() / k;
+                let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (k * (k - 1.0));
+                out.push((mean, var.sqrt(), pixels.len()));
+            }
+        }
+    }
+    out
+}
+
+/// Renderer-level checks of a Mitsuba BSDF given as an XML fragment:
+/// - the `direct` integrator with emitter sampling only and with BSDF
+///   sampling only converge to the same image: per 8 × 8-pixel block and
+///   channel, |difference| ≤ 6 standard errors, estimated from the spread
+///   of 16 renders of 32 spp each (t-distributed with ~30 dof: a false alarm
+///   over 192 block-channels is ~0.5 %);
+/// - white furnace: on the sphere, every 4 × 4 block's mean ≤ 1 + 4 standard
+///   errors.
+///
+/// Delta-only BSDFs get the furnace only (emitter sampling cannot reach them).
+pub fn render_checks(
+    fragment: &str,
+    variant: &str,
+    delta_only: bool,
+    dir: &std::path::Path,
+) -> Vec<CheckResult> {
+    use crate::render::render;
+    /// Independent renders per estimator.
+    const SEEDS: u32 = 16;
+    let mut results = Vec::new();
+    let r = |scene: &std::path::Path, d: &[(&str, &str)], seed: u32, name: &str| {
+        let mut defs: Vec<(&str, String)> = d.iter().map(|&(k, v)| (k, v.to_string())).collect();
+        defs.push(("seed", crate::render::independent_seed(seed)));
+        render(scene, variant, &defs, &dir.join(name))
+    };
+    if !delta_only {
+        let name = "render: emitter vs BSDF sampling";
+        let res = (|| -> Result<CheckResult, String> {
+            let scene = scene_with_bsdf("check_direct.xml", fragment, dir)?;
+            let (mut e, mut b) = (Vec::new(), Vec::new());
+            for k in 0..SEEDS {
+                e.push(r(
+                    &scene,
+                    &[("es", "1"), ("bs", "0"), ("spp", "32")],
+                    k,
+                    &format!("direct_e{k}.exr"),
+                )?);
+                b.push(r(
+                    &scene,
+                    &[("es", "0"), ("bs", "1"), ("spp", "32")],
+                    100 + k,
+                    &format!("direct_b{k}.exr"),
+                )?);
+            }
+            let all = |_: usize, _: usize| true;
+            let (se, sb) = (block_stats(&e, 8, &all), block_stats(&b, 8, &all));
+            let mut worst = 0f64;
+            for (a, b) in se.iter().zip(&sb) {
+                let s = (a.1 * a.1 + b.1 * b.1).sqrt();
+                if s > 0.0 {
+                    worst = worst.max((a.0 - b.0).abs() / s);
+                } else if (a.0 - b.0).abs() > 1e-6 {
+                    worst = f64::INFINITY;
+                }
+            }
+            let me = e.iter().map(|i| i.mean()).sum::<f64>() / SEEDS as f64;
+            let mb = b.iter().map(|i| i.mean()).sum::<f64>() / SEEDS as f64;
+            Ok(CheckResult::new(
+                name,
+                format!("max block z {worst:.2} (means {me:.4} / {mb:.4})"),
+                "<= 6 std. errors per block",
+                worst <= 6.0,
+            )
+            .with("max_block_z", worst))
+        })();
+        results.push(res.unwrap_or_else(|e| CheckResult::error(name, e)));
+    }
+    let name = "render: white furnace";
+    let res = (|| -> Result<CheckResult, String> {
+        let scene = scene_with_bsdf("check_furnace.xml", fragment, dir)?;
+        let f: Vec<_> = (0..4)
+            .map(|k| r(&scene, &[], k, &format!("furnace_{k}.exr")))
+            .collect::<Result<_, _>>()?;
+        let (w, h) = (f[0].width as f64, f[0].height as f64);
+        // The orthographic view spans [-1.05, 1.05]^2; pixels well inside
+        // the unit disk see only the sphere.
+        let on_sphere = |x: usize, y: usize| {
+            let (u, v) = (
+                (x as f64 + 0.5) / w * 2.1 - 1.05,
+                (y as f64 + 0.5) / h * 2.1 - 1.05,
+            );
+            u * u + v * v < 0.9 * 0.9
+        };
+        let stats = block_stats(&f, 4, &on_sphere);
+        let (mut worst, mut worst_z) = (0f64, f64::MIN);
+        for &(m, se, _) in &stats {
+            worst = worst.max(m);
+            worst_z = worst_z.max((m - 1.0) / se.max(1e-9));
+        }
+        Ok(CheckResult::new(
+            name,
+            format!("max block mean {worst:.4} (z {worst_z:.2} above 1)"),
+            "<= 1 + 4 std. errors",
+            worst_z <= 4.0,
+        )
+        .with("max_block_mean", worst))
+    })();
+    results.push(res.unwrap_or_else(|e| CheckResult::error(name, e)));
+    results
+}

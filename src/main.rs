@@ -145,7 +145,13 @@ fn check(
         progress: true,
         ..Options::default()
     };
-    let report = harness::check(&subject, &opts);
+    let mut report = harness::check(&subject, &opts);
+    let delta_only =
+        subject.0.flags() & (lamina::bsdf::flags::ALL_LOBES & !lamina::bsdf::flags::DELTA) == 0;
+    let scratch = images.join("scenes");
+    report
+        .results
+        .extend(harness::render_checks(&xml, variant, delta_only, &scratch));
     print!("{}", report.table());
     for (k, c) in report.failed_chi2.iter().enumerate() {
         match harness::write_chi2_images(c, &images, &format!("chi2_{k}")) {

@@ -24,6 +24,16 @@ pub fn mitsuba_command() -> PathBuf {
     }
 }
 
+/// The value for a scene's sampler `seed` property that makes render `k`
+/// statistically independent of render `k'`. Mitsuba seeds pixel i of a
+/// render with `base seed + block offset + i`, so the sampler's `seed`
+/// property only shifts the streams by that many pixels: seeds 0 and 1 give
+/// neighbouring pixels the same random numbers. Spacing seeds by 2^24 (more
+/// than any film here has pixels) keeps every stream distinct.
+pub fn independent_seed(k: u32) -> String {
+    (u64::from(k) << 24).to_string()
+}
+
 /// Path of a bundled scene.
 pub fn scene(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

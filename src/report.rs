@@ -85,7 +85,7 @@ fn defines(
     spp: u32,
 ) -> Vec<(&'static str, String)> {
     let mut d: Vec<(&str, String)> = base.iter().map(|&(k, v)| (k, v.to_string())).collect();
-    d.push(("seed", seed.to_string()));
+    d.push(("seed", render::independent_seed(seed)));
     d.push(("spp", spp.to_string()));
     d
 }

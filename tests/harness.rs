@@ -419,3 +419,26 @@ fn cli_exit_codes() {
     assert!(String::from_utf8_lossy(&fail.stdout).contains("_histogram.png"));
     let _ = std::fs::remove_file(json);
 }
+
+/// Renderer-level checks pass for rough BSDFs of Mitsuba's and ours.
+#[test]
+fn render_checks_pass() {
+    let dir = std::env::temp_dir().join(format!("lamina-render-checks-{}", std::process::id()));
+    for xml in [
+        r#"<bsdf type="diffuse"/>"#,
+        r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.2"/></bsdf>"#,
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#,
+    ] {
+        for r in harness::render_checks(xml, "scalar_rgb", false, &dir) {
+            assert_eq!(
+                r.status,
+                Status::Pass,
+                "{xml}: {} {} ({})",
+                r.check,
+                r.measured,
+                r.criterion
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
