@@ -49,6 +49,29 @@ pub trait Subject: Sync {
     ) -> Result<Option<SampleRec>, String>;
 }
 
+const ALL_ANGLES: &[f32] = &[0.0, 30.0, 60.0, 85.0];
+/// Beckmann below 70 degrees: Mitsuba's (and so torrancesparrow's) Beckmann
+/// pdf uses a rational G1 that the chi-square test resolves at grazing
+/// incidence (see tests/harness.rs, `beckmann_rational_g1_is_detected_at_grazing`).
+const MODERATE_ANGLES: &[f32] = &[0.0, 30.0, 60.0];
+
+/// Every lamina plugin over a parameter table (roughness from near 0 to 1,
+/// several IORs, anisotropy), with the incident angles each is checked at.
+/// Shared by the test suite and the report.
+pub const PLUGIN_TABLE: &[(&str, &[f32])] = &[
+    (r#"<bsdf type="lambert"/>"#, ALL_ANGLES),
+    (r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.02"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="1.0"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.5"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><float name="int_ior" value="1.5"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="masking" value="vcavity"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><boolean name="sample_visible" value="false"/></bsdf>"#, ALL_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><float name="alpha" value="0.1"/><float name="int_ior" value="2.4"/></bsdf>"#, MODERATE_ANGLES),
+    (r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0.1"/><string name="masking" value="vcavity"/></bsdf>"#, MODERATE_ANGLES),
+];
+
 /// Wavelengths the harness uses in spectral variants (nm).
 pub const WAVELENGTHS: Vec4 = Vec4::new(440.0, 510.0, 580.0, 650.0);
 

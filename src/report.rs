@@ -182,7 +182,9 @@ pub fn run(out: &Path) -> Result<(), String> {
             );
         }
     }
-    html += "</table></body></html>";
+    html += "</table>";
+    html += &conformance_section(&mut failures)?;
+    html += "</body></html>";
     let index = out.join("index.html");
     std::fs::write(&index, html).map_err(|e| format!("{}: {e}", index.display()))?;
     println!("wrote {}", index.display());
@@ -190,4 +192,62 @@ pub fn run(out: &Path) -> Result<(), String> {
         return Err(format!("{failures} comparison(s) failed"));
     }
     Ok(())
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// `lamina check` over every lamina plugin's parameter table (scalar_rgb,
+/// 1e6 samples per chi-square test; renderer-level checks are in the test
+/// suite).
+fn conformance_section(failures: &mut usize) -> Result<String, String> {
+    use crate::harness::{self, MitsubaSubject, Options, Status, PLUGIN_TABLE};
+    let mut html = String::from(
+        "<h2>Conformance (<code>lamina check</code>)</h2><p>Every lamina plugin over its parameter table, \
+         scalar_rgb, 1e6 samples per chi-square test, seed 7. Columns: chi-square p-values (smallest over the \
+         incident angles; Sidak-corrected threshold in the criterion), the largest |pdf integral − sampled \
+         fraction|, consistency (max relative error of weight vs eval/pdf), maximal directional albedo, \
+         reciprocity (max relative |f(wi,wo) − f(wo,wi)|), NaN/Inf/negative counts.</p><table><tr><th>BSDF</th>\
+         <th>angles</th><th>min chi2 p</th><th>consistency</th><th>max albedo</th><th>reciprocity</th>\
+         <th>hygiene</th><th>verdict</th></tr>",
+    );
+    for (xml, wi) in PLUGIN_TABLE {
+        let subject = MitsubaSubject(crate::host::MitsubaBsdf::load("scalar_rgb", xml)?);
+        let opts = Options { wi_deg: wi.to_vec(), expect_reciprocal: true, ..Options::default() };
+        let report = harness::check(&subject, &opts);
+        let value = |check: &str, key: &str| -> f64 {
+            report
+                .results
+                .iter()
+                .filter(|r| r.check.starts_with(check))
+                .flat_map(|r| r.values.iter().filter(|(k, _)| k == key).map(|(_, v)| *v))
+                .fold(f64::NAN, |a, b| if a.is_nan() { b } else if check.starts_with("chi2") { a.min(b) } else { a.max(b) })
+        };
+        let pass = report.passed();
+        *failures += usize::from(!pass);
+        let hygiene = report.results.iter().find(|r| r.check.starts_with("hygiene")).map(|r| r.measured.clone()).unwrap_or_default();
+        let _ = write!(
+            html,
+            "<tr><td style=\"text-align:left\"><code>{}</code></td><td>{:?}</td><td>{:.3e}</td><td>{:.1e}</td>\
+             <td>{:.4}</td><td>{:.1e}</td><td>{}</td><td class=\"{}\">{}</td></tr>",
+            html_escape(xml),
+            wi,
+            value("chi2", "p_value"),
+            value("sample/eval/pdf", "weight_rel_err"),
+            value("energy", "max_albedo"),
+            value("reciprocity", "max_rel_diff"),
+            hygiene,
+            if pass { "pass" } else { "fail" },
+            if pass { "PASS" } else { "FAIL" }
+        );
+        println!("conformance {:<110} {}", xml, if pass { "PASS" } else { "FAIL" });
+        if !pass {
+            for r in report.results.iter().filter(|r| r.status == Status::Fail) {
+                println!("    {} {} ({})", r.check, r.measured, r.criterion);
+            }
+        }
+    }
+    html += "</table>";
+    Ok(html)
 }

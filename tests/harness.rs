@@ -106,61 +106,12 @@ fn beckmann_rational_g1_is_detected_at_grazing() {
     );
 }
 
-/// Every lamina plugin passes over a parameter table, in both variants.
+/// Every lamina plugin passes over its parameter table, in both variants.
 #[test]
 fn lamina_plugins_pass() {
-    let all = [0.0, 30.0, 60.0, 85.0];
-    let moderate = [0.0, 30.0, 60.0];
-    let cases: &[(&str, &[f32])] = &[
-        (r#"<bsdf type="lambert"/>"#, &all),
-        (
-            r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.02"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="1.0"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.5"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><float name="int_ior" value="1.5"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="masking" value="vcavity"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><boolean name="sample_visible" value="false"/></bsdf>"#,
-            &all,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><float name="alpha" value="0.1"/><float name="int_ior" value="2.4"/></bsdf>"#,
-            &moderate,
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0.1"/><string name="masking" value="vcavity"/></bsdf>"#,
-            &moderate,
-        ),
-    ];
-    for (xml, wi) in cases {
+    for (xml, wi) in harness::PLUGIN_TABLE {
         for variant in ["scalar_rgb", "scalar_spectral"] {
-            assert_passes(
-                &mitsuba(variant, xml),
-                &opts(wi),
-                &format!("{variant} {xml}"),
-            );
+            assert_passes(&mitsuba(variant, xml), &opts(wi), &format!("{variant} {xml}"));
         }
     }
 }
