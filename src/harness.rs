@@ -60,16 +60,46 @@ const MODERATE_ANGLES: &[f32] = &[0.0, 30.0, 60.0];
 /// Shared by the test suite and the report.
 pub const PLUGIN_TABLE: &[(&str, &[f32])] = &[
     (r#"<bsdf type="lambert"/>"#, ALL_ANGLES),
-    (r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.02"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="1.0"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.5"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><float name="int_ior" value="1.5"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="masking" value="vcavity"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><boolean name="sample_visible" value="false"/></bsdf>"#, ALL_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><float name="alpha" value="0.1"/><float name="int_ior" value="2.4"/></bsdf>"#, MODERATE_ANGLES),
-    (r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0.1"/><string name="masking" value="vcavity"/></bsdf>"#, MODERATE_ANGLES),
+    (
+        r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.02"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="1.0"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.5"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><float name="int_ior" value="1.5"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="masking" value="vcavity"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><boolean name="sample_visible" value="false"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><float name="alpha" value="0.1"/><float name="int_ior" value="2.4"/></bsdf>"#,
+        MODERATE_ANGLES,
+    ),
+    (
+        r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0.1"/><string name="masking" value="vcavity"/></bsdf>"#,
+        MODERATE_ANGLES,
+    ),
 ];
 
 /// Wavelengths the harness uses in spectral variants (nm).
@@ -301,32 +331,41 @@ pub struct Chi2 {
     pub dof: usize,
     pub p_value: f64,
     pub pdf_integral: f64,
+    /// Estimated quadrature error of `pdf_integral`.
+    pub pdf_quadrature_error: f64,
     /// Integrated pdf in cells where eval() is zero everywhere it was probed.
     pub pdf_mass_without_eval: f64,
     /// Integrated pdf in cells with no sample although ≥ 5 were expected.
     pub pdf_mass_unsampled: f64,
 }
 
-/// Integrate the pdf over one cell with the midpoint rule on k × k points,
-/// doubling k until successive estimates agree to within a twentieth of the
-/// cell's Poisson noise (in counts), up to k = 128. The polar coordinate is
-/// s = sqrt(1 - |z|) (z = ±(1 - s²), |dz| = 2 s ds), which spreads points
-/// evenly in angle near the poles, where sharp lobes of normal incidence sit.
-/// Also reports whether eval was nonzero at any probed point.
-fn integrate_cell(
+/// Integrate the pdf over one cell by recursive adaptive quadrature: on each
+/// rectangle a 4 × 4 midpoint rule is compared with the 5 × 5 trapezoid rule
+/// on its quarter points (border included); where they differ by more than the
+/// tolerance, or where the pdf is zero at some points and positive at others
+/// (an edge of its support: a total-internal-reflection cone, the horizon),
+/// as found by the midpoints or by probes on the rectangle's corners and edges),
+/// the rectangle is split in four with half the tolerance, down to 7 levels.
+/// A rectangle's value is Simpson's combination (2 midpoint + trapezoid) / 3;
+/// the error estimate is |value − trapezoid| summed over the rectangles that
+/// reached the deepest level unresolved.
+/// The tolerance is a twentieth of the cell's Poisson noise in counts. The
+/// polar coordinate is s = sqrt(1 - |z|) (z = ±(1 - s²), |dz| = 2 s ds),
+/// which spreads points evenly in angle near the poles. Returns (integral,
+/// estimated quadrature error, whether eval was nonzero at any probe).
+pub fn integrate_cell(
     s: &dyn Subject,
     ctx: &Context,
     wi: Vec3,
     grid: Grid,
     cell: usize,
     n: f64,
-) -> Result<(f64, bool), String> {
+) -> Result<(f64, f64, bool), String> {
     let (iz, ip) = (cell / grid.nphi, cell % grid.nphi);
     let dz = 2.0 / grid.nz as f64;
     let dphi = 2.0 * PI / grid.nphi as f64;
     let (z0, z1) = (-1.0 + iz as f64 * dz, -1.0 + (iz + 1) as f64 * dz);
     let upper = z0 >= 0.0;
-    // s over the cell, increasing away from the pole of this hemisphere.
     let (s0, s1) = if upper {
         ((1.0 - z1).max(0.0).sqrt(), (1.0 - z0).sqrt())
     } else {
@@ -334,35 +373,87 @@ fn integrate_cell(
     };
     let p0 = ip as f64 * dphi;
     let mut any_eval = false;
-    let mut estimate = |k: usize| -> Result<f64, String> {
-        let ds = (s1 - s0) / k as f64;
-        let mut acc = 0.0;
-        for a in 0..k {
-            let sv = s0 + (a as f64 + 0.5) * ds;
-            let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
-            let jac = 2.0 * sv;
-            for b in 0..k {
-                let w = Grid::dir(z, p0 + (b as f64 + 0.5) * dphi / k as f64);
-                let (v, p) = s.eval_pdf(ctx, wi, w)?;
-                if v.max_element() > 0.0 {
-                    any_eval = true;
+    // Midpoint rule on k × k points; also whether the pdf was zero at some
+    // points and positive at others (an edge of its support inside).
+    let mut midpoint =
+        |sa: f64, sb: f64, pa: f64, pb: f64, k: usize| -> Result<(f64, bool), String> {
+            let (ds, dp) = ((sb - sa) / k as f64, (pb - pa) / k as f64);
+            let (mut acc, mut zeros, mut positives) = (0.0, 0, 0);
+            for a in 0..k {
+                let sv = sa + (a as f64 + 0.5) * ds;
+                let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
+                for b in 0..k {
+                    let (v, p) = s.eval_pdf(ctx, wi, Grid::dir(z, pa + (b as f64 + 0.5) * dp))?;
+                    if v.max_element() > 0.0 {
+                        any_eval = true;
+                    }
+                    if p > 0.0 {
+                        positives += 1;
+                    } else {
+                        zeros += 1;
+                    }
+                    acc += p as f64 * 2.0 * sv;
                 }
-                acc += p as f64 * jac;
+            }
+            Ok((acc * ds * dp, zeros > 0 && positives > 0))
+        };
+    const MAX_DEPTH: u32 = 7;
+    // Explicit stack of rectangles: (s0, s1, phi0, phi1, tolerance, depth);
+    // the first rectangle's tolerance follows the cell's expected count.
+    let mut stack = vec![(s0, s1, p0, p0 + dphi, f64::NAN, 0u32)];
+    let (mut total, mut error) = (0.0, 0.0);
+    while let Some((sa, sb, pa, pb, tol, depth)) = stack.pop() {
+        let (fine, edge_inside) = midpoint(sa, sb, pa, pb, 4)?;
+        // The other estimate is the trapezoid rule on the 5 × 5 lattice of
+        // quarter points (corners and border included). Its nodes interleave
+        // with the midpoints, so a jump anywhere in the rectangle makes the
+        // two rules disagree (by an eighth of the jump's share at least). The
+        // lattice also detects an edge of the pdf's support.
+        let mut trapezoid = 0.0;
+        let mut probe_zero = false;
+        let mut probe_positive = false;
+        const W: [f64; 5] = [0.125, 0.25, 0.25, 0.25, 0.125];
+        for (i, wi_s) in W.iter().enumerate() {
+            let sv = sa + (sb - sa) * i as f64 / 4.0;
+            let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
+            for (j, wj) in W.iter().enumerate() {
+                let p = s.pdf(ctx, wi, Grid::dir(z, pa + (pb - pa) * j as f64 / 4.0))?;
+                probe_zero |= p <= 0.0;
+                probe_positive |= p > 0.0;
+                trapezoid += wi_s * wj * p as f64 * 2.0 * sv;
             }
         }
-        Ok(acc * ds * dphi / k as f64)
-    };
-    let mut k = 4;
-    let mut prev = estimate(k)?;
-    loop {
-        k *= 2;
-        let cur = estimate(k)?;
-        let tol = 0.05 * (n * cur).max(1.0).sqrt() / n;
-        if (cur - prev).abs() <= tol || k >= 128 {
-            return Ok((cur, any_eval));
+        trapezoid *= (sb - sa) * (pb - pa);
+        let edge = edge_inside || (probe_zero && (probe_positive || fine > 0.0));
+        // Accepted value: (2 midpoint + trapezoid) / 3, Simpson's combination.
+        let (coarse, fine) = (trapezoid, (2.0 * fine + trapezoid) / 3.0);
+        let tol = if tol.is_nan() {
+            0.05 * (n * fine).max(1.0).sqrt() / n
+        } else {
+            tol
+        };
+        let diff = (fine - coarse).abs();
+        if depth >= MAX_DEPTH || (diff <= tol && !edge) {
+            total += fine;
+            // Only rectangles left unresolved at the deepest level (a jump
+            // still inside) carry an error; converged ones are trusted, so
+            // the error does not dilute the test on smooth pdfs.
+            if depth >= MAX_DEPTH {
+                error += diff;
+            }
+            continue;
         }
-        prev = cur;
+        let (sm, pm) = (0.5 * (sa + sb), 0.5 * (pa + pb));
+        for (x0, x1, y0, y1) in [
+            (sa, sm, pa, pm),
+            (sm, sb, pa, pm),
+            (sa, sm, pm, pb),
+            (sm, sb, pm, pb),
+        ] {
+            stack.push((x0, x1, y0, y1, 0.5 * tol, depth + 1));
+        }
     }
+    Ok((total, error, any_eval))
 }
 
 /// Chi-square goodness of fit of sample() against pdf() for one incident
@@ -413,7 +504,7 @@ pub fn chi2_test(
         failed_observed += f as f64;
     }
     let nf = n as f64;
-    let integrals: Result<Vec<(f64, bool)>, String> = (0..cells)
+    let integrals: Result<Vec<(f64, f64, bool)>, String> = (0..cells)
         .into_par_iter()
         .map(|c| {
             let r = integrate_cell(s, ctx, wi, grid, c, nf);
@@ -423,23 +514,32 @@ pub fn chi2_test(
         .collect();
     bar.finish_and_clear();
     let integrals = integrals?;
-    let expected: Vec<f64> = integrals.iter().map(|(i, _)| i * nf).collect();
-    let pdf_integral: f64 = integrals.iter().map(|(i, _)| i).sum();
+    let expected: Vec<f64> = integrals.iter().map(|(i, _, _)| i * nf).collect();
+    let quadrature: Vec<f64> = integrals.iter().map(|(_, q, _)| q * nf).collect();
+    let pdf_integral: f64 = integrals.iter().map(|(i, _, _)| i).sum();
+    let pdf_quadrature_error: f64 = integrals.iter().map(|(_, q, _)| q).sum();
     let pdf_mass_without_eval = 0.0
         + integrals
             .iter()
-            .filter(|(i, e)| !e && *i > 0.0)
-            .map(|(i, _)| i)
+            .filter(|(i, _, e)| !e && *i > 0.0)
+            .map(|(i, _, _)| i)
             .sum::<f64>();
     let pdf_mass_unsampled = 0.0
         + integrals
             .iter()
             .zip(&observed)
-            .filter(|((i, _), &o)| i * nf >= 5.0 && o == 0.0)
-            .map(|((i, _), _)| i)
+            .filter(|((i, _, _), &o)| i * nf >= 5.0 && o == 0.0)
+            .map(|((i, _, _), _)| i)
             .sum::<f64>();
     let failed_expected = (1.0 - pdf_integral).max(0.0) * nf;
-    let (statistic, dof) = chi2_statistic(&observed, &expected, failed_observed, failed_expected);
+    let (statistic, dof) = chi2_statistic_with_quadrature(
+        &observed,
+        &expected,
+        &quadrature,
+        failed_observed,
+        failed_expected,
+        pdf_quadrature_error * nf,
+    );
     let p_value = if dof == 0 {
         1.0
     } else {
@@ -456,6 +556,7 @@ pub fn chi2_test(
         dof,
         p_value,
         pdf_integral,
+        pdf_quadrature_error,
         pdf_mass_without_eval,
         pdf_mass_unsampled,
     })
@@ -468,31 +569,55 @@ pub fn chi2_statistic(
     failed_obs: f64,
     failed_exp: f64,
 ) -> (f64, usize) {
+    chi2_statistic_with_quadrature(
+        observed,
+        expected,
+        &vec![0.0; observed.len()],
+        failed_obs,
+        failed_exp,
+        0.0,
+    )
+}
+
+/// Pearson's statistic where each cell's variance is its expected count plus
+/// the square of its quadrature error (in counts), so that a pdf integrated
+/// imperfectly across a discontinuity is not mistaken for a sampling error.
+/// The failed-sample cell carries the summed quadrature error of all cells.
+pub fn chi2_statistic_with_quadrature(
+    observed: &[f64],
+    expected: &[f64],
+    quadrature: &[f64],
+    failed_obs: f64,
+    failed_exp: f64,
+    failed_quadrature: f64,
+) -> (f64, usize) {
     let mut stat = 0.0;
     let mut kept = 0usize;
-    let (mut pool_o, mut pool_e) = (0.0, 0.0);
+    let (mut pool_o, mut pool_e, mut pool_q) = (0.0, 0.0, 0.0);
     let cells = observed
         .iter()
         .zip(expected)
-        .map(|(&o, &e)| (o, e))
-        .chain(std::iter::once((failed_obs, failed_exp)));
-    for (o, e) in cells {
+        .zip(quadrature)
+        .map(|((&o, &e), &q)| (o, e, q))
+        .chain(std::iter::once((failed_obs, failed_exp, failed_quadrature)));
+    for (o, e, q) in cells {
         if e < 5.0 {
             pool_o += o;
             pool_e += e;
+            pool_q += q;
         } else {
-            stat += (o - e) * (o - e) / e;
+            stat += (o - e) * (o - e) / (e + q * q);
             kept += 1;
         }
     }
     if pool_e >= 5.0 {
-        stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+        stat += (pool_o - pool_e) * (pool_o - pool_e) / (pool_e + pool_q * pool_q);
         kept += 1;
     } else if pool_o > 0.0 {
         // Samples where (almost) no density was expected: a pooled cell with
         // tiny expectation dominates the statistic, as it should.
         let e = pool_e.max(1e-3);
-        stat += (pool_o - e) * (pool_o - e) / e;
+        stat += (pool_o - e) * (pool_o - e) / (e + pool_q * pool_q);
         kept += 1;
     }
     (stat, kept.saturating_sub(1))
@@ -635,7 +760,9 @@ pub fn check(s: &dyn Subject, opts: &Options) -> Report {
                             // quadrature of the adaptive midpoint rule.
                             let n = opts.samples as f64;
                             let success = 1.0 - c.failed_observed / n;
-                            let tol = 4.0 * (success * (1.0 - success) / n).sqrt() + 1e-3;
+                            let tol = 4.0 * (success * (1.0 - success) / n).sqrt()
+                                + 1e-3
+                                + 4.0 * c.pdf_quadrature_error;
                             let pass_int = c.pdf_integral <= 1.0 + 1e-3
                                 && (c.pdf_integral - success).abs() <= tol;
                             results.push(

@@ -146,7 +146,10 @@ fn check(
         ..Options::default()
     };
     let mut report = harness::check(&subject, &opts);
-    report.subject = format!("{} ({variant})", xml.split_whitespace().collect::<Vec<_>>().join(" "));
+    report.subject = format!(
+        "{} ({variant})",
+        xml.split_whitespace().collect::<Vec<_>>().join(" ")
+    );
     let delta_only =
         subject.0.flags() & (lamina::bsdf::flags::ALL_LOBES & !lamina::bsdf::flags::DELTA) == 0;
     let scratch = images.join("scenes");

@@ -11,6 +11,9 @@
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::ior;
 use crate::microfacet::{Beckmann, Distribution, Ggx};
+use crate::models::coating::{
+    AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, Tables, MAX_LAYERS,
+};
 use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
 use crate::spectrum::{Spectrum, MAX_CHANNELS};
 use glam::{Vec2, Vec3, Vec4};
@@ -214,6 +217,48 @@ pub const MODELS: &[ModelDoc] = &[
             field("specular_reflectance", "spectrum", "1", "scale factor on the specular lobe"),
         ],
     },
+    ModelDoc {
+        name: "roughcoating",
+        summary: "Weidlich–Wilkie layer: a rough dielectric interface over an absorbing layer over any base (stackable).",
+        fields: &COATING_FIELDS,
+    },
+    ModelDoc {
+        name: "coating",
+        summary: "`roughcoating` with a smooth interface (alpha = 0): delta reflection, Snell refraction.",
+        fields: &SMOOTH_COATING_FIELDS,
+    },
+];
+
+const COATING_FIELDS: [FieldDoc; 11] = [
+    field("base", "material", "required", "the coated material: any lamina model or another roughcoating (stacks of any depth); in Mitsuba the nested BSDF"),
+    field("distribution", "string", "\"beckmann\"", "microfacet distribution of the interface: beckmann or ggx"),
+    field("alpha", "float", "0.1", "roughness of the interface, ≥ 0 (0: smooth; a constant)"),
+    field("int_ior", "float or name", "\"bk7\"", "IOR of the coating"),
+    field("ext_ior", "float or name", "\"air\"", "IOR above the coating (in a stack: the outer coating's int_ior)"),
+    field("sigma_a", "spectrum", "0", "absorption coefficient of the layer, ≥ 0, per unit thickness"),
+    field("thickness", "float", "1", "layer thickness, ≥ 0"),
+    field("specular_reflectance", "spectrum", "1", "scale on the interface's reflection lobe"),
+    field("sampling", "string", "\"local\"", "global (per layer, by Fresnel) or local (mixture weighted by Fresnel, absorption and albedo)"),
+    field("form", "string", "\"corrected\"", "corrected (energy-conserving closed form) or published (the lecture's form, for comparison)"),
+    field("mode", "string", "\"closed\"", "closed: the closed form (the random-walk reference is not available yet)"),
+];
+
+const SMOOTH_COATING_FIELDS: [FieldDoc; 10] = [
+    COATING_FIELDS[0],
+    COATING_FIELDS[3],
+    COATING_FIELDS[4],
+    COATING_FIELDS[5],
+    COATING_FIELDS[6],
+    COATING_FIELDS[7],
+    COATING_FIELDS[8],
+    COATING_FIELDS[9],
+    COATING_FIELDS[10],
+    field(
+        "distribution",
+        "string",
+        "—",
+        "not used (accepted for Mitsuba 0.6 scenes): the interface is smooth",
+    ),
 ];
 
 /// A parsed model with its parameters (constants or slots).
@@ -231,6 +276,25 @@ enum Model {
         fresnel: FresnelDesc,
         specular: SpecParam,
     },
+    /// Coatings (outermost first) over a base that is not a coating.
+    Stack {
+        layers: Vec<LayerDesc>,
+        base: Box<Model>,
+        sampling: Sampling,
+        form: Form,
+    },
+}
+
+/// One coating layer as parsed.
+#[derive(Clone, Debug, PartialEq)]
+struct LayerDesc {
+    interface: Interface,
+    eta: f32,
+    sigma_a: SpecParam,
+    thickness: f32,
+    specular: SpecParam,
+    /// None when index-matched (no interface).
+    tables: Option<Tables>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -239,21 +303,132 @@ enum FresnelDesc {
     Dielectric { eta: f32 },
 }
 
-/// A model bound to the values of one query: pure maths, static dispatch.
-enum Bound {
+/// A single (non-layered) model bound to the values of one query.
+enum Leaf {
     Lambert(Lambert),
     TsBeckmann(TorranceSparrow<Beckmann>),
     TsGgx(TorranceSparrow<Ggx>),
 }
 
+macro_rules! leaf {
+    ($self:expr, $b:ident => $e:expr) => {
+        match $self {
+            Leaf::Lambert($b) => $e,
+            Leaf::TsBeckmann($b) => $e,
+            Leaf::TsGgx($b) => $e,
+        }
+    };
+}
+
+impl Bsdf for Leaf {
+    fn flags(&self) -> u32 {
+        leaf!(self, b => b.flags())
+    }
+    #[inline]
+    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        leaf!(self, b => b.eval(ctx, wi, wo))
+    }
+    #[inline]
+    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
+        leaf!(self, b => b.pdf(ctx, wi, wo))
+    }
+    #[inline]
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        leaf!(self, b => b.eval_pdf(ctx, wi, wo))
+    }
+    #[inline]
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        leaf!(self, b => b.sample(ctx, wi, u1, u2))
+    }
+}
+
+impl AlbedoEstimate for Leaf {
+    fn diffuse_fraction(&self) -> f32 {
+        match self {
+            Leaf::Lambert(_) => 1.0,
+            Leaf::TsBeckmann(t) => t.diffuse_fraction(),
+            Leaf::TsGgx(t) => t.diffuse_fraction(),
+        }
+    }
+    fn albedo_estimate(&self) -> Spectrum {
+        match self {
+            Leaf::Lambert(l) => l.reflectance,
+            Leaf::TsBeckmann(t) => t.albedo_estimate(),
+            Leaf::TsGgx(t) => t.albedo_estimate(),
+        }
+    }
+}
+
+/// A model bound to the values of one query: pure maths, static dispatch.
+/// A stack's bound layers live on the caller's stack (no allocation per query).
+#[allow(clippy::large_enum_variant)]
+enum Bound<'a> {
+    Leaf(Leaf),
+    Stack {
+        layers: [Layer<'a>; MAX_LAYERS],
+        n: usize,
+        base: Leaf,
+        sampling: Sampling,
+        form: Form,
+    },
+}
+
 macro_rules! dispatch {
     ($self:expr, $b:ident => $e:expr) => {
         match $self {
-            Bound::Lambert($b) => $e,
-            Bound::TsBeckmann($b) => $e,
-            Bound::TsGgx($b) => $e,
+            Bound::Leaf($b) => $e,
+            Bound::Stack {
+                layers,
+                n,
+                base,
+                sampling,
+                form,
+            } => {
+                let $b = Stack {
+                    layers: &layers[..*n],
+                    base,
+                    sampling: *sampling,
+                    form: *form,
+                };
+                $e
+            }
         }
     };
+}
+
+const EMPTY_LAYER: Layer<'static> = Layer {
+    interface: Interface::Smooth,
+    eta: 1.0,
+    sigma_d: Vec4::ZERO,
+    specular: Vec4::ONE,
+    tables: None,
+};
+
+/// Component flags: one per coating layer (its reflection lobe; 0 for an
+/// index-matched layer, which has none), then the base's.
+fn components_of(model: &Model) -> Vec<u32> {
+    match model {
+        Model::Lambert { .. } => vec![Lambert::FLAGS],
+        Model::TorranceSparrow {
+            alpha_u, alpha_v, ..
+        } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
+        Model::Stack { layers, base, .. } => {
+            let mut c: Vec<u32> = layers
+                .iter()
+                .map(|l| match (&l.tables, l.interface) {
+                    (None, _) => 0,
+                    (Some(_), Interface::Smooth) => flags::DELTA_REFLECTION | flags::FRONT_SIDE,
+                    (Some(_), _) => flags::GLOSSY_REFLECTION | flags::FRONT_SIDE,
+                })
+                .collect();
+            c.extend(
+                components_of(base)
+                    .into_iter()
+                    .map(|f| (f & !flags::BACK_SIDE) | flags::FRONT_SIDE),
+            );
+            c
+        }
+    }
 }
 
 /// An immutable, thread-safe material.
@@ -286,15 +461,8 @@ impl Material {
             max_slot: None,
         };
         let model = p.model(value, "")?;
-        let (flags, components) = match &model {
-            Model::Lambert { .. } => (Lambert::FLAGS, vec![Lambert::FLAGS]),
-            Model::TorranceSparrow {
-                alpha_u, alpha_v, ..
-            } => {
-                let f = TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v);
-                (f, vec![f])
-            }
-        };
+        let components = components_of(&model);
+        let flags = components.iter().fold(0, |a, f| a | f);
         Ok(Self {
             model,
             color,
@@ -328,52 +496,46 @@ impl Material {
         match self.model {
             Model::Lambert { .. } => "lambert",
             Model::TorranceSparrow { .. } => "torrancesparrow",
+            Model::Stack { .. } => "roughcoating",
+        }
+    }
+
+    /// Number of coating layers (0 for a single model).
+    pub fn layer_count(&self) -> usize {
+        match &self.model {
+            Model::Stack { layers, .. } => layers.len(),
+            _ => 0,
         }
     }
 
     #[inline]
-    fn bind(&self, q: &Query) -> Bound {
+    fn bind(&self, q: &Query) -> Bound<'_> {
         match &self.model {
-            Model::Lambert { reflectance } => Bound::Lambert(Lambert {
-                reflectance: reflectance.get(q),
-            }),
-            Model::TorranceSparrow {
-                ggx,
-                alpha_u,
-                alpha_v,
-                masking,
-                sample_visible,
-                fresnel,
-                specular,
+            Model::Stack {
+                layers,
+                base,
+                sampling,
+                form,
             } => {
-                let au = sane_nonneg(alpha_u.get(q));
-                let av = sane_nonneg(alpha_v.get(q));
-                let fresnel = match fresnel {
-                    FresnelDesc::Conductor { eta, k } => FresnelTerm::Conductor {
-                        eta: eta.get(q).max(Vec4::ZERO),
-                        k: k.get(q).max(Vec4::ZERO),
-                    },
-                    FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
-                };
-                let specular = specular.get(q);
-                if *ggx {
-                    Bound::TsGgx(TorranceSparrow {
-                        distribution: Ggx::new(au, av),
-                        fresnel,
-                        masking: *masking,
-                        sample_visible: *sample_visible,
-                        specular,
-                    })
-                } else {
-                    Bound::TsBeckmann(TorranceSparrow {
-                        distribution: Beckmann::new(au, av),
-                        fresnel,
-                        masking: *masking,
-                        sample_visible: *sample_visible,
-                        specular,
-                    })
+                let mut bound = [EMPTY_LAYER; MAX_LAYERS];
+                for (b, l) in bound.iter_mut().zip(layers) {
+                    *b = Layer {
+                        interface: l.interface,
+                        eta: l.eta,
+                        sigma_d: l.sigma_a.get(q).max(Vec4::ZERO) * l.thickness,
+                        specular: l.specular.get(q).max(Vec4::ZERO),
+                        tables: l.tables.as_ref(),
+                    };
+                }
+                Bound::Stack {
+                    layers: bound,
+                    n: layers.len(),
+                    base: bind_leaf(base, q),
+                    sampling: *sampling,
+                    form: *form,
                 }
             }
+            leaf => Bound::Leaf(bind_leaf(leaf, q)),
         }
     }
 
@@ -422,6 +584,54 @@ impl Material {
         let mut s = dispatch!(&b, m => m.sample(ctx, wi, u1, u2))?;
         s.weight = finite_or_zero(s.weight);
         (s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite()).then_some(s)
+    }
+}
+
+/// Bind a single model (never a stack) for one query.
+#[inline]
+fn bind_leaf(model: &Model, q: &Query) -> Leaf {
+    match model {
+        Model::Lambert { reflectance } => Leaf::Lambert(Lambert {
+            reflectance: reflectance.get(q),
+        }),
+        Model::TorranceSparrow {
+            ggx,
+            alpha_u,
+            alpha_v,
+            masking,
+            sample_visible,
+            fresnel,
+            specular,
+        } => {
+            let au = sane_nonneg(alpha_u.get(q));
+            let av = sane_nonneg(alpha_v.get(q));
+            let fresnel = match fresnel {
+                FresnelDesc::Conductor { eta, k } => FresnelTerm::Conductor {
+                    eta: eta.get(q).max(Vec4::ZERO),
+                    k: k.get(q).max(Vec4::ZERO),
+                },
+                FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
+            };
+            let specular = specular.get(q);
+            if *ggx {
+                Leaf::TsGgx(TorranceSparrow {
+                    distribution: Ggx::new(au, av),
+                    fresnel,
+                    masking: *masking,
+                    sample_visible: *sample_visible,
+                    specular,
+                })
+            } else {
+                Leaf::TsBeckmann(TorranceSparrow {
+                    distribution: Beckmann::new(au, av),
+                    fresnel,
+                    masking: *masking,
+                    sample_visible: *sample_visible,
+                    specular,
+                })
+            }
+        }
+        Model::Stack { .. } => unreachable!("stacks never nest: the parser flattens them"),
     }
 }
 
@@ -568,8 +778,134 @@ impl Parser {
                 reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)?,
             }),
             "torrancesparrow" => self.torrance_sparrow(&f),
+            "roughcoating" => self.coating(&f, false),
+            "coating" => self.coating(&f, true),
             _ => unreachable!("every documented model is parsed"),
         }
+    }
+
+    fn coating(&mut self, f: &Fields, smooth: bool) -> Result<Model, ParamError> {
+        let alpha = if smooth {
+            0.0
+        } else {
+            match self.float(f, "alpha", 0.1, Range::NonNeg)? {
+                FloatParam::Const(a) => a,
+                FloatParam::Slot(_) => return err(&f.path("alpha"), "the roughness of a coating must be a constant (textured coat roughness is not supported yet)"),
+            }
+        };
+        let ggx = match f.string("distribution", "beckmann")?.as_str() {
+            "beckmann" => false,
+            "ggx" => true,
+            other => {
+                return err(
+                    &f.path("distribution"),
+                    format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)"),
+                )
+            }
+        };
+        let int_ior = f.ior("int_ior", 1.5046)?;
+        let ext_ior = f.ior("ext_ior", 1.000277)?;
+        let eta = int_ior / ext_ior;
+        let sigma_a = self.spectrum(f, "sigma_a", 0.0, Range::NonNeg)?;
+        let thickness = match f.get("thickness") {
+            None => 1.0,
+            Some(Value::Number(n)) => {
+                let t = n.as_f64().unwrap_or(f64::NAN) as f32;
+                Range::NonNeg.check(&f.path("thickness"), t)?;
+                t
+            }
+            Some(v) => return err(&f.path("thickness"), format!("expected a number, got {v}")),
+        };
+        let specular = self.spectrum(f, "specular_reflectance", 1.0, Range::NonNeg)?;
+        let sampling = match f.string("sampling", "local")?.as_str() {
+            "local" => Sampling::Local,
+            "global" => Sampling::Global,
+            other => {
+                return err(
+                    &f.path("sampling"),
+                    format!("unknown sampling \"{other}\" (allowed: local, global)"),
+                )
+            }
+        };
+        let form = match f.string("form", "corrected")?.as_str() {
+            "corrected" => Form::Corrected,
+            "published" => Form::Published,
+            other => {
+                return err(
+                    &f.path("form"),
+                    format!("unknown form \"{other}\" (allowed: corrected, published)"),
+                )
+            }
+        };
+        match f.string("mode", "closed")?.as_str() {
+            "closed" => {}
+            "reference" => {
+                return err(
+                    &f.path("mode"),
+                    "the random-walk reference mode is not available yet (allowed: closed)",
+                )
+            }
+            other => {
+                return err(
+                    &f.path("mode"),
+                    format!("unknown mode \"{other}\" (allowed: closed)"),
+                )
+            }
+        }
+        let base_value = f.get("base").ok_or_else(|| ParamError {
+            field: f.path("base"),
+            message: "missing: a coating needs exactly one base material".into(),
+            kind: ErrorKind::Value,
+        })?;
+        let base = self.model(base_value, &format!("{}base.", f.prefix))?;
+        let interface = match (alpha == 0.0, ggx) {
+            (true, _) => Interface::Smooth,
+            (false, false) => Interface::Beckmann(Beckmann::new(alpha, alpha)),
+            (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
+        };
+        // An index-matched interface does not exist: no tables, no lobe.
+        let tables = (eta != 1.0).then(|| Tables::new(interface, eta));
+        let layer = LayerDesc {
+            interface,
+            eta,
+            sigma_a,
+            thickness,
+            specular,
+            tables,
+        };
+        // An index-matched layer without absorption vanishes exactly.
+        let vanishes = layer.tables.is_none()
+            && matches!(layer.sigma_a, SpecParam::Const(s) if s == Vec4::ZERO);
+        let (mut layers, base) = match base {
+            Model::Stack { layers, base, .. } => (layers, base),
+            leaf => (Vec::new(), Box::new(leaf)),
+        };
+        if let Some(inner) = layers.first() {
+            if matches!(inner.interface, Interface::Smooth) && inner.tables.is_some() {
+                return err(
+                    &format!("{}base.alpha", f.prefix),
+                    "a smooth (alpha 0) coating is supported as the outermost layer only",
+                );
+            }
+        }
+        if !vanishes {
+            layers.insert(0, layer);
+        }
+        if layers.len() > MAX_LAYERS {
+            return err(
+                &f.path("base"),
+                format!("a stack may have at most {MAX_LAYERS} coatings"),
+            );
+        }
+        if layers.is_empty() {
+            return Ok(*base);
+        }
+        Ok(Model::Stack {
+            layers,
+            base,
+            sampling,
+            form,
+        })
     }
 
     fn torrance_sparrow(&mut self, f: &Fields) -> Result<Model, ParamError> {

@@ -195,7 +195,10 @@ pub fn run(out: &Path) -> Result<(), String> {
 }
 
 fn html_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// `lamina check` over every lamina plugin's parameter table (scalar_rgb,
@@ -214,7 +217,11 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
     );
     for (xml, wi) in PLUGIN_TABLE {
         let subject = MitsubaSubject(crate::host::MitsubaBsdf::load("scalar_rgb", xml)?);
-        let opts = Options { wi_deg: wi.to_vec(), expect_reciprocal: true, ..Options::default() };
+        let opts = Options {
+            wi_deg: wi.to_vec(),
+            expect_reciprocal: true,
+            ..Options::default()
+        };
         let report = harness::check(&subject, &opts);
         let value = |check: &str, key: &str| -> f64 {
             report
@@ -222,11 +229,24 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
                 .iter()
                 .filter(|r| r.check.starts_with(check))
                 .flat_map(|r| r.values.iter().filter(|(k, _)| k == key).map(|(_, v)| *v))
-                .fold(f64::NAN, |a, b| if a.is_nan() { b } else if check.starts_with("chi2") { a.min(b) } else { a.max(b) })
+                .fold(f64::NAN, |a, b| {
+                    if a.is_nan() {
+                        b
+                    } else if check.starts_with("chi2") {
+                        a.min(b)
+                    } else {
+                        a.max(b)
+                    }
+                })
         };
         let pass = report.passed();
         *failures += usize::from(!pass);
-        let hygiene = report.results.iter().find(|r| r.check.starts_with("hygiene")).map(|r| r.measured.clone()).unwrap_or_default();
+        let hygiene = report
+            .results
+            .iter()
+            .find(|r| r.check.starts_with("hygiene"))
+            .map(|r| r.measured.clone())
+            .unwrap_or_default();
         let _ = write!(
             html,
             "<tr><td style=\"text-align:left\"><code>{}</code></td><td>{:?}</td><td>{:.3e}</td><td>{:.1e}</td>\
@@ -241,7 +261,11 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
             if pass { "pass" } else { "fail" },
             if pass { "PASS" } else { "FAIL" }
         );
-        println!("conformance {:<110} {}", xml, if pass { "PASS" } else { "FAIL" });
+        println!(
+            "conformance {:<110} {}",
+            xml,
+            if pass { "PASS" } else { "FAIL" }
+        );
         if !pass {
             for r in report.results.iter().filter(|r| r.status == Status::Fail) {
                 println!("    {} {} ({})", r.check, r.measured, r.criterion);

@@ -111,7 +111,11 @@ fn beckmann_rational_g1_is_detected_at_grazing() {
 fn lamina_plugins_pass() {
     for (xml, wi) in harness::PLUGIN_TABLE {
         for variant in ["scalar_rgb", "scalar_spectral"] {
-            assert_passes(&mitsuba(variant, xml), &opts(wi), &format!("{variant} {xml}"));
+            assert_passes(
+                &mitsuba(variant, xml),
+                &opts(wi),
+                &format!("{variant} {xml}"),
+            );
         }
     }
 }

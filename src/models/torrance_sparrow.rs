@@ -189,6 +189,17 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
     }
 }
 
+impl<D: Distribution> crate::models::coating::AlbedoEstimate for TorranceSparrow<D> {
+    /// Fresnel at a typical angle (cos 0.6) times the specular scale: the
+    /// single-scattering albedo of a microfacet reflector is close to it.
+    fn albedo_estimate(&self) -> Spectrum {
+        self.fresnel.eval(0.6) * self.specular
+    }
+    fn diffuse_fraction(&self) -> f32 {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

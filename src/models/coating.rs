@@ -1,0 +1,601 @@
+//! The Weidlich–Wilkie layered model: rough dielectric coatings with
+//! absorbing layers, stacked over any base.
+//!
+//! Source: A. Weidlich and A. Wilkie, "Arbitrary Layered Micro-Facet
+//! Surfaces", GRAPHITE 2007; lecture slides "Layered microfacet model". The
+//! assumptions are the paper's: (1) large microfacets, thin layers; (2) the
+//! point of exit is the point of incidence; (3) refracted rays meet at a single
+//! point; (4) no scattering inside the layers. Directions inside a layer are
+//! found by Snell's law at the macro-surface normal.
+//!
+//! Per layer, with η = int/ext, wi' and wo' the refracted directions:
+//!
+//! published (the lecture):  f = f_r1(wi, wo) + T12 · f_r2(wi', wo') · a · t,
+//!     T12 = 1 − F(θi), a = exp(−σa d (1/cos θi' + 1/cos θo')),
+//!     t = (1 − G) + T21 · G with G the interface's Smith masking of wo and
+//!     T21 = 1 − F(θo') from inside.
+//!
+//! corrected (the default):
+//!     f = f_r1 + T12(θi) T21(θo) · a · f_r2(wi', wo') / η² · S,
+//! where the corrections are, each with the test that shows it
+//! (tests/coating.rs):
+//! - **radiance compression by η²**: radiance entering a denser medium grows
+//!   by η² and leaving it shrinks by 1/η²; the solid-angle Jacobian of
+//!   refraction, cos θo dωo = η² cos θo' dωo', makes the pair give 1/η² on f.
+//!   Without it a glossy base gains energy: its lobe, narrow inside the coat,
+//!   is spread over a η² larger solid angle outside (`published_form_gains_energy_over_a_glossy_base`).
+//! - **T12, T21 of the rough interface**: the directional transmittance of
+//!   the rough dielectric (∫ of its BTDF with masking, tabulated over cos θ),
+//!   with T21(θo) = T12(θo) by reciprocity, in place of the smooth Fresnel
+//!   transmittance and the heuristic t (which lets masked light pass).
+//! - **light lost to internal reflection**: light reflected back down by the
+//!   interface returns to the base; the geometric series of these round trips
+//!   gives S = 1 / (1 − ρ̄ · F_int · ā), with ρ̄ the base's hemispherical
+//!   albedo, F_int the interface's hemispherical reflectance from inside
+//!   (including total internal reflection; from T by reciprocity,
+//!   1 − F_int = 2 ∫ T(μ) μ dμ / η²) and ā the mean absorption of a diffuse
+//!   round trip. A glossy base keeps the angle, so its light returns with the
+//!   directional R(θo) instead; the base's diffuse fraction blends the two.
+//!   For a Lambert base this is the closed form of Mitsuba's `roughplastic`
+//!   with `nonlinear = true`, and a smooth coat over a white Lambert base is
+//!   exactly white (`smooth_coat_over_white_lambert_is_white`).
+//!
+//! An index-matched interface (η = 1) has no reflection and no refraction,
+//! so a coat with int_ior = ext_ior and σa = 0 vanishes exactly. η < 1 (a
+//! coat of lower index than the medium above) is handled: light beyond the
+//! critical angle from outside is totally reflected. A smooth interface
+//! (alpha = 0) has a delta reflection lobe (outermost layer only).
+//!
+//! Sampling, both exact about their pdf:
+//! - global (per layer, the lecture's "path propagation"): reflect at the
+//!   interface with the probability the interface reflects, R/(R + T);
+//!   otherwise refract, sample the layer below, refract out;
+//! - local (the lecture's weighted mixture p = Σ wᵢ pᵢ): the same lobes with
+//!   weights from Fresnel, absorption and the albedo below, w_spec ∝ R(θi),
+//!   w_sub ∝ T(θi) · a · ρ̄.
+//!
+//! Status: energy conserving in the corrected form (albedo ≤ 1 measured by
+//! `lamina check`; the series is exact for a Lambert base and an estimate for
+//! others); reciprocal up to the asymmetric series estimate; not reciprocal in
+//! the published form.
+
+use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::frame::reflect;
+use crate::fresnel;
+use crate::microfacet::{Beckmann, Distribution, Ggx};
+use crate::spectrum::Spectrum;
+use glam::{Vec2, Vec3, Vec4};
+
+/// Deepest stack a material may have.
+pub const MAX_LAYERS: usize = 16;
+
+/// Entries of the transmittance tables over cos θ in [0, 1].
+pub const TABLE_RES: usize = 64;
+
+/// How a stack is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampling {
+    Global,
+    Local,
+}
+
+/// Which closed form evaluates a stack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Form {
+    Published,
+    Corrected,
+}
+
+/// The microfacet distribution of an interface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Interface {
+    /// alpha = 0: delta reflection, Snell refraction.
+    Smooth,
+    Beckmann(Beckmann),
+    Ggx(Ggx),
+}
+
+impl Interface {
+    #[inline]
+    fn d(&self, m: Vec3) -> f32 {
+        match self {
+            Interface::Smooth => 0.0,
+            Interface::Beckmann(d) => d.d(m),
+            Interface::Ggx(d) => d.d(m),
+        }
+    }
+    #[inline]
+    fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        match self {
+            Interface::Smooth => 1.0,
+            Interface::Beckmann(d) => d.g1(v, m),
+            Interface::Ggx(d) => d.g1(v, m),
+        }
+    }
+    #[inline]
+    fn sample_visible(&self, wi: Vec3, u: Vec2) -> (Vec3, f32) {
+        match self {
+            Interface::Smooth => (Vec3::Z, 1.0),
+            Interface::Beckmann(d) => d.sample_visible(wi, u),
+            Interface::Ggx(d) => d.sample_visible(wi, u),
+        }
+    }
+    #[inline]
+    fn pdf_visible(&self, wi: Vec3, m: Vec3) -> f32 {
+        match self {
+            Interface::Smooth => 0.0,
+            Interface::Beckmann(d) => d.pdf_visible(wi, m),
+            Interface::Ggx(d) => d.pdf_visible(wi, m),
+        }
+    }
+}
+
+/// Directional reflectance and transmittance of an interface, tabulated
+/// over cos θ from outside, and its hemispherical reflectance from inside.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tables {
+    pub r_ext: [f32; TABLE_RES],
+    pub t_ext: [f32; TABLE_RES],
+    /// Hemispherical (cosine-weighted) reflectance seen from inside,
+    /// including total internal reflection.
+    pub f_int: f32,
+}
+
+impl Tables {
+    /// Tabulate by deterministic stratified integration over visible
+    /// normals (24 × 24 strata per entry).
+    pub fn new(interface: Interface, eta: f32) -> Self {
+        let mut r_ext = [0.0; TABLE_RES];
+        let mut t_ext = [0.0; TABLE_RES];
+        for i in 0..TABLE_RES {
+            let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-4);
+            let (r, t) = directional(interface, eta, mu);
+            r_ext[i] = r;
+            t_ext[i] = t;
+        }
+        // F_int from the transmittance by reciprocity (Stokes): diffuse light
+        // crossing the interface outwards is η² times rarer than inwards,
+        // 1 − F_int = (1/η²) · 2 ∫ T(μ) μ dμ. Defining F_int from the same
+        // table the evaluation uses makes a white base under a smooth coat
+        // exactly white (tests/coating.rs).
+        const N: usize = 4096;
+        let mut hemi = 0.0f64;
+        for k in 0..N {
+            let mu = (k as f32 + 0.5) / N as f32;
+            hemi += (Self::lookup(&t_ext, mu) * mu) as f64;
+        }
+        let transmitted_out = 2.0 * hemi / N as f64 / (eta * eta) as f64;
+        let f_int = (1.0 - transmitted_out).clamp(0.0, 1.0) as f32;
+        Self {
+            r_ext,
+            t_ext,
+            f_int,
+        }
+    }
+
+    #[inline]
+    fn lookup(table: &[f32; TABLE_RES], mu: f32) -> f32 {
+        let x = mu.clamp(0.0, 1.0) * (TABLE_RES - 1) as f32;
+        let i = (x as usize).min(TABLE_RES - 2);
+        let t = x - i as f32;
+        table[i] * (1.0 - t) + table[i + 1] * t
+    }
+
+    #[inline]
+    pub fn r(&self, mu: f32) -> f32 {
+        Self::lookup(&self.r_ext, mu)
+    }
+
+    #[inline]
+    pub fn t(&self, mu: f32) -> f32 {
+        Self::lookup(&self.t_ext, mu)
+    }
+}
+
+/// (reflectance, transmittance) of an interface of relative IOR `eta` for
+/// light arriving at cosine `mu` from the side the normal points to.
+fn directional(interface: Interface, eta: f32, mu: f32) -> (f32, f32) {
+    if let Interface::Smooth = interface {
+        let f = fresnel::dielectric(mu, eta).0;
+        return (f, 1.0 - f);
+    }
+    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    const K: usize = 24;
+    let (mut r, mut t) = (0.0f64, 0.0f64);
+    for a in 0..K {
+        for b in 0..K {
+            let u = Vec2::new((a as f32 + 0.5) / K as f32, (b as f32 + 0.5) / K as f32);
+            let (m, _) = interface.sample_visible(wi, u);
+            let c = wi.dot(m);
+            if c <= 0.0 {
+                continue;
+            }
+            let f = fresnel::dielectric(c, eta).0;
+            let wr = reflect(wi, m);
+            if wr.z > 0.0 {
+                r += (f * interface.g1(wr, m)) as f64;
+            }
+            if let Some(wt) = crate::frame::refract(wi, m, eta) {
+                if wt.z < 0.0 {
+                    t += ((1.0 - f) * interface.g1(wt, m)) as f64;
+                }
+            }
+        }
+    }
+    let n = (K * K) as f64;
+    ((r / n) as f32, (t / n) as f32)
+}
+
+/// One coating layer with its parameters bound for a query.
+#[derive(Clone, Copy, Debug)]
+pub struct Layer<'a> {
+    pub interface: Interface,
+    /// Relative IOR int/ext; 1 means no interface at all.
+    pub eta: f32,
+    /// σa · thickness per channel.
+    pub sigma_d: Spectrum,
+    /// Scale on the interface's reflection lobe.
+    pub specular: Spectrum,
+    /// None for an index-matched layer.
+    pub tables: Option<&'a Tables>,
+}
+
+impl Layer<'_> {
+    #[inline]
+    fn matched(&self) -> bool {
+        self.tables.is_none()
+    }
+
+    #[inline]
+    fn spec_flag(&self) -> u32 {
+        match self.interface {
+            Interface::Smooth => flags::DELTA_REFLECTION,
+            _ => flags::GLOSSY_REFLECTION,
+        }
+    }
+
+    /// Refract a direction from outside into the layer (both pointing away
+    /// from the surface); None under total reflection (η < 1).
+    #[inline]
+    fn inside(&self, w: Vec3) -> Option<Vec3> {
+        if self.matched() {
+            return Some(w);
+        }
+        let s2 = (1.0 - w.z * w.z).max(0.0) / (self.eta * self.eta);
+        if s2 >= 1.0 {
+            return None;
+        }
+        Some(Vec3::new(w.x / self.eta, w.y / self.eta, (1.0 - s2).sqrt()))
+    }
+
+    /// Refract a direction from inside out; None under total internal reflection.
+    #[inline]
+    fn outside(&self, w: Vec3) -> Option<Vec3> {
+        if self.matched() {
+            return Some(w);
+        }
+        let s2 = (1.0 - w.z * w.z).max(0.0) * self.eta * self.eta;
+        if s2 >= 1.0 {
+            return None;
+        }
+        Some(Vec3::new(w.x * self.eta, w.y * self.eta, (1.0 - s2).sqrt()))
+    }
+
+    #[inline]
+    fn absorption(&self, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
+        if self.sigma_d == Vec4::ZERO {
+            return Vec4::ONE;
+        }
+        let l = 1.0 / wi_in.z + 1.0 / wo_in.z;
+        (-self.sigma_d * l).map(f32::exp)
+    }
+
+    /// Mean absorption of a diffuse round trip, (2 ∫ exp(−σd/μ) μ dμ)².
+    #[inline]
+    fn mean_round_trip(&self) -> Spectrum {
+        if self.sigma_d == Vec4::ZERO {
+            return Vec4::ONE;
+        }
+        const N: usize = 8;
+        let mut acc = Vec4::ZERO;
+        for k in 0..N {
+            let mu = (k as f32 + 0.5) / N as f32;
+            acc += (-self.sigma_d / mu).map(f32::exp) * mu;
+        }
+        let one_way = acc * (2.0 / N as f32);
+        one_way * one_way
+    }
+
+    /// f_r1 · cos θo of the interface's reflection (rough only).
+    #[inline]
+    fn spec_eval(&self, wi: Vec3, wo: Vec3) -> Spectrum {
+        if self.matched() || matches!(self.interface, Interface::Smooth) {
+            return Vec4::ZERO;
+        }
+        let h = (wi + wo).normalize();
+        let d = self.interface.d(h);
+        if d == 0.0 || wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
+            return Vec4::ZERO;
+        }
+        let g = self.interface.g1(wi, h) * self.interface.g1(wo, h);
+        let f = fresnel::dielectric(wi.dot(h), self.eta).0;
+        self.specular * (f * d * g / (4.0 * wi.z))
+    }
+
+    #[inline]
+    fn spec_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+        if self.matched() || matches!(self.interface, Interface::Smooth) {
+            return 0.0;
+        }
+        let h = (wi + wo).normalize();
+        if wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
+            return 0.0;
+        }
+        self.interface.pdf_visible(wi, h) / (4.0 * wo.dot(h))
+    }
+}
+
+/// Rough estimate of a BSDF's hemispherical albedo, used by the local
+/// sampling weights and the internal-reflection series, and of how diffuse
+/// its reflection is (1: Lambertian, 0: a glossy lobe around the mirror
+/// direction).
+pub trait AlbedoEstimate {
+    fn albedo_estimate(&self) -> Spectrum;
+    fn diffuse_fraction(&self) -> f32;
+}
+
+/// A stack of layers over a base, for one query.
+pub struct Stack<'a, B: Bsdf + AlbedoEstimate> {
+    pub layers: &'a [Layer<'a>],
+    pub base: &'a B,
+    pub sampling: Sampling,
+    pub form: Form,
+}
+
+/// Context for the part of the stack below its first layer: component
+/// indices shift by one; selecting the first layer's lobe selects nothing below.
+#[inline]
+fn inner_context(ctx: &Context) -> Context {
+    let component = match ctx.component {
+        u32::MAX => u32::MAX,
+        0 => u32::MAX - 1,
+        c => c - 1,
+    };
+    Context { component, ..*ctx }
+}
+
+impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
+    #[inline]
+    fn below(&self) -> Stack<'a, B> {
+        Stack {
+            layers: &self.layers[1..],
+            base: self.base,
+            sampling: self.sampling,
+            form: self.form,
+        }
+    }
+
+    /// Whether any lobe below the first layer is enabled in `ctx`.
+    fn below_enabled(&self, ctx: &Context) -> bool {
+        let inner = inner_context(ctx);
+        if inner.component == u32::MAX - 1 {
+            return false;
+        }
+        let lobes = self.below().flags() & flags::ALL_LOBES;
+        inner.type_mask == u32::MAX || inner.type_mask & lobes != 0
+    }
+
+    /// Probability of choosing the first layer's reflection lobe.
+    fn p_spec(&self, ctx: &Context, wi: Vec3) -> f32 {
+        let l = &self.layers[0];
+        let spec_on = !l.matched() && ctx.is_enabled(l.spec_flag(), 0);
+        let below_on = self.below_enabled(ctx);
+        match (spec_on, below_on) {
+            (false, _) => 0.0,
+            (true, false) => 1.0,
+            (true, true) => {
+                let t = l.tables.unwrap();
+                let (r, tr) = (t.r(wi.z), t.t(wi.z));
+                let p = match self.sampling {
+                    Sampling::Global => r / (r + tr).max(1e-6),
+                    Sampling::Local => {
+                        let ws = r * l.specular.max_element();
+                        let inside = l.inside(wi).map_or(1.0, |w| w.z);
+                        let a = (-l.sigma_d.max_element() * 2.0 / inside).exp();
+                        let wb = tr * a * self.below().albedo_estimate().max_element();
+                        ws / (ws + wb).max(1e-6)
+                    }
+                };
+                p.clamp(0.02, 0.98)
+            }
+        }
+    }
+
+    /// The internal-reflection series S for light leaving towards `wo`
+    /// (`wo_in` inside). Light a diffuse base sends up meets the interface
+    /// at all angles and returns with the hemispherical F_int; light a glossy
+    /// base sends up keeps its angle, so it returns with the directional
+    /// reflectance at that angle, R(θo), and is absorbed along that path. The
+    /// base's diffuse fraction blends the two geometric series.
+    fn series(&self, wo: Vec3, wo_in: Vec3) -> Spectrum {
+        let l = &self.layers[0];
+        let t = l.tables.unwrap();
+        let below = self.below();
+        let rho = below.albedo_estimate();
+        let d = below.diffuse_fraction();
+        let floor = Vec4::splat(1e-3);
+        let diffuse = (Vec4::ONE - rho * t.f_int * l.mean_round_trip())
+            .max(floor)
+            .recip();
+        let a_o = l.absorption(wo_in, wo_in);
+        let glossy = (Vec4::ONE - rho * t.r(wo.z) * a_o).max(floor).recip();
+        diffuse * d + glossy * (1.0 - d)
+    }
+}
+
+impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
+    fn diffuse_fraction(&self) -> f32 {
+        self.base.diffuse_fraction()
+    }
+
+    fn albedo_estimate(&self) -> Spectrum {
+        let Some(l) = self.layers.first() else {
+            return self.base.albedo_estimate();
+        };
+        let below = self.below().albedo_estimate();
+        match l.tables {
+            None => below * l.mean_round_trip(),
+            Some(t) => {
+                // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
+                let mu = 0.6;
+                let a = l.mean_round_trip();
+                let series = (Vec4::ONE - below * t.f_int * a)
+                    .max(Vec4::splat(1e-3))
+                    .recip();
+                Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int))
+            }
+        }
+    }
+}
+
+impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
+    fn flags(&self) -> u32 {
+        let mut f = self.base.flags();
+        for l in self.layers {
+            if !l.matched() {
+                f |= l.spec_flag() | flags::FRONT_SIDE;
+            }
+        }
+        f & !flags::BACK_SIDE
+    }
+
+    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        let Some(l) = self.layers.first() else {
+            return self.base.eval(ctx, wi, wo);
+        };
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return Vec4::ZERO;
+        }
+        let mut value = if ctx.is_enabled(l.spec_flag(), 0) {
+            l.spec_eval(wi, wo)
+        } else {
+            Vec4::ZERO
+        };
+        let inner = inner_context(ctx);
+        if inner.component == u32::MAX - 1 {
+            return value;
+        }
+        let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) else {
+            return value;
+        };
+        let below = self.below().eval(&inner, wi_in, wo_in);
+        if below == Vec4::ZERO {
+            return value;
+        }
+        let a = l.absorption(wi_in, wo_in);
+        let Some(t) = l.tables else {
+            // Index-matched: only absorption (no refraction, no Fresnel).
+            return value + below * a;
+        };
+        value += match self.form {
+            Form::Corrected => {
+                let tt = t.t(wi.z) * t.t(wo.z) / (l.eta * l.eta);
+                below * a * self.series(wo, wo_in) * (tt * wo.z / wo_in.z)
+            }
+            Form::Published => {
+                let t12 = 1.0 - fresnel::dielectric(wi.z, l.eta).0;
+                let t21 = 1.0 - fresnel::dielectric(wo_in.z, 1.0 / l.eta).0;
+                let g = l.interface.g1(wo, Vec3::Z);
+                let tt = (1.0 - g) + t21 * g;
+                below * a * (t12 * tt * wo.z / wo_in.z)
+            }
+        };
+        value
+    }
+
+    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
+        let Some(l) = self.layers.first() else {
+            return self.base.pdf(ctx, wi, wo);
+        };
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return 0.0;
+        }
+        let p = self.p_spec(ctx, wi);
+        let mut pdf = if p > 0.0 { p * l.spec_pdf(wi, wo) } else { 0.0 };
+        if p < 1.0 {
+            if let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) {
+                let jac = wo.z / (l.eta * l.eta * wo_in.z);
+                let jac = if l.matched() { 1.0 } else { jac };
+                pdf += (1.0 - p) * self.below().pdf(&inner_context(ctx), wi_in, wo_in) * jac;
+            }
+        }
+        pdf
+    }
+
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        let Some(l) = self.layers.first() else {
+            return self.base.sample(ctx, wi, u1, u2);
+        };
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let p = self.p_spec(ctx, wi);
+        if u1 < p {
+            if let Interface::Smooth = l.interface {
+                let f = fresnel::dielectric(wi.z, l.eta).0;
+                return Some(Sample {
+                    wo: Vec3::new(-wi.x, -wi.y, wi.z),
+                    pdf: p,
+                    eta: 1.0,
+                    weight: l.specular * (f / p),
+                    sampled_type: flags::DELTA_REFLECTION,
+                    sampled_component: 0,
+                });
+            }
+            let (m, _) = l.interface.sample_visible(wi, u2);
+            let wo = reflect(wi, m);
+            if wo.z <= 0.0 {
+                return None;
+            }
+            return self.weighted(ctx, wi, wo, flags::GLOSSY_REFLECTION, 0);
+        }
+        let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
+        let wi_in = l.inside(wi)?;
+        let s = self.below().sample(&inner_context(ctx), wi_in, u1, u2)?;
+        if s.sampled_type & flags::DELTA != 0 || s.wo.z <= 0.0 {
+            return None;
+        }
+        let wo = l.outside(s.wo)?;
+        if wo.z <= 0.0 {
+            return None;
+        }
+        self.weighted(ctx, wi, wo, s.sampled_type, s.sampled_component + 1)
+    }
+}
+
+impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
+    /// A sample at `wo` with the weight eval/pdf of the whole stack (exact and
+    /// consistent with `pdf()` whichever lobe drew it).
+    fn weighted(
+        &self,
+        ctx: &Context,
+        wi: Vec3,
+        wo: Vec3,
+        sampled_type: u32,
+        sampled_component: u32,
+    ) -> Option<Sample> {
+        let pdf = self.pdf(ctx, wi, wo);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        let value = self.eval(ctx, wi, wo);
+        Some(Sample {
+            wo,
+            pdf,
+            eta: 1.0,
+            weight: value / pdf,
+            sampled_type,
+            sampled_component,
+        })
+    }
+}
