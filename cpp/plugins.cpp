@@ -31,7 +31,7 @@ NAMESPACE_BEGIN(mitsuba)
 
 namespace lamina_shim {
 
-enum class Model { Lambert, TorranceSparrow };
+enum class Model { Lambert, TorranceSparrow, RoughCoating, Coating };
 
 /// At most this many texture-valued parameters per material.
 constexpr size_t MaxSlots = 16;
@@ -75,6 +75,11 @@ public:
                 m_type = "torrancesparrow";
                 read_torrance_sparrow(props);
                 break;
+            case Model::RoughCoating:
+            case Model::Coating:
+                m_type = model == Model::Coating ? "coating" : "roughcoating";
+                read_coating(props, model == Model::Coating);
+                break;
         }
         rebuild();
     }
@@ -84,6 +89,8 @@ public:
     void traverse(TraversalCallback *cb) override {
         for (size_t i = 0; i < m_textures.size(); ++i)
             cb->put(m_names[i], m_textures[i], ParamFlags::Differentiable);
+        if (m_nested)
+            cb->put("base", m_nested, ParamFlags::Differentiable);
     }
 
     void parameters_changed(const std::vector<std::string> &keys) override {
@@ -145,6 +152,8 @@ public:
         oss << "lamina::" << m_type << "[" << std::endl << "  material = " << m_json;
         for (size_t i = 0; i < m_textures.size(); ++i)
             oss << "," << std::endl << "  " << m_names[i] << " = " << string::indent(m_textures[i]);
+        if (m_nested)
+            oss << "," << std::endl << "  base = " << string::indent(m_nested);
         oss << std::endl << "]";
         return oss.str();
     }
@@ -207,38 +216,111 @@ private:
             add_texture("specular_reflectance", props.get_texture<Texture>("specular_reflectance", 1.f), false);
     }
 
-    /// Compose the JSON description and create the lamina material.
-    void rebuild() {
+    void read_coating(const Properties &props, bool smooth) {
+        for (auto &prop : props.objects()) {
+            if (Base *bsdf = prop.try_get<Base>()) {
+                if (m_nested)
+                    Throw("%s: exactly one nested BSDF is allowed (found a second one)", m_type);
+                m_nested = bsdf;
+            }
+        }
+        if (!m_nested)
+            Throw("%s: a nested BSDF (the base to coat) is required", m_type);
+        if (props.has_property("distribution"))
+            m_fixed += ",\"distribution\":" +
+                       lamina_shim::json_string(string::to_lower(props.get<std::string_view>("distribution")));
+        if (!smooth) {
+            ref<Texture> alpha = props.get_unbounded_texture<Texture>("alpha", 0.1f);
+            if (alpha->is_spatially_varying())
+                Throw("%s: parameter 'alpha' must be a constant (a textured coat roughness is not supported)", m_type);
+            m_fixed += ",\"alpha\":" + lamina_shim::json_number(alpha->mean());
+        }
+        m_fixed += ",\"int_ior\":" + lamina_shim::json_number(lookup_ior(props, "int_ior", "bk7")) +
+                   ",\"ext_ior\":" + lamina_shim::json_number(lookup_ior(props, "ext_ior", "air"));
+        m_fixed += ",\"thickness\":" + lamina_shim::json_number(props.get<float>("thickness", 1.f));
+        for (const char *key : { "sampling", "form", "mode" })
+            if (props.has_property(key))
+                m_fixed += std::string(",\"") + key + "\":" +
+                           lamina_shim::json_string(string::to_lower(props.get<std::string_view>(key)));
+        add_texture("sigma_a", props.get_unbounded_texture<Texture>("sigma_a", 0.f), false);
+        if (props.has_property("specular_reflectance"))
+            add_texture("specular_reflectance", props.get_texture<Texture>("specular_reflectance", 1.f), false);
+    }
+
+    /// The JSON object of this plugin (and, for a coating, of its base),
+    /// registering textured parameters as slots and non-lamina bases as
+    /// externals in the lists of the outermost material.
+    std::string describe(std::vector<std::pair<const Texture *, bool>> &slots, std::vector<const Base *> &externals) const {
         std::string json = "{\"type\":\"" + m_type + "\"" + m_fixed;
-        m_slot_params.clear();
         for (size_t i = 0; i < m_textures.size(); ++i) {
-            Texture *tex = m_textures[i].get();
+            const Texture *tex = m_textures[i].get();
             bool constant = !tex->is_spatially_varying();
             if (m_scalar[i] && constant) {
                 json += ",\"" + m_names[i] + "\":" + lamina_shim::json_number(tex->mean());
+                continue;
+            }
+            if (slots.size() >= lamina_shim::MaxSlots)
+                Throw("%s: too many textured parameters in one material (at most %zu)", m_type, lamina_shim::MaxSlots);
+            if (constant) {
+                // Validate constant spectra once (lamina clamps slot values).
+                double mean = tex->mean();
+                if (!std::isfinite(mean) || mean < 0.0)
+                    Throw("%s: parameter '%s' must be >= 0 (got %f)", m_type, m_names[i], mean);
+            }
+            json += ",\"" + m_names[i] + "\":{\"slot\":" + std::to_string(slots.size()) + "}";
+            slots.emplace_back(tex, m_scalar[i]);
+        }
+        if (m_nested) {
+            if (auto *lamina = dynamic_cast<const LaminaBSDF *>(m_nested.get())) {
+                json += ",\"base\":" + lamina->describe(slots, externals);
             } else {
-                if (m_slot_params.size() >= lamina_shim::MaxSlots)
-                    Throw("%s: too many textured parameters", m_type);
-                if (constant) {
-                    // Validate constant spectra once (lamina clamps slot values).
-                    double mean = tex->mean();
-                    if (!std::isfinite(mean) || mean < 0.0)
-                        Throw("%s: parameter '%s' must be >= 0 (got %f)", m_type, m_names[i], mean);
-                }
-                json += ",\"" + m_names[i] + "\":{\"slot\":" + std::to_string(m_slot_params.size()) + "}";
-                m_slot_params.push_back(i);
+                json += ",\"base\":{\"type\":\"external\",\"index\":" + std::to_string(externals.size()) + "}";
+                externals.push_back(m_nested.get());
             }
         }
-        json += "}";
+        return json + "}";
+    }
+
+    /// Compose the JSON description and create the lamina material.
+    void rebuild() {
+        std::vector<std::pair<const Texture *, bool>> slots;
+        std::vector<const Base *> externals;
+        std::string json = describe(slots, externals);
+
+        m_ext_flags.assign(externals.size(), {});
+        std::vector<lamina_external_bsdf> table(externals.size());
+        for (size_t k = 0; k < externals.size(); ++k) {
+            const Base *b = externals[k];
+            for (size_t c = 0; c < b->component_count(); ++c)
+                m_ext_flags[k].push_back((uint32_t) b->flags(c));
+            lamina_external_bsdf &e = table[k];
+            e.user = b;
+            e.eval_pdf = &LaminaBSDF::external_eval_pdf;
+            e.sample = &LaminaBSDF::external_sample;
+            e.component_count = (uint32_t) m_ext_flags[k].size();
+            e.component_flags = m_ext_flags[k].data();
+            e.albedo = estimate_albedo(b);
+            uint32_t f = (uint32_t) b->flags();
+            bool diffuse = f & (uint32_t) BSDFFlags::Diffuse, glossy = f & (uint32_t) (BSDFFlags::Glossy | BSDFFlags::Delta);
+            e.diffuse_fraction = diffuse ? (glossy ? 0.5f : 1.f) : 0.f;
+            // A purely diffuse base knows its albedo at each point and
+            // wavelength (eval_diffuse_reflectance); others use the estimate.
+            e.albedo_at = (diffuse && !glossy) ? &LaminaBSDF::external_albedo : nullptr;
+        }
 
         lamina_material *material = nullptr;
         char err[512];
         uint32_t mode = is_spectral_v<Spectrum> ? LAMINA_COLOR_SPECTRAL : LAMINA_COLOR_RGB;
-        if (lamina_material_create(json.c_str(), mode, &material, err, sizeof(err)) != LAMINA_OK)
+        if (lamina_material_create_with_externals(json.c_str(), mode, table.data(), table.size(), &material, err,
+                                                  sizeof(err)) != LAMINA_OK)
             Throw("%s: %s", m_type, err);
         lamina_material_destroy(m_material);
         m_material = material;
         m_json = json;
+        m_slots = std::move(slots);
+        m_externals.clear();
+        for (const Base *b : externals)
+            m_externals.emplace_back(const_cast<Base *>(b));
 
         uint32_t flags = 0, count = 0;
         lamina_material_flags(m_material, &flags);
@@ -249,6 +331,101 @@ private:
             uint32_t f = 0;
             lamina_material_component_flags(m_material, i, &f);
             m_components.push_back(f);
+        }
+    }
+
+    /// Directional albedo of a nested Mitsuba BSDF at 45 degrees, per channel
+    /// in RGB (the channel mean in spectral, where the query's wavelengths
+    /// vary), from 256 stratified samples at the shading point uv = (0.5, 0.5).
+    static lamina_spectrum estimate_albedo(const Base *b) {
+        lamina_spectrum out{ { .5f, .5f, .5f, .5f } };
+        try {
+            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
+            si.n = Normal3f(0.f, 0.f, 1.f);
+            si.sh_frame = Frame3f(si.n);
+            si.uv = Point2f(.5f, .5f);
+            si.wi = Vector3f(0.70710678f, 0.f, 0.70710678f);
+            if constexpr (is_spectral_v<Spectrum>)
+                si.wavelengths = Wavelength(550.f);
+            BSDFContext ctx;
+            double acc[4] = { 0, 0, 0, 0 };
+            const int n = 16;
+            constexpr size_t C = dr::size_v<UnpolarizedSpectrum>;
+            for (int a = 0; a < n; ++a)
+                for (int c = 0; c < n; ++c) {
+                    auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
+                    UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                    for (size_t j = 0; j < C && j < 4; ++j)
+                        if (std::isfinite((float) u[j]))
+                            acc[j] += u[j];
+                }
+            double mean = 0.0;
+            for (size_t j = 0; j < C && j < 4; ++j)
+                mean += acc[j] / (n * n) / C;
+            for (size_t j = 0; j < 4; ++j) {
+                double v = is_spectral_v<Spectrum> ? mean : (j < C ? acc[j] / (n * n) : 0.0);
+                out.v[j] = (float) std::min(1.0, std::max(0.0, v));
+            }
+        } catch (...) {
+        }
+        return out;
+    }
+
+    /// Callbacks through which lamina evaluates a nested Mitsuba BSDF: the
+    /// query's user pointer is the coat's SurfaceInteraction3f, whose frame
+    /// the base shares; only wi is replaced (by the refracted direction).
+    static lamina_status external_eval_pdf(const void *user, const lamina_context *c, lamina_vec3 wi,
+                                           lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
+        try {
+            const Base *b = static_cast<const Base *>(user);
+            SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
+            si.wi = Vector3f(wi.x, wi.y, wi.z);
+            BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
+                            c->component);
+            auto [v, p] = b->eval_pdf(ctx, si, Vector3f(wo.x, wo.y, wo.z));
+            UnpolarizedSpectrum u = unpolarized_spectrum(v);
+            for (size_t j = 0; j < 4; ++j)
+                value->v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            *pdf = p;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
+        }
+    }
+
+    static lamina_status external_albedo(const void *user, const lamina_context *c, lamina_spectrum *out) {
+        try {
+            const Base *b = static_cast<const Base *>(user);
+            const SurfaceInteraction3f &si = *static_cast<const SurfaceInteraction3f *>(c->user);
+            UnpolarizedSpectrum u = unpolarized_spectrum(b->eval_diffuse_reflectance(si));
+            for (size_t j = 0; j < 4; ++j)
+                out->v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
+        }
+    }
+
+    static lamina_status external_sample(const void *user, const lamina_context *c, lamina_vec3 wi, float u1,
+                                         float u2x, float u2y, lamina_bsdf_sample *out) {
+        try {
+            const Base *b = static_cast<const Base *>(user);
+            SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
+            si.wi = Vector3f(wi.x, wi.y, wi.z);
+            BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
+                            c->component);
+            auto [bs, w] = b->sample(ctx, si, u1, Point2f(u2x, u2y));
+            UnpolarizedSpectrum u = unpolarized_spectrum(w);
+            out->wo = lamina_vec3{ bs.wo.x(), bs.wo.y(), bs.wo.z() };
+            out->pdf = bs.pdf;
+            out->eta = bs.eta;
+            out->sampled_type = bs.sampled_type;
+            out->sampled_component = bs.sampled_component;
+            for (size_t j = 0; j < 4; ++j)
+                out->weight.v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
         }
     }
 
@@ -266,19 +443,19 @@ private:
         } else {
             c.n_channels = 3;
         }
-        for (size_t k = 0; k < m_slot_params.size(); ++k) {
-            size_t i = m_slot_params[k];
+        for (size_t k = 0; k < m_slots.size(); ++k) {
             float *s = slots + 4 * k;
             s[0] = s[1] = s[2] = s[3] = 0.f;
-            if (m_scalar[i]) {
-                s[0] = m_textures[i]->eval_1(si);
+            if (m_slots[k].second) {
+                s[0] = m_slots[k].first->eval_1(si);
             } else {
-                UnpolarizedSpectrum v = m_textures[i]->eval(si);
+                UnpolarizedSpectrum v = m_slots[k].first->eval(si);
                 for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum> && j < 4; ++j)
                     s[j] = v[j];
             }
         }
         c.slots = slots;
+        c.user = &si;
         return c;
     }
 
@@ -296,10 +473,17 @@ private:
     std::vector<std::string> m_names;
     std::vector<ref<Texture>> m_textures;
     std::vector<bool> m_scalar;
-    std::vector<size_t> m_slot_params;
+    /// The nested BSDF of a coating.
+    ref<Base> m_nested;
+    /// Textures of the whole (flattened) stack, in slot order, and whether scalar.
+    std::vector<std::pair<const Texture *, bool>> m_slots;
+    /// Non-lamina BSDFs reached through lamina's external callbacks, and
+    /// their component flags (lamina copies them; kept for clarity).
+    std::vector<ref<Base>> m_externals;
+    std::vector<std::vector<uint32_t>> m_ext_flags;
     lamina_material *m_material = nullptr;
 
-    MI_TRAVERSE_CB(Base, m_textures)
+    MI_TRAVERSE_CB(Base, m_textures, m_nested)
 };
 
 namespace lamina_shim {
@@ -340,8 +524,13 @@ extern "C" void lamina_mitsuba_init_plugin(const char *name, size_t len, void *r
             register_model<Model::Lambert>(n, fn);
         else if (n == "torrancesparrow")
             register_model<Model::TorranceSparrow>(n, fn);
+        else if (n == "roughcoating")
+            register_model<Model::RoughCoating>(n, fn);
+        else if (n == "coating")
+            register_model<Model::Coating>(n, fn);
         else
-            std::fprintf(stderr, "lamina: no plugin named '%.*s' (known: lambert, torrancesparrow)\n",
+            std::fprintf(stderr,
+                         "lamina: no plugin named '%.*s' (known: lambert, torrancesparrow, roughcoating, coating)\n",
                          (int) len, name);
     } catch (const std::exception &e) {
         std::fprintf(stderr, "lamina: registering '%.*s' failed: %s\n", (int) len, name, e.what());

@@ -77,6 +77,9 @@ typedef struct {
   // (`{"slot": n}`), a scalar in the first. May be NULL when the material
   // has no slots.
   const float *slots;
+  // Opaque per-query pointer, handed unchanged to the callbacks of
+  // external BSDFs (e.g. the renderer's shading point). May be NULL.
+  const void *user;
 } lamina_context;
 
 // A direction in the local shading frame (z is the normal).
@@ -91,6 +94,15 @@ typedef struct {
   float v[4];
 } lamina_spectrum;
 
+// Callback of an external BSDF: f·|cos θo| into `value` and the pdf of
+// sampling `wo` into `pdf`.
+typedef lamina_status (*lamina_external_eval_pdf_fn)(const void *user,
+                                                     const lamina_context *ctx,
+                                                     lamina_vec3 wi,
+                                                     lamina_vec3 wo,
+                                                     lamina_spectrum *value,
+                                                     float *pdf);
+
 // The result of `lamina_sample`. `pdf == 0` means no direction was drawn.
 typedef struct {
   lamina_vec3 wo;
@@ -104,6 +116,47 @@ typedef struct {
   // f · |cos θo| / pdf.
   lamina_spectrum weight;
 } lamina_bsdf_sample;
+
+// Callback of an external BSDF: sample a direction (pdf 0 on failure).
+typedef lamina_status (*lamina_external_sample_fn)(const void *user,
+                                                   const lamina_context *ctx,
+                                                   lamina_vec3 wi,
+                                                   float u1,
+                                                   float u2x,
+                                                   float u2y,
+                                                   lamina_bsdf_sample *out);
+
+// Optional callback of an external BSDF: its hemispherical albedo at the
+// query's shading point and wavelengths (better than the constant estimate
+// where the base is textured or the query spectral).
+typedef lamina_status (*lamina_external_albedo_fn)(const void *user,
+                                                   const lamina_context *ctx,
+                                                   lamina_spectrum *out);
+
+// A BSDF of the host renderer, usable as the base of a coating: the JSON
+// `{"type": "external", "index": i}` refers to `externals[i]` of
+// `lamina_material_create_with_externals`. The callbacks receive `user`, a
+// context whose `user` is the query's, and lamina's conventions (local
+// frame, eval includes the cosine, a failed sample has pdf 0). They must be
+// thread-safe, must not unwind (catch exceptions and return a non-zero
+// status: lamina then treats the value as zero or the sample as failed),
+// and `user` must outlive the material.
+typedef struct {
+  const void *user;
+  lamina_external_eval_pdf_fn eval_pdf;
+  lamina_external_sample_fn sample;
+  // Number of entries of `component_flags`.
+  uint32_t component_count;
+  // Lobe flags of each component (Mitsuba's BSDFFlags bits).
+  const uint32_t *component_flags;
+  // Estimate of the hemispherical albedo per channel (sampling weights,
+  // internal reflection series of the coating above).
+  lamina_spectrum albedo;
+  // How diffuse the reflection is: 1 Lambertian, 0 glossy.
+  float diffuse_fraction;
+  // Per-query albedo, or NULL to use `albedo`.
+  lamina_external_albedo_fn albedo_at;
+} lamina_external_bsdf;
 
 #ifdef __cplusplus
 extern "C" {
@@ -126,6 +179,16 @@ lamina_status lamina_material_create(const char *json,
                                      lamina_material **out,
                                      char *err,
                                      size_t err_len);
+
+// `lamina_material_create` for descriptions with external bases:
+// `externals` holds `n_externals` host BSDFs (copied; may be NULL when 0).
+lamina_status lamina_material_create_with_externals(const char *json,
+                                                    uint32_t color_mode,
+                                                    const lamina_external_bsdf *externals,
+                                                    size_t n_externals,
+                                                    lamina_material **out,
+                                                    char *err,
+                                                    size_t err_len);
 
 // Destroy a material (NULL is ignored).
 void lamina_material_destroy(lamina_material *material);

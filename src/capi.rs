@@ -16,9 +16,10 @@
 
 use crate::bsdf::{Context, TransportMode};
 use crate::material::{ColorMode, ErrorKind, Material, Query};
+use crate::models::external::External;
 use crate::spectrum::MAX_CHANNELS;
 use glam::{Vec2, Vec3, Vec4};
-use std::ffi::{c_char, CStr};
+use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Version of this ABI; bumped on any incompatible change of `lamina.h`.
@@ -88,6 +89,73 @@ pub struct lamina_context {
     /// (`{"slot": n}`), a scalar in the first. May be NULL when the material
     /// has no slots.
     pub slots: *const f32,
+    /// Opaque per-query pointer, handed unchanged to the callbacks of
+    /// external BSDFs (e.g. the renderer's shading point). May be NULL.
+    pub user: *const c_void,
+}
+
+/// Callback of an external BSDF: f·|cos θo| into `value` and the pdf of
+/// sampling `wo` into `pdf`.
+pub type lamina_external_eval_pdf_fn = Option<
+    unsafe extern "C" fn(
+        user: *const c_void,
+        ctx: *const lamina_context,
+        wi: lamina_vec3,
+        wo: lamina_vec3,
+        value: *mut lamina_spectrum,
+        pdf: *mut f32,
+    ) -> lamina_status,
+>;
+
+/// Callback of an external BSDF: sample a direction (pdf 0 on failure).
+pub type lamina_external_sample_fn = Option<
+    unsafe extern "C" fn(
+        user: *const c_void,
+        ctx: *const lamina_context,
+        wi: lamina_vec3,
+        u1: f32,
+        u2x: f32,
+        u2y: f32,
+        out: *mut lamina_bsdf_sample,
+    ) -> lamina_status,
+>;
+
+/// Optional callback of an external BSDF: its hemispherical albedo at the
+/// query's shading point and wavelengths (better than the constant estimate
+/// where the base is textured or the query spectral).
+pub type lamina_external_albedo_fn = Option<
+    unsafe extern "C" fn(
+        user: *const c_void,
+        ctx: *const lamina_context,
+        out: *mut lamina_spectrum,
+    ) -> lamina_status,
+>;
+
+/// A BSDF of the host renderer, usable as the base of a coating: the JSON
+/// `{"type": "external", "index": i}` refers to `externals[i]` of
+/// `lamina_material_create_with_externals`. The callbacks receive `user`, a
+/// context whose `user` is the query's, and lamina's conventions (local
+/// frame, eval includes the cosine, a failed sample has pdf 0). They must be
+/// thread-safe, must not unwind (catch exceptions and return a non-zero
+/// status: lamina then treats the value as zero or the sample as failed),
+/// and `user` must outlive the material.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct lamina_external_bsdf {
+    pub user: *const c_void,
+    pub eval_pdf: lamina_external_eval_pdf_fn,
+    pub sample: lamina_external_sample_fn,
+    /// Number of entries of `component_flags`.
+    pub component_count: u32,
+    /// Lobe flags of each component (Mitsuba's BSDFFlags bits).
+    pub component_flags: *const u32,
+    /// Estimate of the hemispherical albedo per channel (sampling weights,
+    /// internal reflection series of the coating above).
+    pub albedo: lamina_spectrum,
+    /// How diffuse the reflection is: 1 Lambertian, 0 glossy.
+    pub diffuse_fraction: f32,
+    /// Per-query albedo, or NULL to use `albedo`.
+    pub albedo_at: lamina_external_albedo_fn,
 }
 
 /// The result of `lamina_sample`. `pdf == 0` means no direction was drawn.
@@ -154,6 +222,21 @@ pub unsafe extern "C" fn lamina_material_create(
     err: *mut c_char,
     err_len: usize,
 ) -> lamina_status {
+    lamina_material_create_with_externals(json, color_mode, std::ptr::null(), 0, out, err, err_len)
+}
+
+/// `lamina_material_create` for descriptions with external bases:
+/// `externals` holds `n_externals` host BSDFs (copied; may be NULL when 0).
+#[no_mangle]
+pub unsafe extern "C" fn lamina_material_create_with_externals(
+    json: *const c_char,
+    color_mode: u32,
+    externals: *const lamina_external_bsdf,
+    n_externals: usize,
+    out: *mut *mut lamina_material,
+    err: *mut c_char,
+    err_len: usize,
+) -> lamina_status {
     guard(|| {
         if out.is_null() {
             write_message(err, err_len, "out is NULL");
@@ -168,7 +251,11 @@ pub unsafe extern "C" fn lamina_material_create(
             LAMINA_COLOR_RGB => ColorMode::Rgb,
             LAMINA_COLOR_SPECTRAL => ColorMode::Spectral,
             other => {
-                write_message(err, err_len, &format!("color_mode {other} is neither LAMINA_COLOR_RGB (0) nor LAMINA_COLOR_SPECTRAL (1)"));
+                write_message(
+                    err,
+                    err_len,
+                    &format!("color_mode {other} is neither LAMINA_COLOR_RGB (0) nor LAMINA_COLOR_SPECTRAL (1)"),
+                );
                 return LAMINA_ERROR_ARGUMENT;
             }
         };
@@ -179,7 +266,52 @@ pub unsafe extern "C" fn lamina_material_create(
                 return LAMINA_ERROR_JSON;
             }
         };
-        match Material::from_json(text, color) {
+        if n_externals > 0 && externals.is_null() {
+            write_message(err, err_len, "externals is NULL but n_externals > 0");
+            return LAMINA_ERROR_NULL;
+        }
+        let mut list = Vec::with_capacity(n_externals);
+        for i in 0..n_externals {
+            let e = &*externals.add(i);
+            let (Some(_), Some(_)) = (e.eval_pdf, e.sample) else {
+                write_message(
+                    err,
+                    err_len,
+                    &format!("externals[{i}]: eval_pdf and sample must not be NULL"),
+                );
+                return LAMINA_ERROR_NULL;
+            };
+            if e.component_count == 0 || e.component_flags.is_null() {
+                write_message(
+                    err,
+                    err_len,
+                    &format!("externals[{i}]: needs at least one component"),
+                );
+                return LAMINA_ERROR_ARGUMENT;
+            }
+            let components =
+                std::slice::from_raw_parts(e.component_flags, e.component_count as usize).to_vec();
+            list.push(External {
+                user: e.user,
+                eval_pdf: e.eval_pdf,
+                sample: e.sample,
+                albedo_at: e.albedo_at,
+                components,
+                albedo: Vec4::from_array(e.albedo.v.map(|a| {
+                    if a.is_finite() {
+                        a.clamp(0.0, 1.0)
+                    } else {
+                        0.5
+                    }
+                })),
+                diffuse_fraction: if e.diffuse_fraction.is_finite() {
+                    e.diffuse_fraction.clamp(0.0, 1.0)
+                } else {
+                    0.5
+                },
+            });
+        }
+        match Material::from_json_with_externals(text, color, &list) {
             Ok(m) => {
                 *out = Box::into_raw(Box::new(lamina_material { inner: m }));
                 write_message(err, err_len, "");
@@ -301,6 +433,8 @@ unsafe fn prepare<'a>(
     Ok((
         c,
         Query {
+            user: ctx.user,
+            n_channels: ctx.n_channels,
             wavelengths: Vec4::from_array(ctx.wavelengths),
             slots,
         },

@@ -14,6 +14,7 @@ use crate::microfacet::{Beckmann, Distribution, Ggx};
 use crate::models::coating::{
     AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, Tables, MAX_LAYERS,
 };
+use crate::models::external::{BoundExternal, External};
 use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
 use crate::spectrum::{Spectrum, MAX_CHANNELS};
 use glam::{Vec2, Vec3, Vec4};
@@ -82,10 +83,17 @@ pub struct Query<'a> {
     pub wavelengths: Vec4,
     /// Slot values, `MAX_CHANNELS` floats per slot (a scalar uses the first).
     pub slots: &'a [f32],
+    /// Opaque per-query pointer handed to external bases (e.g. the host
+    /// renderer's shading point); null when there are none.
+    pub user: *const std::ffi::c_void,
+    /// Channels the host uses (3 in RGB mode), passed on to external bases.
+    pub n_channels: u32,
 }
 
 impl Query<'static> {
     pub const RGB: Query<'static> = Query {
+        user: std::ptr::null(),
+        n_channels: 3,
         wavelengths: Vec4::ZERO,
         slots: &[],
     };
@@ -223,6 +231,11 @@ pub const MODELS: &[ModelDoc] = &[
         fields: &COATING_FIELDS,
     },
     ModelDoc {
+        name: "external",
+        summary: "A BSDF of the host renderer (C ABI: `lamina_material_create_with_externals`; in Mitsuba, any nested non-lamina BSDF), usable as a base.",
+        fields: &[field("index", "integer", "required", "index into the host's list of external BSDFs")],
+    },
+    ModelDoc {
         name: "coating",
         summary: "`roughcoating` with a smooth interface (alpha = 0): delta reflection, Snell refraction.",
         fields: &SMOOTH_COATING_FIELDS,
@@ -276,6 +289,8 @@ enum Model {
         fresnel: FresnelDesc,
         specular: SpecParam,
     },
+    /// A BSDF of the host renderer, reached through callbacks.
+    External(External),
     /// Coatings (outermost first) over a base that is not a coating.
     Stack {
         layers: Vec<LayerDesc>,
@@ -304,10 +319,11 @@ enum FresnelDesc {
 }
 
 /// A single (non-layered) model bound to the values of one query.
-enum Leaf {
+enum Leaf<'a> {
     Lambert(Lambert),
     TsBeckmann(TorranceSparrow<Beckmann>),
     TsGgx(TorranceSparrow<Ggx>),
+    External(BoundExternal<'a>),
 }
 
 macro_rules! leaf {
@@ -316,11 +332,12 @@ macro_rules! leaf {
             Leaf::Lambert($b) => $e,
             Leaf::TsBeckmann($b) => $e,
             Leaf::TsGgx($b) => $e,
+            Leaf::External($b) => $e,
         }
     };
 }
 
-impl Bsdf for Leaf {
+impl Bsdf for Leaf<'_> {
     fn flags(&self) -> u32 {
         leaf!(self, b => b.flags())
     }
@@ -342,12 +359,13 @@ impl Bsdf for Leaf {
     }
 }
 
-impl AlbedoEstimate for Leaf {
+impl AlbedoEstimate for Leaf<'_> {
     fn diffuse_fraction(&self) -> f32 {
         match self {
             Leaf::Lambert(_) => 1.0,
             Leaf::TsBeckmann(t) => t.diffuse_fraction(),
             Leaf::TsGgx(t) => t.diffuse_fraction(),
+            Leaf::External(e) => e.diffuse_fraction(),
         }
     }
     fn albedo_estimate(&self) -> Spectrum {
@@ -355,6 +373,7 @@ impl AlbedoEstimate for Leaf {
             Leaf::Lambert(l) => l.reflectance,
             Leaf::TsBeckmann(t) => t.albedo_estimate(),
             Leaf::TsGgx(t) => t.albedo_estimate(),
+            Leaf::External(e) => e.albedo_estimate(),
         }
     }
 }
@@ -363,11 +382,11 @@ impl AlbedoEstimate for Leaf {
 /// A stack's bound layers live on the caller's stack (no allocation per query).
 #[allow(clippy::large_enum_variant)]
 enum Bound<'a> {
-    Leaf(Leaf),
+    Leaf(Leaf<'a>),
     Stack {
         layers: [Layer<'a>; MAX_LAYERS],
         n: usize,
-        base: Leaf,
+        base: Leaf<'a>,
         sampling: Sampling,
         form: Form,
     },
@@ -409,6 +428,7 @@ const EMPTY_LAYER: Layer<'static> = Layer {
 fn components_of(model: &Model) -> Vec<u32> {
     match model {
         Model::Lambert { .. } => vec![Lambert::FLAGS],
+        Model::External(e) => e.components.clone(),
         Model::TorranceSparrow {
             alpha_u, alpha_v, ..
         } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
@@ -447,18 +467,37 @@ pub const MAX_SLOTS: usize = 64;
 impl Material {
     /// Parse a JSON description (see [`MODELS`] for the fields).
     pub fn from_json(text: &str, color: ColorMode) -> Result<Self, ParamError> {
+        Self::from_json_with_externals(text, color, &[])
+    }
+
+    /// Parse a description whose `{"type": "external", "index": i}` bases
+    /// refer to `externals[i]` (BSDFs of the host renderer).
+    pub fn from_json_with_externals(
+        text: &str,
+        color: ColorMode,
+        externals: &[External],
+    ) -> Result<Self, ParamError> {
         let value: Value = serde_json::from_str(text).map_err(|e| ParamError {
             field: String::new(),
             message: format!("malformed JSON: {e}"),
             kind: ErrorKind::Structure,
         })?;
-        Self::from_value(&value, color)
+        Self::from_value_with_externals(&value, color, externals)
     }
 
     pub fn from_value(value: &Value, color: ColorMode) -> Result<Self, ParamError> {
+        Self::from_value_with_externals(value, color, &[])
+    }
+
+    pub fn from_value_with_externals(
+        value: &Value,
+        color: ColorMode,
+        externals: &[External],
+    ) -> Result<Self, ParamError> {
         let mut p = Parser {
             color,
             max_slot: None,
+            externals,
         };
         let model = p.model(value, "")?;
         let components = components_of(&model);
@@ -497,6 +536,7 @@ impl Material {
             Model::Lambert { .. } => "lambert",
             Model::TorranceSparrow { .. } => "torrancesparrow",
             Model::Stack { .. } => "roughcoating",
+            Model::External(_) => "external",
         }
     }
 
@@ -589,7 +629,7 @@ impl Material {
 
 /// Bind a single model (never a stack) for one query.
 #[inline]
-fn bind_leaf(model: &Model, q: &Query) -> Leaf {
+fn bind_leaf<'a>(model: &'a Model, q: &Query) -> Leaf<'a> {
     match model {
         Model::Lambert { reflectance } => Leaf::Lambert(Lambert {
             reflectance: reflectance.get(q),
@@ -631,6 +671,12 @@ fn bind_leaf(model: &Model, q: &Query) -> Leaf {
                 })
             }
         }
+        Model::External(e) => Leaf::External(BoundExternal {
+            desc: e,
+            wavelengths: q.wavelengths,
+            n_channels: q.n_channels,
+            query_user: q.user,
+        }),
         Model::Stack { .. } => unreachable!("stacks never nest: the parser flattens them"),
     }
 }
@@ -657,9 +703,10 @@ fn sane_nonneg(v: f32) -> f32 {
     }
 }
 
-struct Parser {
+struct Parser<'e> {
     color: ColorMode,
     max_slot: Option<usize>,
+    externals: &'e [External],
 }
 
 /// The fields of one JSON object, checked against the model's table.
@@ -722,7 +769,7 @@ impl<'a> Fields<'a> {
     }
 }
 
-impl Parser {
+impl Parser<'_> {
     fn model(&mut self, value: &Value, prefix: &str) -> Result<Model, ParamError> {
         let obj = match value {
             Value::Object(o) => o,
@@ -780,6 +827,29 @@ impl Parser {
             "torrancesparrow" => self.torrance_sparrow(&f),
             "roughcoating" => self.coating(&f, false),
             "coating" => self.coating(&f, true),
+            "external" => {
+                let path = f.path("index");
+                let i = f
+                    .get("index")
+                    .and_then(Value::as_u64)
+                    .ok_or_else(|| ParamError {
+                        field: path.clone(),
+                        message:
+                            "an external base needs an integer index into the host's BSDF list"
+                                .into(),
+                        kind: ErrorKind::Value,
+                    })? as usize;
+                match self.externals.get(i) {
+                    Some(e) => Ok(Model::External(e.clone())),
+                    None => err(
+                        &path,
+                        format!(
+                            "no external BSDF {i} (the host supplied {})",
+                            self.externals.len()
+                        ),
+                    ),
+                }
+            }
             _ => unreachable!("every documented model is parsed"),
         }
     }
@@ -1206,6 +1276,8 @@ mod tests {
         assert_eq!(m.slot_count(), 2);
         let slots = [0.0, 0.0, 0.0, 0.0, 0.2, 0.4, 0.6, 0.0];
         let q = Query {
+            user: std::ptr::null(),
+            n_channels: 4,
             wavelengths: Vec4::ZERO,
             slots: &slots,
         };
@@ -1221,6 +1293,8 @@ mod tests {
         )
         .unwrap();
         let q = Query {
+            user: std::ptr::null(),
+            n_channels: 4,
             wavelengths: Vec4::new(400.0, 550.0, 700.0, 800.0),
             slots: &[],
         };

@@ -2,6 +2,7 @@
 //! measured status.
 
 pub mod coating;
+pub mod external;
 pub mod lambert;
 pub mod torrance_sparrow;
 

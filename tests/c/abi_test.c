@@ -213,6 +213,95 @@ static void batches(void) {
     lamina_material_destroy(m);
 }
 
+/* A white Lambertian BSDF implemented on the C side, coated by lamina
+   through the external-BSDF callbacks. */
+static lamina_status white_eval_pdf(const void *user, const lamina_context *ctx, lamina_vec3 wi, lamina_vec3 wo,
+                                    lamina_spectrum *value, float *pdf) {
+    (void) user;
+    (void) ctx;
+    float f = (wi.z > 0.f && wo.z > 0.f) ? wo.z / 3.14159265f : 0.f;
+    for (int i = 0; i < 4; ++i)
+        value->v[i] = f;
+    *pdf = f;
+    return LAMINA_OK;
+}
+
+static lamina_status white_sample(const void *user, const lamina_context *ctx, lamina_vec3 wi, float u1, float u2x,
+                                  float u2y, lamina_bsdf_sample *out) {
+    (void) user;
+    (void) ctx;
+    (void) u1;
+    memset(out, 0, sizeof(*out));
+    if (wi.z <= 0.f)
+        return LAMINA_OK;
+    float r = sqrtf(u2x), phi = 6.2831853f * u2y;
+    out->wo.x = r * cosf(phi);
+    out->wo.y = r * sinf(phi);
+    out->wo.z = sqrtf(fmaxf(0.f, 1.f - u2x));
+    out->pdf = out->wo.z / 3.14159265f;
+    out->eta = 1.f;
+    out->sampled_type = 0x2;
+    for (int i = 0; i < 4; ++i)
+        out->weight.v[i] = 1.f;
+    return LAMINA_OK;
+}
+
+static void externals(void) {
+    static const uint32_t flags[1] = { 0x8002 };
+    lamina_external_bsdf white;
+    memset(&white, 0, sizeof(white));
+    white.eval_pdf = white_eval_pdf;
+    white.sample = white_sample;
+    white.component_count = 1;
+    white.component_flags = flags;
+    for (int i = 0; i < 4; ++i)
+        white.albedo.v[i] = 1.f;
+    white.diffuse_fraction = 1.f;
+    char err[256];
+    lamina_material *ext = NULL, *own = NULL;
+    lamina_status s = lamina_material_create_with_externals(
+        "{\"type\": \"roughcoating\", \"alpha\": 0.2, \"base\": {\"type\": \"external\", \"index\": 0}}",
+        LAMINA_COLOR_RGB, &white, 1, &ext, err, sizeof(err));
+    CHECK(s == LAMINA_OK, "coat over an external BSDF: %s", err);
+    lamina_material_create("{\"type\": \"roughcoating\", \"alpha\": 0.2, \"base\": {\"type\": \"lambert\", \"reflectance\": 1}}",
+                           LAMINA_COLOR_RGB, &own, err, sizeof(err));
+    lamina_context c = rgb_context();
+    for (int i = 0; i < 20; ++i) {
+        lamina_vec3 wi = dir(4.f * i, 30.f), wo = dir(85.f - 4.f * i, 200.f);
+        lamina_spectrum a, b;
+        float pa, pb;
+        lamina_eval_pdf(ext, &c, wi, wo, &a, &pa);
+        lamina_eval_pdf(own, &c, wi, wo, &b, &pb);
+        CHECK(fabsf(a.v[0] - b.v[0]) <= 1e-6f * fabsf(b.v[0]) + 1e-9f && fabsf(pa - pb) <= 1e-6f * pb + 1e-9f,
+              "external white base vs lamina white Lambert: %g vs %g, pdf %g vs %g", a.v[0], b.v[0], pa, pb);
+    }
+    lamina_bsdf_sample bs;
+    CHECK(lamina_sample(ext, &c, dir(30.f, 0.f), 0.9f, 0.3f, 0.6f, &bs) == LAMINA_OK && bs.pdf > 0.f,
+          "sample through the external base");
+    lamina_material_destroy(ext);
+    lamina_material_destroy(own);
+    /* Error paths of the externals. */
+    const char *json = "{\"type\": \"roughcoating\", \"base\": {\"type\": \"external\", \"index\": 0}}";
+    lamina_material *m = NULL;
+    CHECK(lamina_material_create_with_externals(json, LAMINA_COLOR_RGB, NULL, 1, &m, err, sizeof(err)) ==
+              LAMINA_ERROR_NULL,
+          "NULL externals");
+    CHECK(lamina_material_create_with_externals(json, LAMINA_COLOR_RGB, NULL, 0, &m, err, sizeof(err)) ==
+                  LAMINA_ERROR_PARAM &&
+              strstr(err, "base.index") != NULL,
+          "index out of range names base.index: %s", err);
+    lamina_external_bsdf broken = white;
+    broken.sample = NULL;
+    CHECK(lamina_material_create_with_externals(json, LAMINA_COLOR_RGB, &broken, 1, &m, err, sizeof(err)) ==
+              LAMINA_ERROR_NULL,
+          "NULL callback");
+    broken = white;
+    broken.component_count = 0;
+    CHECK(lamina_material_create_with_externals(json, LAMINA_COLOR_RGB, &broken, 1, &m, err, sizeof(err)) ==
+              LAMINA_ERROR_ARGUMENT,
+          "no components");
+}
+
 typedef struct {
     const lamina_material *m;
     const float *expected;
@@ -266,6 +355,7 @@ int main(void) {
     print_values();
     error_paths();
     batches();
+    externals();
     threads();
     if (g_failures) {
         printf("c_abi: %d of %d checks failed\n", g_failures, g_checks);

@@ -1,0 +1,293 @@
+//! The `roughcoating` / `coating` Mitsuba plugins: over lamina bases and over
+//! Mitsuba's own BSDFs, against `roughplastic`, through the harness, and with
+//! bad input.
+
+use glam::{Vec3, Vec4};
+use lamina::bsdf::Context;
+use lamina::harness::{check, MitsubaSubject, Options, Status};
+use lamina::host::MitsubaBsdf;
+
+const WL: Vec4 = Vec4::new(450.0, 520.0, 590.0, 660.0);
+
+fn load(variant: &str, xml: &str) -> MitsubaBsdf {
+    MitsubaBsdf::load(variant, xml).unwrap_or_else(|e| panic!("{xml}: {e}"))
+}
+
+fn dirs() -> Vec<Vec3> {
+    let mut v = Vec::new();
+    for t in [0.0f32, 20.0, 40.0, 60.0, 75.0, 85.0] {
+        for p in [0.0f32, 70.0, 160.0, 250.0] {
+            let (t, p) = (t.to_radians(), p.to_radians());
+            v.push(Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()));
+        }
+    }
+    v
+}
+
+/// Largest relative difference of eval over a direction grid, with values
+/// below 1 % of the largest compared absolutely.
+fn max_rel_diff(a: &MitsubaBsdf, b: &MitsubaBsdf, ctx: &Context) -> f32 {
+    let grid = dirs();
+    let mut peak = 0.0f32;
+    let mut vals = Vec::new();
+    for &wi in &grid {
+        for &wo in &grid {
+            let (x, y) = (
+                a.eval(ctx, wi, wo, WL).unwrap(),
+                b.eval(ctx, wi, wo, WL).unwrap(),
+            );
+            peak = peak.max(y.max_element());
+            vals.push((x, y));
+        }
+    }
+    let n = a.channels() as usize;
+    vals.iter()
+        .map(|(x, y)| {
+            (0..n)
+                .map(|c| (x[c] - y[c]).abs() / y[c].abs().max(0.01 * peak))
+                .fold(0.0, f32::max)
+        })
+        .fold(0.0, f32::max)
+}
+
+/// A rough coat over Lambert has the form of Mitsuba's roughplastic with
+/// nonlinear = true: the same specular lobe (bit for bit) and a diffuse term
+/// ρ T(θi) T(θo) / (π η² (1 − ρ F_int)) with the same rough transmittance T.
+/// The models differ in F_int, the interface's reflectance seen from inside:
+/// Mitsuba takes the rough internal reflectance and so loses the light its
+/// single-scattering microfacets mask; lamina derives F_int from T by
+/// reciprocity, so that light returns to the base (and a smooth coat over a
+/// white base is exactly white). The difference is therefore one factor,
+/// (1 − ρ F_int^Mitsuba) / (1 − ρ F_int^lamina), the same for every pair of
+/// directions: asserted constant to 1.5 % over the grid, ≥ 1, and within
+/// 2 % of 1 where masking is negligible (Beckmann alpha 0.05; GGX's long
+/// tails mask 3 % already at 0.05; the residual 1.6 % is
+/// the quadrature of Mitsuba's F_int, a mean over 64 equally spaced cosines
+/// of a reflectance with a kink at the critical angle). Measured factors for
+/// ρ = 0.8 (`cargo test --release --test coating_plugin -- --nocapture`):
+/// Beckmann 1.016 / 1.05 / 1.23 and GGX 1.03 / 1.17 / 1.53 at alpha
+/// 0.05 / 0.2 / 0.5.
+#[test]
+fn coat_over_lambert_versus_roughplastic_nonlinear() {
+    for dist in ["beckmann", "ggx"] {
+        for alpha in ["0.05", "0.2", "0.5"] {
+            let common = format!(
+                r#"<string name="distribution" value="{dist}"/><float name="alpha" value="{alpha}"/><float name="int_ior" value="1.5"/>"#
+            );
+            let ours = format!(
+                r#"<bsdf type="roughcoating">{common}<bsdf type="lambert"><float name="reflectance" value="0.8"/></bsdf></bsdf>"#
+            );
+            let theirs = format!(
+                r#"<bsdf type="roughplastic">{common}<boolean name="nonlinear" value="true"/><float name="diffuse_reflectance" value="0.8"/></bsdf>"#
+            );
+            for variant in ["scalar_rgb", "scalar_spectral"] {
+                let (a, b) = (load(variant, &ours), load(variant, &theirs));
+                let spec = max_rel_diff(&a, &b, &Context::component(0));
+                assert!(
+                    spec < 1e-5,
+                    "{dist} {alpha} {variant}: specular lobes differ by {spec}"
+                );
+                let diffuse = Context::component(1);
+                let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+                for &wi in &dirs() {
+                    for &wo in &dirs() {
+                        let (x, y) = (
+                            a.eval(&diffuse, wi, wo, WL).unwrap().x,
+                            b.eval(&diffuse, wi, wo, WL).unwrap().x,
+                        );
+                        if y > 1e-3 {
+                            lo = lo.min(x / y);
+                            hi = hi.max(x / y);
+                        }
+                    }
+                }
+                eprintln!("{dist} alpha {alpha} {variant}: diffuse ratio lamina/roughplastic {lo:.4} .. {hi:.4}");
+                assert!(
+                    hi / lo < 1.015,
+                    "{dist} {alpha} {variant}: ratio varies {lo} .. {hi}"
+                );
+                assert!(
+                    lo >= 0.995,
+                    "{dist} {alpha} {variant}: lamina darker ({lo})"
+                );
+                if alpha == "0.05" && dist == "beckmann" {
+                    assert!(
+                        hi < 1.02,
+                        "{dist} {alpha} {variant}: ratio {hi} where the models coincide"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A lamina base and the equivalent Mitsuba base (reached through the
+/// external-BSDF callbacks) give the same coated values.
+#[test]
+fn lamina_and_mitsuba_bases_coat_alike() {
+    for variant in ["scalar_rgb", "scalar_spectral"] {
+        let a = load(
+            variant,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.2"/><bsdf type="lambert"><rgb name="reflectance" value="0.7, 0.5, 0.2"/></bsdf></bsdf>"#,
+        );
+        let b = load(
+            variant,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.2"/><bsdf type="diffuse"><rgb name="reflectance" value="0.7, 0.5, 0.2"/></bsdf></bsdf>"#,
+        );
+        // A diffuse Mitsuba base reports its albedo per point and wavelength
+        // (eval_diffuse_reflectance), so the values are the same.
+        let tol = 1e-5;
+        let d = max_rel_diff(&a, &b, &Context::default());
+        assert!(d < tol, "{variant}: lambert vs diffuse base differ by {d}");
+        let a = load(
+            variant,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><bsdf type="torrancesparrow"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
+        );
+        let b = load(
+            variant,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><bsdf type="roughconductor"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
+        );
+        // Glossy bases: the series uses the albedo estimate (lamina: Fresnel at
+        // cos 0.6; Mitsuba base: sampled at 45 degrees), a few percent apart.
+        let d = max_rel_diff(&a, &b, &Context::default());
+        assert!(
+            d < 0.05,
+            "{variant}: torrancesparrow vs roughconductor base differ by {d}"
+        );
+    }
+}
+
+/// An index-matched coat without absorption vanishes: the plugin equals its
+/// base exactly.
+#[test]
+fn index_matched_coat_vanishes_in_mitsuba() {
+    let base = r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Cu"/></bsdf>"#;
+    for variant in ["scalar_rgb", "scalar_spectral"] {
+        let coated = load(
+            variant,
+            &format!(
+                r#"<bsdf type="roughcoating"><float name="int_ior" value="1.3"/><float name="ext_ior" value="1.3"/>{base}</bsdf>"#
+            ),
+        );
+        let plain = load(variant, base);
+        assert_eq!(max_rel_diff(&coated, &plain, &Context::default()), 0.0);
+        assert_eq!(coated.flags(), plain.flags());
+    }
+}
+
+/// roughcoating passes the harness over every lamina base and over Mitsuba's
+/// roughconductor and diffuse, in both sampling modes.
+#[test]
+fn coatings_pass_the_harness() {
+    let bases = [
+        r#"<bsdf type="lambert"><rgb name="reflectance" value="0.8, 0.5, 0.2"/></bsdf>"#,
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
+        r#"<bsdf type="roughcoating"><float name="alpha" value="0.3"/><float name="int_ior" value="1.7"/><float name="ext_ior" value="1.5"/><rgb name="sigma_a" value="0.2, 0.5, 0.9"/><bsdf type="lambert"/></bsdf>"#,
+        r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.25"/><string name="material" value="Cu"/></bsdf>"#,
+        r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.3, 0.6, 0.9"/></bsdf>"#,
+    ];
+    for base in bases {
+        for sampling in ["local", "global"] {
+            let xml = format!(
+                r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.1"/><string name="sampling" value="{sampling}"/>{base}</bsdf>"#
+            );
+            let s = MitsubaSubject(load("scalar_rgb", &xml));
+            let r = check(
+                &s,
+                &Options {
+                    wi_deg: vec![0.0, 45.0, 80.0],
+                    samples: 1_000_000,
+                    ..Options::default()
+                },
+            );
+            assert!(r.passed(), "{xml}:\n{}", r.table());
+        }
+    }
+    // The smooth coat (delta reflection) in spectral.
+    let s = MitsubaSubject(load(
+        "scalar_spectral",
+        r#"<bsdf type="coating"><bsdf type="lambert"/></bsdf>"#,
+    ));
+    let r = check(
+        &s,
+        &Options {
+            wi_deg: vec![0.0, 60.0],
+            ..Options::default()
+        },
+    );
+    assert!(r.passed(), "coating:\n{}", r.table());
+}
+
+fn load_error(xml: &str) -> String {
+    match MitsubaBsdf::load("scalar_rgb", xml) {
+        Ok(_) => panic!("{xml} loaded but should have been rejected"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn bad_coating_input_names_the_parameter() {
+    let cases = [
+        (r#"<bsdf type="roughcoating"/>"#, "nested BSDF"),
+        (
+            r#"<bsdf type="roughcoating"><bsdf type="lambert"/><bsdf type="diffuse"/></bsdf>"#,
+            "exactly one nested BSDF",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><float name="alpha" value="-0.1"/><bsdf type="lambert"/></bsdf>"#,
+            "alpha",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><float name="int_ior" value="-1.5"/><bsdf type="lambert"/></bsdf>"#,
+            "int_ior",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><float name="thickness" value="-1"/><bsdf type="lambert"/></bsdf>"#,
+            "thickness",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><float name="sigma_a" value="-2"/><bsdf type="lambert"/></bsdf>"#,
+            "sigma_a",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><string name="sampling" value="random"/><bsdf type="lambert"/></bsdf>"#,
+            "sampling",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><texture type="checkerboard" name="alpha"/><bsdf type="lambert"/></bsdf>"#,
+            "alpha",
+        ),
+        (
+            r#"<bsdf type="roughcoating"><texture type="checkerboard" name="base"/></bsdf>"#,
+            "nested BSDF",
+        ),
+    ];
+    for (xml, needle) in cases {
+        let e = load_error(xml);
+        assert!(
+            e.contains(needle),
+            "error for {xml} does not name '{needle}': {e}"
+        );
+    }
+}
+
+/// NaN and below-horizon directions give zero through the plugin.
+#[test]
+fn coating_hygiene() {
+    let b = load(
+        "scalar_rgb",
+        r#"<bsdf type="roughcoating"><bsdf type="roughconductor"/></bsdf>"#,
+    );
+    let s = MitsubaSubject(b);
+    let r = lamina::harness::hygiene(&s);
+    assert_eq!(r.status, Status::Pass, "{}", r.measured);
+    let c = Context::default();
+    let v =
+        s.0.eval(&c, Vec3::new(f32::NAN, 0.0, 1.0), Vec3::Z, WL)
+            .unwrap();
+    assert_eq!(v, Vec4::ZERO);
+    let v =
+        s.0.eval(&c, Vec3::Z, Vec3::new(0.0, 0.6, -0.8), WL)
+            .unwrap();
+    assert_eq!(v, Vec4::ZERO);
+}
