@@ -183,6 +183,7 @@ pub fn run(out: &Path) -> Result<(), String> {
         }
     }
     html += "</table>";
+    html += &coating_section(out, &exr_dir, &mut failures)?;
     html += &conformance_section(&mut failures)?;
     html += "</body></html>";
     let index = out.join("index.html");
@@ -273,5 +274,132 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
         }
     }
     html += "</table>";
+    Ok(html)
+}
+
+/// A roughcoating-over-Lambert scene beside roughplastic, at one roughness.
+pub struct CoatingComparison {
+    pub distribution: &'static str,
+    pub alpha: &'static str,
+}
+
+pub const COATING_COMPARISONS: &[CoatingComparison] = &[
+    CoatingComparison {
+        distribution: "beckmann",
+        alpha: "0.05",
+    },
+    CoatingComparison {
+        distribution: "beckmann",
+        alpha: "0.2",
+    },
+    CoatingComparison {
+        distribution: "ggx",
+        alpha: "0.2",
+    },
+    CoatingComparison {
+        distribution: "ggx",
+        alpha: "0.5",
+    },
+];
+
+fn d(pairs: &[(&'static str, &str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
+    let mut v: Vec<(&'static str, String)> =
+        pairs.iter().map(|&(k, v)| (k, v.to_string())).collect();
+    v.push(("seed", render::independent_seed(seed)));
+    v.push(("spp", spp.to_string()));
+    v
+}
+
+/// Relative difference of image means, (mean(a) − mean(b)) / mean(b).
+pub fn mean_ratio(a: &Image, b: &Image) -> f64 {
+    a.mean() / b.mean() - 1.0
+}
+
+fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<String, String> {
+    let mut html = String::from(
+        "<h2>Layered materials</h2><p><code>roughcoating</code> over <code>lambert</code> beside Mitsuba's \
+         <code>roughplastic</code> (nonlinear, same alpha, IOR 1.5 and reflectance), scalar_rgb, 64 spp. \
+         The two share the specular lobe; the diffuse term differs by one factor, because lamina returns the light \
+         a rough interface masks to the base (F<sub>int</sub> from the transmittance by reciprocity) where Mitsuba \
+         drops it (see tests/coating_plugin.rs). <em>mean difference</em>: relative difference of the image means; \
+         <em>local vs global</em>: the two sampling modes of lamina rendered with independent seeds, noise ratio and \
+         bias z as above (they must agree statistically).</p><table><tr><th>distribution, alpha</th><th>lamina</th>\
+         <th>roughplastic</th><th>|difference| ×10</th><th>mean difference</th><th>local vs global noise ratio</th>\
+         <th>bias z</th><th>verdict</th></tr>",
+    );
+    let coat = render::scene("compare_coating.xml");
+    let plastic = render::scene("compare_plastic.xml");
+    for c in COATING_COMPARISONS {
+        let params = [("distribution", c.distribution), ("alpha", c.alpha)];
+        let stem = format!("coat_{}_{}", c.distribution, c.alpha);
+        let local0 = render::render(
+            &coat,
+            "scalar_rgb",
+            &d(&[params[0], params[1], ("sampling", "local")], 0, 64),
+            &exr.join(format!("{stem}_l0.exr")),
+        )?;
+        let local1 = render::render(
+            &coat,
+            "scalar_rgb",
+            &d(&[params[0], params[1], ("sampling", "local")], 1, 64),
+            &exr.join(format!("{stem}_l1.exr")),
+        )?;
+        let global0 = render::render(
+            &coat,
+            "scalar_rgb",
+            &d(&[params[0], params[1], ("sampling", "global")], 2, 64),
+            &exr.join(format!("{stem}_g0.exr")),
+        )?;
+        let global1 = render::render(
+            &coat,
+            "scalar_rgb",
+            &d(&[params[0], params[1], ("sampling", "global")], 3, 64),
+            &exr.join(format!("{stem}_g1.exr")),
+        )?;
+        let theirs = render::render(
+            &plastic,
+            "scalar_rgb",
+            &d(&params, 0, 64),
+            &exr.join(format!("{stem}_p.exr")),
+        )?;
+        local0.write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
+        theirs.write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
+        local0.write_diff_png(&theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
+        let modes = Comparison::new(&global0, &global1, &local0, &local1);
+        let pass = modes.passes();
+        *failures += usize::from(!pass);
+        let md = mean_ratio(&local0, &theirs);
+        let _ = write!(
+            html,
+            "<tr><td>{} {}</td><td><img src=\"{stem}_ours.png\"></td><td><img src=\"{stem}_theirs.png\"></td>\
+             <td><img src=\"{stem}_diff.png\"></td><td>{:+.2} %</td><td>{:.3}</td><td>{:.2}</td><td class=\"{}\">{}</td></tr>",
+            c.distribution,
+            c.alpha,
+            100.0 * md,
+            modes.noise_ratio,
+            modes.bias_z,
+            if pass { "pass" } else { "fail" },
+            if pass { "PASS" } else { "FAIL" }
+        );
+        println!(
+            "roughcoating/lambert vs roughplastic {} {:<5} mean difference {:+.2} %  local vs global: noise ratio {:.3} bias z {:.2}  {}",
+            c.distribution,
+            c.alpha,
+            100.0 * md,
+            modes.noise_ratio,
+            modes.bias_z,
+            if pass { "PASS" } else { "FAIL" }
+        );
+    }
+    html += "</table><h3>Showcase</h3>";
+    for (scene, caption) in [
+        ("showcase_layers.xml", "coated gold; tinted varnish over a checkerboard; three layers (clear over tinted over copper); a coat over Mitsuba's roughconductor (external callbacks); a smooth coat over Lambert"),
+        ("showcase_strip.xml", "coat roughness 0.01 → 0.6 and absorbing-layer thickness 0 → 2, left to right"),
+    ] {
+        let img = render::render(&render::scene(scene), "scalar_rgb", &d(&[("res", "96"), ("width", "480")], 0, 128), &exr.join(scene.replace(".xml", ".exr")))?;
+        let png = scene.replace(".xml", ".png");
+        img.write_png(&out.join(&png), 1.0)?;
+        let _ = write!(html, "<p><img style=\"width:720px\" src=\"{png}\"><br>{caption} (<code>scenes/{scene}</code>)</p>");
+    }
     Ok(html)
 }

@@ -291,3 +291,28 @@ fn coating_hygiene() {
             .unwrap();
     assert_eq!(v, Vec4::ZERO);
 }
+
+/// The showcase materials (scenes/showcase_layers.xml) return no NaN, Inf or
+/// negative value over the hygiene grid, in both variants.
+#[test]
+fn showcase_bsdfs_are_clean() {
+    let text = std::fs::read_to_string(lamina::render::scene("showcase_layers.xml")).unwrap();
+    let mut fragments = Vec::new();
+    let mut rest = text.as_str();
+    // Each sphere holds one top-level <bsdf ...> ... </bsdf> block.
+    while let Some(i) = rest.find("<float name=\"radius\"") {
+        rest = &rest[i..];
+        let start = rest.find("<bsdf").unwrap();
+        let end = rest.find("</shape>").unwrap();
+        fragments.push(rest[start..end].trim().to_string());
+        rest = &rest[end..];
+    }
+    assert_eq!(fragments.len(), 5);
+    for f in &fragments {
+        for variant in ["scalar_rgb", "scalar_spectral"] {
+            let s = MitsubaSubject(load(variant, f));
+            let r = lamina::harness::hygiene(&s);
+            assert_eq!(r.status, Status::Pass, "{variant} {f}: {}", r.measured);
+        }
+    }
+}

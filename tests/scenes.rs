@@ -122,3 +122,96 @@ for variant in ["scalar_rgb", "scalar_spectral"]:
     );
     assert!(stdout.contains("ok scalar_spectral"), "{stdout}");
 }
+
+/// roughcoating over lambert: the local and global sampling modes converge
+/// to the same image (same statistics as the built-in comparisons: bias
+/// within 4 standard errors, noise ratio ≤ 1.25), and the image beside
+/// roughplastic(nonlinear) differs in its mean by less than 4 %: the
+/// diffuse term is brighter by the factor of tests/coating_plugin.rs (1.6 %
+/// to 53 % on the diffuse term alone, diluted by the specular lobe, the
+/// floor and the sky; measured +2.5 % at GGX 0.5).
+#[test]
+fn coating_scenes() {
+    use lamina::report::{mean_ratio, COATING_COMPARISONS};
+    let dir = std::env::temp_dir().join(format!("lamina-coating-scenes-{}", std::process::id()));
+    let coat = render::scene("compare_coating.xml");
+    let plastic = render::scene("compare_plastic.xml");
+    for c in COATING_COMPARISONS {
+        let r = |scene: &std::path::Path, sampling: Option<&str>, seed: u32, name: &str| {
+            let mut d = vec![
+                ("distribution", c.distribution.to_string()),
+                ("alpha", c.alpha.to_string()),
+                ("seed", render::independent_seed(seed)),
+                ("spp", "32".to_string()),
+            ];
+            if let Some(s) = sampling {
+                d.push(("sampling", s.to_string()));
+            }
+            render::render(scene, "scalar_rgb", &d, &dir.join(name)).unwrap()
+        };
+        let (l0, l1) = (
+            r(&coat, Some("local"), 0, "l0.exr"),
+            r(&coat, Some("local"), 1, "l1.exr"),
+        );
+        let (g0, g1) = (
+            r(&coat, Some("global"), 2, "g0.exr"),
+            r(&coat, Some("global"), 3, "g1.exr"),
+        );
+        let modes = Comparison::new(&g0, &g1, &l0, &l1);
+        assert!(
+            modes.passes(),
+            "{} {}: local vs global sampling differ: {modes:?}",
+            c.distribution,
+            c.alpha
+        );
+        let p = r(&plastic, None, 0, "p.exr");
+        let md = mean_ratio(&l0, &p);
+        eprintln!(
+            "{} {}: mean difference to roughplastic {:+.2} %",
+            c.distribution,
+            c.alpha,
+            100.0 * md
+        );
+        assert!(md.abs() < 0.04, "{} {}: {md}", c.distribution, c.alpha);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The showcase scenes load and render (coated gold, varnish over a texture,
+/// a three-layer stack, a coat over Mitsuba's roughconductor, a smooth coat)
+/// without NaN or Inf. In scalar_spectral a pixel's sRGB may dip slightly
+/// below zero: at 8 spp a saturated colour's few wavelength samples convert
+/// to out-of-gamut sRGB; so RGB must be ≥ 0 and spectral ≥ −0.05 on fewer
+/// than 1 % of the values. That the BSDFs themselves never return negative
+/// values is checked by `showcase_bsdfs_are_clean` (tests/coating_plugin.rs).
+#[test]
+fn showcase_scenes_render_finite() {
+    let dir = std::env::temp_dir().join(format!("lamina-showcase-{}", std::process::id()));
+    for scene in ["showcase_layers.xml", "showcase_strip.xml"] {
+        for variant in ["scalar_rgb", "scalar_spectral"] {
+            let img = render::render(
+                &render::scene(scene),
+                variant,
+                &[("spp", "8".to_string())],
+                &dir.join("s.exr"),
+            )
+            .unwrap();
+            assert!(
+                img.data.iter().all(|v| v.is_finite()),
+                "{scene} {variant}: NaN or Inf"
+            );
+            let neg = img.data.iter().filter(|v| **v < 0.0).count();
+            let min = img.data.iter().cloned().fold(f32::MAX, f32::min);
+            if variant == "scalar_rgb" {
+                assert_eq!(neg, 0, "{scene} {variant}: negative pixels");
+            } else {
+                assert!(
+                    min >= -0.05 && neg * 100 < img.data.len(),
+                    "{scene} {variant}: min {min}, {neg} negative"
+                );
+            }
+            assert!(img.mean() > 0.05, "{scene} {variant}: black image");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
