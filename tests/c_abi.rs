@@ -1,7 +1,9 @@
 //! The C ABI from the foreign side: tests/c/abi_test.c is compiled with the
 //! system C compiler (through the cc crate), linked against liblamina.so and
-//! run. It checks the error paths, the batched forms and one handle shared by
-//! eight threads itself; its printed values are compared here with the Rust
+//! run. It checks the error paths, the batched forms, a coat over a BSDF
+//! written in C (external callbacks) and one handle shared by eight threads
+//! itself; its printed values (four materials, the last a three-layer stack)
+//! are compared here with the Rust
 //! API (bit for bit: the same code) and with the Mitsuba plugin of the same
 //! material (to 1e-6 relative: the plugin reaches the model through the same
 //! ABI, with parameters passed as slots).
@@ -13,7 +15,7 @@ use lamina::material::{ColorMode, Material, Query};
 use std::path::PathBuf;
 use std::process::Command;
 
-const MATERIALS: [(&str, &str); 3] = [
+const MATERIALS: [(&str, &str); 4] = [
     (
         r#"{"type": "lambert", "reflectance": [0.2, 0.5, 0.8]}"#,
         r#"<bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.5, 0.8"/></bsdf>"#,
@@ -25,6 +27,10 @@ const MATERIALS: [(&str, &str); 3] = [
     (
         r#"{"type": "torrancesparrow", "distribution": "beckmann", "alpha_u": 0.1, "alpha_v": 0.4, "masking": "vcavity", "int_ior": 1.5}"#,
         r#"<bsdf type="torrancesparrow"><string name="distribution" value="beckmann"/><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.4"/><string name="masking" value="vcavity"/><float name="int_ior" value="1.5"/></bsdf>"#,
+    ),
+    (
+        r#"{"type": "roughcoating", "alpha": 0.05, "distribution": "ggx", "base": {"type": "roughcoating", "alpha": 0.3, "int_ior": 1.7, "ext_ior": 1.5046, "sigma_a": [0.2, 0.5, 1.0], "base": {"type": "torrancesparrow", "alpha": 0.2, "eta": [0.2, 0.9, 1.1], "k": [3.9, 2.4, 2.2]}}}"#,
+        r#"<bsdf type="roughcoating"><float name="alpha" value="0.05"/><string name="distribution" value="ggx"/><bsdf type="roughcoating"><float name="alpha" value="0.3"/><float name="int_ior" value="1.7"/><float name="ext_ior" value="1.5046"/><rgb name="sigma_a" value="0.2, 0.5, 1.0"/><bsdf type="torrancesparrow"><float name="alpha" value="0.2"/><rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.2"/></bsdf></bsdf></bsdf>"#,
     ),
 ];
 
@@ -156,7 +162,7 @@ fn c_program_agrees_with_rust_and_mitsuba() {
     }
     assert_eq!(
         (evals, samples),
-        (3 * 20, 3 * 16),
+        (4 * 20, 4 * 16),
         "every printed value was compared"
     );
 }

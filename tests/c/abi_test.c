@@ -53,6 +53,9 @@ static const char *MATERIALS[] = {
     "\"eta\": [0.2, 0.9, 1.1], \"k\": [3.9, 2.4, 2.2]}",
     "{\"type\": \"torrancesparrow\", \"distribution\": \"beckmann\", \"alpha_u\": 0.1, \"alpha_v\": 0.4, "
     "\"masking\": \"vcavity\", \"int_ior\": 1.5}",
+    "{\"type\": \"roughcoating\", \"alpha\": 0.05, \"distribution\": \"ggx\", \"base\": {\"type\": \"roughcoating\", "
+    "\"alpha\": 0.3, \"int_ior\": 1.7, \"ext_ior\": 1.5046, \"sigma_a\": [0.2, 0.5, 1.0], \"base\": {\"type\": \"torrancesparrow\", "
+    "\"alpha\": 0.2, \"eta\": [0.2, 0.9, 1.1], \"k\": [3.9, 2.4, 2.2]}}}",
 };
 #define N_MATERIALS (sizeof(MATERIALS) / sizeof(MATERIALS[0]))
 
