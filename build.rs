@@ -70,14 +70,8 @@ fn main() {
 
     // Facts the harness, tests and report need at run time.
     println!("cargo:rustc-env=LAMINA_MITSUBA_PYTHON={}", python.display());
-    println!(
-        "cargo:rustc-env=LAMINA_MITSUBA_DIR={}",
-        sdk.mitsuba.display()
-    );
-    println!(
-        "cargo:rustc-env=LAMINA_TARGET={}",
-        env::var("TARGET").unwrap()
-    );
+    println!("cargo:rustc-env=LAMINA_MITSUBA_DIR={}", sdk.mitsuba.display());
+    println!("cargo:rustc-env=LAMINA_TARGET={}", env::var("TARGET").unwrap());
 
     lay_out_plugin_folder();
 }
@@ -103,10 +97,7 @@ fn find_python(manifest: &Path) -> PathBuf {
         venv.display()
     );
     if !python.exists() {
-        run(
-            Command::new("python3").arg("-m").arg("venv").arg(&venv),
-            "python3 -m venv .venv",
-        );
+        run(Command::new("python3").arg("-m").arg("venv").arg(&venv), "python3 -m venv .venv");
     }
     run(
         Command::new(&python).args([
@@ -132,9 +123,7 @@ fn sdk_ok(python: &Path) -> bool {
     Command::new(python)
         .args(["-c", PROBE])
         .output()
-        .map(|o| {
-            o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with(MITSUBA_VERSION)
-        })
+        .map(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).starts_with(MITSUBA_VERSION))
         .unwrap_or(false)
 }
 
@@ -152,10 +141,7 @@ fn query_sdk(python: &Path) -> Sdk {
     }
     let text = String::from_utf8_lossy(&out.stdout);
     let lines: Vec<&str> = text.lines().collect();
-    assert!(
-        lines.len() >= 5,
-        "lamina: unexpected SDK probe output: {text}"
-    );
+    assert!(lines.len() >= 5, "lamina: unexpected SDK probe output: {text}");
     if lines[0] != MITSUBA_VERSION || lines[1] != DRJIT_VERSION {
         panic!(
             "lamina: the plugin ABI is tied to mitsuba {MITSUBA_VERSION} / drjit {DRJIT_VERSION}, \
@@ -165,17 +151,11 @@ fn query_sdk(python: &Path) -> Sdk {
             lines[1]
         );
     }
-    Sdk {
-        mitsuba: PathBuf::from(lines[2]),
-        drjit: PathBuf::from(lines[3]),
-        nanobind: PathBuf::from(lines[4]),
-    }
+    Sdk { mitsuba: PathBuf::from(lines[2]), drjit: PathBuf::from(lines[3]), nanobind: PathBuf::from(lines[4]) }
 }
 
 fn run(cmd: &mut Command, what: &str) {
-    let status = cmd
-        .status()
-        .unwrap_or_else(|e| panic!("lamina: {what} failed to start: {e}"));
+    let status = cmd.status().unwrap_or_else(|e| panic!("lamina: {what} failed to start: {e}"));
     if !status.success() {
         panic!("lamina: {what} failed ({status})");
     }
@@ -188,11 +168,7 @@ fn run(cmd: &mut Command, what: &str) {
 fn lay_out_plugin_folder() {
     let out = PathBuf::from(env::var("OUT_DIR").unwrap());
     // OUT_DIR = target/<profile>/build/<pkg>-<hash>/out
-    let profile_dir = out
-        .ancestors()
-        .nth(3)
-        .expect("OUT_DIR layout")
-        .to_path_buf();
+    let profile_dir = out.ancestors().nth(3).expect("OUT_DIR layout").to_path_buf();
     let plugins = profile_dir.join("mitsuba").join("plugins");
     std::fs::create_dir_all(&plugins).expect("create plugin folder");
     for name in PLUGINS {

@@ -1,11 +1,12 @@
 <!-- roughcoating over lambert, to set beside compare_plastic.xml (Mitsuba's
-     roughplastic with the same alpha, IOR and reflectance). Parameters:
+     roughplastic with the same alpha, IOR and reflectance). Parameters: origin (camera; "0, 0.5, 4.2" for a grazing view of the floor and the sphere's rim),
      distribution, alpha, sampling (local or global), form (corrected or published). -->
 <scene version="3.0.0">
     <default name="distribution" value="ggx"/>
     <default name="alpha" value="0.2"/>
     <default name="sampling" value="local"/>
     <default name="form" value="corrected"/>
+    <default name="origin" value="0, 1.4, 4.2"/>
     <default name="spp" value="32"/>
     <default name="res" value="64"/>
     <default name="seed" value="0"/>
@@ -17,7 +18,7 @@
     <sensor type="perspective">
         <float name="fov" value="30"/>
         <transform name="to_world">
-            <lookat origin="0, 1.4, 4.2" target="0, 0.45, 0" up="0, 1, 0"/>
+            <lookat origin="$origin" target="0, 0.45, 0" up="0, 1, 0"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

@@ -44,21 +44,14 @@ pub struct Context {
 
 impl Default for Context {
     fn default() -> Self {
-        Self {
-            mode: TransportMode::Radiance,
-            type_mask: flags::ALL_LOBES,
-            component: u32::MAX,
-        }
+        Self { mode: TransportMode::Radiance, type_mask: flags::ALL_LOBES, component: u32::MAX }
     }
 }
 
 impl Context {
     /// A context that selects only component `index`.
     pub fn component(index: u32) -> Self {
-        Self {
-            component: index,
-            ..Self::default()
-        }
+        Self { component: index, ..Self::default() }
     }
 
     /// Whether lobe type `lobe` of component `index` may be used.

@@ -124,11 +124,7 @@ pub type lamina_external_sample_fn = Option<
 /// query's shading point and wavelengths (better than the constant estimate
 /// where the base is textured or the query spectral).
 pub type lamina_external_albedo_fn = Option<
-    unsafe extern "C" fn(
-        user: *const c_void,
-        ctx: *const lamina_context,
-        out: *mut lamina_spectrum,
-    ) -> lamina_status,
+    unsafe extern "C" fn(user: *const c_void, ctx: *const lamina_context, out: *mut lamina_spectrum) -> lamina_status,
 >;
 
 /// A BSDF of the host renderer, usable as the base of a coating: the JSON
@@ -274,41 +270,22 @@ pub unsafe extern "C" fn lamina_material_create_with_externals(
         for i in 0..n_externals {
             let e = &*externals.add(i);
             let (Some(_), Some(_)) = (e.eval_pdf, e.sample) else {
-                write_message(
-                    err,
-                    err_len,
-                    &format!("externals[{i}]: eval_pdf and sample must not be NULL"),
-                );
+                write_message(err, err_len, &format!("externals[{i}]: eval_pdf and sample must not be NULL"));
                 return LAMINA_ERROR_NULL;
             };
             if e.component_count == 0 || e.component_flags.is_null() {
-                write_message(
-                    err,
-                    err_len,
-                    &format!("externals[{i}]: needs at least one component"),
-                );
+                write_message(err, err_len, &format!("externals[{i}]: needs at least one component"));
                 return LAMINA_ERROR_ARGUMENT;
             }
-            let components =
-                std::slice::from_raw_parts(e.component_flags, e.component_count as usize).to_vec();
+            let components = std::slice::from_raw_parts(e.component_flags, e.component_count as usize).to_vec();
             list.push(External {
                 user: e.user,
                 eval_pdf: e.eval_pdf,
                 sample: e.sample,
                 albedo_at: e.albedo_at,
                 components,
-                albedo: Vec4::from_array(e.albedo.v.map(|a| {
-                    if a.is_finite() {
-                        a.clamp(0.0, 1.0)
-                    } else {
-                        0.5
-                    }
-                })),
-                diffuse_fraction: if e.diffuse_fraction.is_finite() {
-                    e.diffuse_fraction.clamp(0.0, 1.0)
-                } else {
-                    0.5
-                },
+                albedo: Vec4::from_array(e.albedo.v.map(|a| if a.is_finite() { a.clamp(0.0, 1.0) } else { 0.5 })),
+                diffuse_fraction: if e.diffuse_fraction.is_finite() { e.diffuse_fraction.clamp(0.0, 1.0) } else { 0.5 },
             });
         }
         match Material::from_json_with_externals(text, color, &list) {
@@ -338,10 +315,7 @@ pub unsafe extern "C" fn lamina_material_destroy(material: *mut lamina_material)
 
 /// Union of the lobe flags of a material (Mitsuba's BSDFFlags bits).
 #[no_mangle]
-pub unsafe extern "C" fn lamina_material_flags(
-    material: *const lamina_material,
-    out: *mut u32,
-) -> lamina_status {
+pub unsafe extern "C" fn lamina_material_flags(material: *const lamina_material, out: *mut u32) -> lamina_status {
     guard(|| match (material.as_ref(), out.is_null()) {
         (Some(m), false) => {
             *out = m.inner.flags();
@@ -387,10 +361,7 @@ pub unsafe extern "C" fn lamina_material_component_flags(
 
 /// Number of slots a query on this material must supply in `slots`.
 #[no_mangle]
-pub unsafe extern "C" fn lamina_material_slot_count(
-    material: *const lamina_material,
-    out: *mut u32,
-) -> lamina_status {
+pub unsafe extern "C" fn lamina_material_slot_count(material: *const lamina_material, out: *mut u32) -> lamina_status {
     guard(|| match (material.as_ref(), out.is_null()) {
         (Some(m), false) => {
             *out = m.inner.slot_count() as u32;
@@ -422,23 +393,11 @@ unsafe fn prepare<'a>(
         std::slice::from_raw_parts(slots, n)
     };
     let c = Context {
-        mode: if ctx.mode == 1 {
-            TransportMode::Importance
-        } else {
-            TransportMode::Radiance
-        },
+        mode: if ctx.mode == 1 { TransportMode::Importance } else { TransportMode::Radiance },
         type_mask: ctx.type_mask,
         component: ctx.component,
     };
-    Ok((
-        c,
-        Query {
-            user: ctx.user,
-            n_channels: ctx.n_channels,
-            wavelengths: Vec4::from_array(ctx.wavelengths),
-            slots,
-        },
-    ))
+    Ok((c, Query { user: ctx.user, n_channels: ctx.n_channels, wavelengths: Vec4::from_array(ctx.wavelengths), slots }))
 }
 
 #[inline]
@@ -508,12 +467,9 @@ pub unsafe extern "C" fn lamina_eval_pdf(
     out_pdf: *mut f32,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false, false) = (
-            material.as_ref(),
-            ctx.as_ref(),
-            out_value.is_null(),
-            out_pdf.is_null(),
-        ) else {
+        let (Some(m), Some(c), false, false) =
+            (material.as_ref(), ctx.as_ref(), out_value.is_null(), out_pdf.is_null())
+        else {
             return LAMINA_ERROR_NULL;
         };
         match prepare(&m.inner, c, c.slots) {
@@ -567,21 +523,14 @@ fn sample_one(
 ) -> lamina_bsdf_sample {
     match m.sample(c, q, v3(wi), u1, Vec2::new(u2x, u2y)) {
         Some(s) => lamina_bsdf_sample {
-            wo: lamina_vec3 {
-                x: s.wo.x,
-                y: s.wo.y,
-                z: s.wo.z,
-            },
+            wo: lamina_vec3 { x: s.wo.x, y: s.wo.y, z: s.wo.z },
             pdf: s.pdf,
             eta: s.eta,
             sampled_type: s.sampled_type,
             sampled_component: s.sampled_component,
             weight: spec(s.weight),
         },
-        None => lamina_bsdf_sample {
-            eta: 1.0,
-            ..Default::default()
-        },
+        None => lamina_bsdf_sample { eta: 1.0, ..Default::default() },
     }
 }
 
@@ -612,11 +561,7 @@ pub unsafe extern "C" fn lamina_eval_batch(
         }
         let stride = m.inner.slot_count() * MAX_CHANNELS;
         for i in 0..n {
-            let item_slots = if slots.is_null() {
-                c.slots
-            } else {
-                slots.add(i * stride)
-            };
+            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
             let (cc, q) = match prepare(&m.inner, c, item_slots) {
                 Ok(x) => x,
                 Err(e) => return e,
@@ -655,11 +600,7 @@ pub unsafe extern "C" fn lamina_sample_batch(
         }
         let stride = m.inner.slot_count() * MAX_CHANNELS;
         for i in 0..n {
-            let item_slots = if slots.is_null() {
-                c.slots
-            } else {
-                slots.add(i * stride)
-            };
+            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
             let (cc, q) = match prepare(&m.inner, c, item_slots) {
                 Ok(x) => x,
                 Err(e) => return e,

@@ -58,20 +58,8 @@ pub mod bridge {
         /// (scalar_rgb or scalar_spectral).
         fn load_bsdf(variant: &str, xml: &str) -> Result<UniquePtr<HostBsdf>>;
 
-        fn eval(
-            self: &HostBsdf,
-            ctx: &HostCtx,
-            wi: HostDir,
-            wo: HostDir,
-            wavelengths: HostSpec,
-        ) -> Result<HostSpec>;
-        fn pdf(
-            self: &HostBsdf,
-            ctx: &HostCtx,
-            wi: HostDir,
-            wo: HostDir,
-            wavelengths: HostSpec,
-        ) -> Result<f32>;
+        fn eval(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<HostSpec>;
+        fn pdf(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<f32>;
         fn eval_pdf(
             self: &HostBsdf,
             ctx: &HostCtx,
@@ -108,11 +96,7 @@ pub struct CxxStringView {
 }
 
 extern "C" {
-    fn lamina_mitsuba_init_plugin(
-        name: *const std::ffi::c_char,
-        len: usize,
-        register: *const std::ffi::c_void,
-    );
+    fn lamina_mitsuba_init_plugin(name: *const std::ffi::c_char, len: usize, register: *const std::ffi::c_void);
 }
 
 /// Mitsuba's plugin entry point: `init_plugin(std::string_view name,

@@ -52,11 +52,7 @@ pub fn reflect_z(w: Vec3) -> Vec3 {
 #[inline]
 pub fn refract(w: Vec3, m: Vec3, eta: f32) -> Option<Vec3> {
     let cos_i = w.dot(m);
-    let (eta, m, cos_i) = if cos_i < 0.0 {
-        (1.0 / eta, -m, -cos_i)
-    } else {
-        (eta, m, cos_i)
-    };
+    let (eta, m, cos_i) = if cos_i < 0.0 { (1.0 / eta, -m, -cos_i) } else { (eta, m, cos_i) };
     let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
     if sin2_t >= 1.0 {
         return None;

@@ -15,11 +15,7 @@ use glam::Vec4;
 #[inline]
 pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
     let outside = cos_theta_i >= 0.0;
-    let (eta_it, eta_ti) = if outside {
-        (eta, 1.0 / eta)
-    } else {
-        (1.0 / eta, eta)
-    };
+    let (eta_it, eta_ti) = if outside { (eta, 1.0 / eta) } else { (1.0 / eta, eta) };
     let cos_i = cos_theta_i.abs();
     let cos_t2 = 1.0 - (1.0 - cos_i * cos_i) * eta_ti * eta_ti;
     if eta == 1.0 {
@@ -29,16 +25,7 @@ pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
         return (1.0, 0.0, eta_it, eta_ti);
     }
     if cos_i == 0.0 {
-        return (
-            1.0,
-            if outside {
-                -cos_t2.sqrt()
-            } else {
-                cos_t2.sqrt()
-            },
-            eta_it,
-            eta_ti,
-        );
+        return (1.0, if outside { -cos_t2.sqrt() } else { cos_t2.sqrt() }, eta_it, eta_ti);
     }
     let cos_t = cos_t2.sqrt();
     let a_s = (cos_i - eta_it * cos_t) / (cos_i + eta_it * cos_t);

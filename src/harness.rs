@@ -40,13 +40,7 @@ pub trait Subject: Sync {
     fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<f32, String>;
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<(Vec4, f32), String>;
     /// `None` for a failed sample (Mitsuba: pdf 0 or zero weight).
-    fn sample(
-        &self,
-        ctx: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: Vec2,
-    ) -> Result<Option<SampleRec>, String>;
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String>;
 }
 
 const ALL_ANGLES: &[f32] = &[0.0, 30.0, 60.0, 85.0];
@@ -60,10 +54,7 @@ const MODERATE_ANGLES: &[f32] = &[0.0, 30.0, 60.0];
 /// Shared by the test suite and the report.
 pub const PLUGIN_TABLE: &[(&str, &[f32])] = &[
     (r#"<bsdf type="lambert"/>"#, ALL_ANGLES),
-    (
-        r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#,
-        ALL_ANGLES,
-    ),
+    (r#"<bsdf type="lambert"><rgb name="reflectance" value="0.9, 0.5, 0.1"/></bsdf>"#, ALL_ANGLES),
     (
         r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.02"/></bsdf>"#,
         ALL_ANGLES,
@@ -119,9 +110,7 @@ impl Subject for MitsubaSubject {
         self.0.flags()
     }
     fn component_flags(&self) -> Vec<u32> {
-        (0..self.0.component_count())
-            .filter_map(|i| self.0.component_flags(i).ok())
-            .collect()
+        (0..self.0.component_count()).filter_map(|i| self.0.component_flags(i).ok()).collect()
     }
     fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<Vec4, String> {
         self.0.eval(ctx, wi, wo, WAVELENGTHS)
@@ -132,13 +121,7 @@ impl Subject for MitsubaSubject {
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<(Vec4, f32), String> {
         self.0.eval_pdf(ctx, wi, wo, WAVELENGTHS)
     }
-    fn sample(
-        &self,
-        ctx: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: Vec2,
-    ) -> Result<Option<SampleRec>, String> {
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String> {
         let s = self.0.sample(ctx, wi, u1, u2, WAVELENGTHS)?;
         let weight = Vec4::from_array(s.weight.v);
         if s.pdf == 0.0 || weight == Vec4::ZERO {
@@ -180,24 +163,15 @@ impl Subject for MaterialSubject {
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<(Vec4, f32), String> {
         Ok(self.0.eval_pdf(ctx, &Query::RGB, wi, wo))
     }
-    fn sample(
-        &self,
-        ctx: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: Vec2,
-    ) -> Result<Option<SampleRec>, String> {
-        Ok(self
-            .0
-            .sample(ctx, &Query::RGB, wi, u1, u2)
-            .map(|s| SampleRec {
-                wo: s.wo,
-                pdf: s.pdf,
-                eta: s.eta,
-                weight: s.weight,
-                sampled_type: s.sampled_type,
-                sampled_component: s.sampled_component,
-            }))
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String> {
+        Ok(self.0.sample(ctx, &Query::RGB, wi, u1, u2).map(|s| SampleRec {
+            wo: s.wo,
+            pdf: s.pdf,
+            eta: s.eta,
+            weight: s.weight,
+            sampled_type: s.sampled_type,
+            sampled_component: s.sampled_component,
+        }))
     }
 }
 
@@ -221,12 +195,7 @@ pub struct CheckResult {
 }
 
 impl CheckResult {
-    fn new(
-        check: impl Into<String>,
-        measured: String,
-        criterion: impl Into<String>,
-        pass: bool,
-    ) -> Self {
+    fn new(check: impl Into<String>, measured: String, criterion: impl Into<String>, pass: bool) -> Self {
         Self {
             check: check.into(),
             measured,
@@ -298,16 +267,12 @@ impl Grid {
     }
 
     fn cell_of(&self, w: Vec3) -> usize {
-        let z = ((w.z as f64 + 1.0) * 0.5 * self.nz as f64)
-            .floor()
-            .clamp(0.0, self.nz as f64 - 1.0) as usize;
+        let z = ((w.z as f64 + 1.0) * 0.5 * self.nz as f64).floor().clamp(0.0, self.nz as f64 - 1.0) as usize;
         let mut phi = (w.y as f64).atan2(w.x as f64);
         if phi < 0.0 {
             phi += 2.0 * PI;
         }
-        let p = (phi / (2.0 * PI) * self.nphi as f64)
-            .floor()
-            .clamp(0.0, self.nphi as f64 - 1.0) as usize;
+        let p = (phi / (2.0 * PI) * self.nphi as f64).floor().clamp(0.0, self.nphi as f64 - 1.0) as usize;
         z * self.nphi + p
     }
 
@@ -375,28 +340,27 @@ pub fn integrate_cell(
     let mut any_eval = false;
     // Midpoint rule on k × k points; also whether the pdf was zero at some
     // points and positive at others (an edge of its support inside).
-    let mut midpoint =
-        |sa: f64, sb: f64, pa: f64, pb: f64, k: usize| -> Result<(f64, bool), String> {
-            let (ds, dp) = ((sb - sa) / k as f64, (pb - pa) / k as f64);
-            let (mut acc, mut zeros, mut positives) = (0.0, 0, 0);
-            for a in 0..k {
-                let sv = sa + (a as f64 + 0.5) * ds;
-                let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
-                for b in 0..k {
-                    let (v, p) = s.eval_pdf(ctx, wi, Grid::dir(z, pa + (b as f64 + 0.5) * dp))?;
-                    if v.max_element() > 0.0 {
-                        any_eval = true;
-                    }
-                    if p > 0.0 {
-                        positives += 1;
-                    } else {
-                        zeros += 1;
-                    }
-                    acc += p as f64 * 2.0 * sv;
+    let mut midpoint = |sa: f64, sb: f64, pa: f64, pb: f64, k: usize| -> Result<(f64, bool), String> {
+        let (ds, dp) = ((sb - sa) / k as f64, (pb - pa) / k as f64);
+        let (mut acc, mut zeros, mut positives) = (0.0, 0, 0);
+        for a in 0..k {
+            let sv = sa + (a as f64 + 0.5) * ds;
+            let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
+            for b in 0..k {
+                let (v, p) = s.eval_pdf(ctx, wi, Grid::dir(z, pa + (b as f64 + 0.5) * dp))?;
+                if v.max_element() > 0.0 {
+                    any_eval = true;
                 }
+                if p > 0.0 {
+                    positives += 1;
+                } else {
+                    zeros += 1;
+                }
+                acc += p as f64 * 2.0 * sv;
             }
-            Ok((acc * ds * dp, zeros > 0 && positives > 0))
-        };
+        }
+        Ok((acc * ds * dp, zeros > 0 && positives > 0))
+    };
     const MAX_DEPTH: u32 = 7;
     // Explicit stack of rectangles: (s0, s1, phi0, phi1, tolerance, depth);
     // the first rectangle's tolerance follows the cell's expected count.
@@ -427,11 +391,7 @@ pub fn integrate_cell(
         let edge = edge_inside || (probe_zero && (probe_positive || fine > 0.0));
         // Accepted value: (2 midpoint + trapezoid) / 3, Simpson's combination.
         let (coarse, fine) = (trapezoid, (2.0 * fine + trapezoid) / 3.0);
-        let tol = if tol.is_nan() {
-            0.05 * (n * fine).max(1.0).sqrt() / n
-        } else {
-            tol
-        };
+        let tol = if tol.is_nan() { 0.05 * (n * fine).max(1.0).sqrt() / n } else { tol };
         let diff = (fine - coarse).abs();
         if depth >= MAX_DEPTH || (diff <= tol && !edge) {
             total += fine;
@@ -444,12 +404,7 @@ pub fn integrate_cell(
             continue;
         }
         let (sm, pm) = (0.5 * (sa + sb), 0.5 * (pa + pb));
-        for (x0, x1, y0, y1) in [
-            (sa, sm, pa, pm),
-            (sm, sb, pa, pm),
-            (sa, sm, pm, pb),
-            (sm, sb, pm, pb),
-        ] {
+        for (x0, x1, y0, y1) in [(sa, sm, pa, pm), (sm, sb, pa, pm), (sa, sm, pm, pb), (sm, sb, pm, pb)] {
             stack.push((x0, x1, y0, y1, 0.5 * tol, depth + 1));
         }
     }
@@ -477,9 +432,7 @@ pub fn chi2_test(
     let partial: Result<Vec<(Vec<u32>, u64)>, String> = (0..chunks)
         .into_par_iter()
         .map(|c| {
-            let mut rng = rand_pcg::Pcg64::seed_from_u64(
-                seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let mut hist = vec![0u32; cells];
             let mut failed = 0u64;
             let count = CHUNK.min(n - c * CHUNK);
@@ -518,12 +471,8 @@ pub fn chi2_test(
     let quadrature: Vec<f64> = integrals.iter().map(|(_, q, _)| q * nf).collect();
     let pdf_integral: f64 = integrals.iter().map(|(i, _, _)| i).sum();
     let pdf_quadrature_error: f64 = integrals.iter().map(|(_, q, _)| q).sum();
-    let pdf_mass_without_eval = 0.0
-        + integrals
-            .iter()
-            .filter(|(i, _, e)| !e && *i > 0.0)
-            .map(|(i, _, _)| i)
-            .sum::<f64>();
+    let pdf_mass_without_eval =
+        0.0 + integrals.iter().filter(|(i, _, e)| !e && *i > 0.0).map(|(i, _, _)| i).sum::<f64>();
     let pdf_mass_unsampled = 0.0
         + integrals
             .iter()
@@ -540,11 +489,7 @@ pub fn chi2_test(
         failed_expected,
         pdf_quadrature_error * nf,
     );
-    let p_value = if dof == 0 {
-        1.0
-    } else {
-        chi2_survival(statistic, dof)
-    };
+    let p_value = if dof == 0 { 1.0 } else { chi2_survival(statistic, dof) };
     Ok(Chi2 {
         label: label.to_string(),
         grid,
@@ -563,20 +508,8 @@ pub fn chi2_test(
 }
 
 /// Pearson's statistic with cells of expected count < 5 pooled into one.
-pub fn chi2_statistic(
-    observed: &[f64],
-    expected: &[f64],
-    failed_obs: f64,
-    failed_exp: f64,
-) -> (f64, usize) {
-    chi2_statistic_with_quadrature(
-        observed,
-        expected,
-        &vec![0.0; observed.len()],
-        failed_obs,
-        failed_exp,
-        0.0,
-    )
+pub fn chi2_statistic(observed: &[f64], expected: &[f64], failed_obs: f64, failed_exp: f64) -> (f64, usize) {
+    chi2_statistic_with_quadrature(observed, expected, &vec![0.0; observed.len()], failed_obs, failed_exp, 0.0)
 }
 
 /// Pearson's statistic where each cell's variance is its expected count plus
@@ -594,12 +527,11 @@ pub fn chi2_statistic_with_quadrature(
     let mut stat = 0.0;
     let mut kept = 0usize;
     let (mut pool_o, mut pool_e, mut pool_q) = (0.0, 0.0, 0.0);
-    let cells = observed
-        .iter()
-        .zip(expected)
-        .zip(quadrature)
-        .map(|((&o, &e), &q)| (o, e, q))
-        .chain(std::iter::once((failed_obs, failed_exp, failed_quadrature)));
+    let cells = observed.iter().zip(expected).zip(quadrature).map(|((&o, &e), &q)| (o, e, q)).chain(std::iter::once((
+        failed_obs,
+        failed_exp,
+        failed_quadrature,
+    )));
     for (o, e, q) in cells {
         if e < 5.0 {
             pool_o += o;
@@ -635,9 +567,7 @@ fn progress_bar(show: bool, len: u64, label: &str) -> indicatif::ProgressBar {
     }
     let bar = indicatif::ProgressBar::new(len);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg:>28} [{bar:40}] {percent:>3}%")
-            .unwrap()
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template("{msg:>28} [{bar:40}] {percent:>3}%").unwrap().progress_chars("=> "),
     );
     bar.set_message(label.to_string());
     bar
@@ -660,20 +590,14 @@ impl Report {
 
     pub fn table(&self) -> String {
         let mut s = format!("{}\n", self.subject.lines().next().unwrap_or(""));
-        s += &format!(
-            "{:<40} {:<44} {:<38} {}\n",
-            "check", "measured", "criterion", "result"
-        );
+        s += &format!("{:<40} {:<44} {:<38} {}\n", "check", "measured", "criterion", "result");
         for r in &self.results {
             let status = match r.status {
                 Status::Pass => "PASS",
                 Status::Fail => "FAIL",
                 Status::Info => "INFO",
             };
-            s += &format!(
-                "{:<40} {:<44} {:<38} {}\n",
-                r.check, r.measured, r.criterion, status
-            );
+            s += &format!("{:<40} {:<44} {:<38} {}\n", r.check, r.measured, r.criterion, status);
         }
         s
     }
@@ -727,24 +651,13 @@ pub fn check(s: &dyn Subject, opts: &Options) -> Report {
             for (k, &deg) in opts.wi_deg.iter().enumerate() {
                 let label = format!("chi2 {name}, wi {deg} deg");
                 let seed = opts.seed.wrapping_add(1000 * k as u64 + name.len() as u64);
-                match chi2_test(
-                    s,
-                    ctx,
-                    incident(deg),
-                    opts.samples,
-                    seed,
-                    &label,
-                    opts.progress,
-                ) {
+                match chi2_test(s, ctx, incident(deg), opts.samples, seed, &label, opts.progress) {
                     Ok(c) => {
                         let pass = c.p_value >= alpha_each;
                         results.push(
                             CheckResult::new(
                                 label.clone(),
-                                format!(
-                                    "p = {:.3e} (X2 {:.0}, dof {})",
-                                    c.p_value, c.statistic, c.dof
-                                ),
+                                format!("p = {:.3e} (X2 {:.0}, dof {})", c.p_value, c.statistic, c.dof),
                                 format!("p >= {alpha_each:.2e} (Sidak, 0.01/{tests})"),
                                 pass,
                             )
@@ -760,18 +673,13 @@ pub fn check(s: &dyn Subject, opts: &Options) -> Report {
                             // quadrature of the adaptive midpoint rule.
                             let n = opts.samples as f64;
                             let success = 1.0 - c.failed_observed / n;
-                            let tol = 4.0 * (success * (1.0 - success) / n).sqrt()
-                                + 1e-3
-                                + 4.0 * c.pdf_quadrature_error;
-                            let pass_int = c.pdf_integral <= 1.0 + 1e-3
-                                && (c.pdf_integral - success).abs() <= tol;
+                            let tol =
+                                4.0 * (success * (1.0 - success) / n).sqrt() + 1e-3 + 4.0 * c.pdf_quadrature_error;
+                            let pass_int = c.pdf_integral <= 1.0 + 1e-3 && (c.pdf_integral - success).abs() <= tol;
                             results.push(
                                 CheckResult::new(
                                     format!("pdf integral, wi {deg} deg"),
-                                    format!(
-                                        "{:.5} (sampled fraction {success:.5})",
-                                        c.pdf_integral
-                                    ),
+                                    format!("{:.5} (sampled fraction {success:.5})", c.pdf_integral),
                                     format!("<= 1, = sampled fraction ±{tol:.1e}"),
                                     pass_int,
                                 )
@@ -781,10 +689,7 @@ pub fn check(s: &dyn Subject, opts: &Options) -> Report {
                             results.push(
                                 CheckResult::new(
                                     format!("pdf mass without eval/sample, wi {deg}"),
-                                    format!(
-                                        "{:.2e} / {:.2e}",
-                                        c.pdf_mass_without_eval, c.pdf_mass_unsampled
-                                    ),
+                                    format!("{:.2e} / {:.2e}", c.pdf_mass_without_eval, c.pdf_mass_unsampled),
                                     "both <= 1e-3",
                                     c.pdf_mass_without_eval <= 1e-3 && c.pdf_mass_unsampled <= 1e-3,
                                 )
@@ -816,12 +721,7 @@ pub fn check(s: &dyn Subject, opts: &Options) -> Report {
     results.push(reciprocity(s, opts));
     results.push(hygiene(s));
     results.push(flag_check(s, opts));
-    Report {
-        subject: s.describe(),
-        results,
-        failed_chi2,
-        albedo_curve: curve,
-    }
+    Report { subject: s.describe(), results, failed_chi2, albedo_curve: curve }
 }
 
 fn rel_err(a: f32, b: f32) -> f64 {
@@ -851,11 +751,7 @@ pub fn consistency(s: &dyn Subject, opts: &Options) -> CheckResult {
             if r.sampled_type & flags::DELTA != 0 {
                 continue;
             }
-            let (e, p, (e2, p2)) = match (
-                s.eval(&ctx, wi, r.wo),
-                s.pdf(&ctx, wi, r.wo),
-                s.eval_pdf(&ctx, wi, r.wo),
-            ) {
+            let (e, p, (e2, p2)) = match (s.eval(&ctx, wi, r.wo), s.pdf(&ctx, wi, r.wo), s.eval_pdf(&ctx, wi, r.wo)) {
                 (Ok(e), Ok(p), Ok(ep)) => (e, p, ep),
                 (Err(x), ..) | (_, Err(x), _) | (.., Err(x)) => return CheckResult::error(name, x),
             };
@@ -914,10 +810,7 @@ pub fn energy(s: &dyn Subject, opts: &Options) -> (CheckResult, Vec<(f32, Vec<f6
             }
         }
         let mean: Vec<f64> = sum.iter().map(|v| v / n as f64).collect();
-        let (cmax, amax) =
-            mean.iter()
-                .enumerate()
-                .fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        let (cmax, amax) = mean.iter().enumerate().fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
         let var = (sum2[cmax] / n as f64 - amax * amax).max(0.0);
         let se = (var / n as f64).sqrt();
         if amax > worst.0 {
@@ -968,13 +861,8 @@ pub fn reciprocity(s: &dyn Subject, opts: &Options) -> CheckResult {
         }
     }
     let pass = worst <= 1e-3;
-    let mut r = CheckResult::new(
-        name,
-        format!("{worst:.2e}"),
-        "<= 1e-3 (judged only with --expect-reciprocal)",
-        pass,
-    )
-    .with("max_rel_diff", worst);
+    let mut r = CheckResult::new(name, format!("{worst:.2e}"), "<= 1e-3 (judged only with --expect-reciprocal)", pass)
+        .with("max_rel_diff", worst);
     if !opts.expect_reciprocal && !pass {
         r.status = Status::Info;
     }
@@ -986,15 +874,8 @@ pub fn reciprocity(s: &dyn Subject, opts: &Options) -> CheckResult {
 pub fn hygiene(s: &dyn Subject) -> CheckResult {
     let name = "hygiene: NaN / Inf / negative";
     let ctx = Context::default();
-    let mut dirs = vec![
-        Vec3::Z,
-        -Vec3::Z,
-        Vec3::X,
-        Vec3::new(0.0, 1.0, 1e-7).normalize(),
-    ];
-    for cos in [
-        1.0f32, 0.999_999, 0.9, 0.5, 0.1, 1e-3, 1e-5, 1e-7, 0.0, -1e-7, -0.3, -0.9,
-    ] {
+    let mut dirs = vec![Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.0, 1.0, 1e-7).normalize()];
+    for cos in [1.0f32, 0.999_999, 0.9, 0.5, 0.1, 1e-3, 1e-5, 1e-7, 0.0, -1e-7, -0.3, -0.9] {
         for phi in [0.0f32, 0.7, 2.1, 3.9, 5.5] {
             let s = (1.0 - cos * cos).max(0.0).sqrt();
             dirs.push(Vec3::new(s * phi.cos(), s * phi.sin(), cos));
@@ -1038,9 +919,7 @@ pub fn hygiene(s: &dyn Subject) -> CheckResult {
                     Ok(Some(r)) => {
                         r.weight.to_array().into_iter().for_each(&mut tally);
                         tally(r.pdf);
-                        r.wo.to_array()
-                            .into_iter()
-                            .for_each(|x| tally(if x.is_finite() { x.abs() } else { x }));
+                        r.wo.to_array().into_iter().for_each(|x| tally(if x.is_finite() { x.abs() } else { x }));
                     }
                     Ok(None) => {}
                     Err(e) => return CheckResult::error(name, e),
@@ -1048,15 +927,10 @@ pub fn hygiene(s: &dyn Subject) -> CheckResult {
             }
         }
     }
-    CheckResult::new(
-        name,
-        format!("{nan} NaN, {inf} Inf, {neg} negative of {total}"),
-        "all 0",
-        nan + inf + neg == 0,
-    )
-    .with("nan", nan as f64)
-    .with("inf", inf as f64)
-    .with("negative", neg as f64)
+    CheckResult::new(name, format!("{nan} NaN, {inf} Inf, {neg} negative of {total}"), "all 0", nan + inf + neg == 0)
+        .with("nan", nan as f64)
+        .with("inf", inf as f64)
+        .with("negative", neg as f64)
 }
 
 /// The lobes sample() reports match the declared components and flags, and
@@ -1068,9 +942,7 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
     let mut bad = Vec::new();
     let union = comps.iter().fold(0, |a, f| a | f);
     if union & flags::ALL_LOBES != all & flags::ALL_LOBES {
-        bad.push(format!(
-            "flags {all:#x} differ from the union of components {union:#x}"
-        ));
+        bad.push(format!("flags {all:#x} differ from the union of components {union:#x}"));
     }
     let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed ^ 0xF1A6);
     let mut contexts = vec![(None, Context::default())];
@@ -1087,8 +959,7 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
                         let c = r.sampled_component as usize;
                         if c >= comps.len() {
                             bad.push(format!("sampled component {c} of {}", comps.len()));
-                        } else if r.sampled_type.count_ones() != 1 || comps[c] & r.sampled_type == 0
-                        {
+                        } else if r.sampled_type.count_ones() != 1 || comps[c] & r.sampled_type == 0 {
                             bad.push(format!(
                                 "sampled type {:#x} not a lobe of component {c} ({:#x})",
                                 r.sampled_type, comps[c]
@@ -1096,16 +967,11 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
                         }
                         if let Some(i) = sel {
                             if r.sampled_component != i {
-                                bad.push(format!(
-                                    "component {i} selected, {} sampled",
-                                    r.sampled_component
-                                ));
+                                bad.push(format!("component {i} selected, {} sampled", r.sampled_component));
                             }
                         }
                         if r.sampled_type
-                            & (flags::DIFFUSE_REFLECTION
-                                | flags::GLOSSY_REFLECTION
-                                | flags::DELTA_REFLECTION)
+                            & (flags::DIFFUSE_REFLECTION | flags::GLOSSY_REFLECTION | flags::DELTA_REFLECTION)
                             != 0
                             && r.wo.z < 0.0
                         {
@@ -1124,11 +990,7 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
     bad.dedup();
     CheckResult::new(
         name,
-        if bad.is_empty() {
-            format!("{} component(s), flags {all:#x}", comps.len())
-        } else {
-            bad[0].clone()
-        },
+        if bad.is_empty() { format!("{} component(s), flags {all:#x}", comps.len()) } else { bad[0].clone() },
         "no mismatch",
         bad.is_empty(),
     )
@@ -1137,18 +999,9 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
 
 /// Write the histogram, the integrated pdf and their difference of a failed
 /// chi-square test as PNGs (φ horizontally, cos θ vertically, +1 on top).
-pub fn write_chi2_images(
-    c: &Chi2,
-    dir: &std::path::Path,
-    stem: &str,
-) -> Result<Vec<std::path::PathBuf>, String> {
+pub fn write_chi2_images(c: &Chi2, dir: &std::path::Path, stem: &str) -> Result<Vec<std::path::PathBuf>, String> {
     let (w, h) = (c.grid.nphi, c.grid.nz);
-    let max = c
-        .expected
-        .iter()
-        .chain(&c.observed)
-        .fold(0f64, |a, &b| a.max(b))
-        .max(1.0);
+    let max = c.expected.iter().chain(&c.observed).fold(0f64, |a, &b| a.max(b)).max(1.0);
     let gray = |v: &[f64]| -> Vec<u8> {
         let mut out = vec![0u8; w * h * 3];
         for iz in 0..h {
@@ -1187,11 +1040,7 @@ pub fn write_chi2_images(
         out
     };
     let mut paths = Vec::new();
-    for (name, data) in [
-        ("histogram", gray(&c.observed)),
-        ("pdf", gray(&c.expected)),
-        ("difference", diff),
-    ] {
+    for (name, data) in [("histogram", gray(&c.observed)), ("pdf", gray(&c.expected)), ("difference", diff)] {
         let p = dir.join(format!("{stem}_{name}.png"));
         crate::render::write_rgb_png(&p, w * S, h * S, &upscale(&data))?;
         paths.push(p);
@@ -1201,25 +1050,13 @@ pub fn write_chi2_images(
 
 /// A bundled check scene with the BSDF between its `<!-- bsdf:begin -->` and
 /// `<!-- bsdf:end -->` markers replaced by `fragment`, written to `dir`.
-fn scene_with_bsdf(
-    template: &str,
-    fragment: &str,
-    dir: &std::path::Path,
-) -> Result<std::path::PathBuf, String> {
-    let text = std::fs::read_to_string(crate::render::scene(template))
-        .map_err(|e| format!("{template}: {e}"))?;
+fn scene_with_bsdf(template: &str, fragment: &str, dir: &std::path::Path) -> Result<std::path::PathBuf, String> {
+    let text = std::fs::read_to_string(crate::render::scene(template)).map_err(|e| format!("{template}: {e}"))?;
     let (b, e) = ("<!-- bsdf:begin -->", "<!-- bsdf:end -->");
-    let (i, j) = (
-        text.find(b).ok_or("no bsdf:begin marker")?,
-        text.find(e).ok_or("no bsdf:end marker")?,
-    );
+    let (i, j) = (text.find(b).ok_or("no bsdf:begin marker")?, text.find(e).ok_or("no bsdf:end marker")?);
     // Drop an XML declaration or version attribute the fragment may carry.
     let frag = fragment.trim().trim_start_matches(|c| c != '<');
-    let frag = if frag.starts_with("<?xml") {
-        &frag[frag.find("?>").map_or(0, |k| k + 2)..]
-    } else {
-        frag
-    };
+    let frag = if frag.starts_with("<?xml") { &frag[frag.find("?>").map_or(0, |k| k + 2)..] } else { frag };
     let out = format!("{}{b}\n{}\n{}", &text[..i], frag.trim(), &text[j..]);
     std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     let path = dir.join(template);
@@ -1253,9 +1090,7 @@ fn block_stats(
                 }
                 let means: Vec<f64> = renders
                     .iter()
-                    .map(|r| {
-                        pixels.iter().map(|&i| r.data[i] as f64).sum::<f64>() / pixels.len() as f64
-                    })
+                    .map(|r| pixels.iter().map(|&i| r.data[i] as f64).sum::<f64>() / pixels.len() as f64)
                     .collect();
                 let mean = means.iter().sum::<f64>() / k;
                 let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (k * (k - 1.0));
@@ -1276,12 +1111,7 @@ fn block_stats(
 ///   errors.
 ///
 /// Delta-only BSDFs get the furnace only (emitter sampling cannot reach them).
-pub fn render_checks(
-    fragment: &str,
-    variant: &str,
-    delta_only: bool,
-    dir: &std::path::Path,
-) -> Vec<CheckResult> {
+pub fn render_checks(fragment: &str, variant: &str, delta_only: bool, dir: &std::path::Path) -> Vec<CheckResult> {
     use crate::render::render;
     /// Independent renders per estimator.
     const SEEDS: u32 = 16;
@@ -1297,18 +1127,8 @@ pub fn render_checks(
             let scene = scene_with_bsdf("check_direct.xml", fragment, dir)?;
             let (mut e, mut b) = (Vec::new(), Vec::new());
             for k in 0..SEEDS {
-                e.push(r(
-                    &scene,
-                    &[("es", "1"), ("bs", "0"), ("spp", "32")],
-                    k,
-                    &format!("direct_e{k}.exr"),
-                )?);
-                b.push(r(
-                    &scene,
-                    &[("es", "0"), ("bs", "1"), ("spp", "32")],
-                    100 + k,
-                    &format!("direct_b{k}.exr"),
-                )?);
+                e.push(r(&scene, &[("es", "1"), ("bs", "0"), ("spp", "32")], k, &format!("direct_e{k}.exr"))?);
+                b.push(r(&scene, &[("es", "0"), ("bs", "1"), ("spp", "32")], 100 + k, &format!("direct_b{k}.exr"))?);
             }
             let all = |_: usize, _: usize| true;
             let (se, sb) = (block_stats(&e, 8, &all), block_stats(&b, 8, &all));
@@ -1336,17 +1156,12 @@ pub fn render_checks(
     let name = "render: white furnace";
     let res = (|| -> Result<CheckResult, String> {
         let scene = scene_with_bsdf("check_furnace.xml", fragment, dir)?;
-        let f: Vec<_> = (0..4)
-            .map(|k| r(&scene, &[], k, &format!("furnace_{k}.exr")))
-            .collect::<Result<_, _>>()?;
+        let f: Vec<_> = (0..4).map(|k| r(&scene, &[], k, &format!("furnace_{k}.exr"))).collect::<Result<_, _>>()?;
         let (w, h) = (f[0].width as f64, f[0].height as f64);
         // The orthographic view spans [-1.05, 1.05]^2; pixels well inside
         // the unit disk see only the sphere.
         let on_sphere = |x: usize, y: usize| {
-            let (u, v) = (
-                (x as f64 + 0.5) / w * 2.1 - 1.05,
-                (y as f64 + 0.5) / h * 2.1 - 1.05,
-            );
+            let (u, v) = ((x as f64 + 0.5) / w * 2.1 - 1.05, (y as f64 + 0.5) / h * 2.1 - 1.05);
             u * u + v * v < 0.9 * 0.9
         };
         let stats = block_stats(&f, 4, &on_sphere);

@@ -16,9 +16,7 @@ pub fn plugin_dir() -> Option<PathBuf> {
         return Some(PathBuf::from(d));
     }
     let exe = std::env::current_exe().ok()?;
-    exe.ancestors()
-        .map(|a| a.join("mitsuba"))
-        .find(|d| d.join("plugins").join("lambert.so").exists())
+    exe.ancestors().map(|a| a.join("mitsuba")).find(|d| d.join("plugins").join("lambert.so").exists())
 }
 
 /// The Python interpreter with the pinned Mitsuba SDK that the build used.
@@ -38,8 +36,7 @@ static INIT: OnceLock<Result<(), String>> = OnceLock::new();
 /// Initialise libmitsuba once for this process.
 pub fn init() -> Result<(), String> {
     INIT.get_or_init(|| {
-        let dir = plugin_dir()
-            .ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?;
+        let dir = plugin_dir().ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?;
         bridge::init_host(&dir.to_string_lossy()).map_err(|e| e.what().to_string())
     })
     .clone()
@@ -57,19 +54,11 @@ unsafe impl Send for MitsubaBsdf {}
 unsafe impl Sync for MitsubaBsdf {}
 
 fn ctx(c: &Context) -> HostCtx {
-    HostCtx {
-        mode: c.mode as u32,
-        type_mask: c.type_mask,
-        component: c.component,
-    }
+    HostCtx { mode: c.mode as u32, type_mask: c.type_mask, component: c.component }
 }
 
 fn dir(v: Vec3) -> HostDir {
-    HostDir {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    }
+    HostDir { x: v.x, y: v.y, z: v.z }
 }
 
 fn spec(v: Vec4) -> HostSpec {
@@ -81,10 +70,7 @@ impl MitsubaBsdf {
     pub fn load(variant: &str, xml: &str) -> Result<Self, String> {
         init()?;
         let inner = bridge::load_bsdf(variant, xml).map_err(|e| e.what().to_string())?;
-        Ok(Self {
-            inner,
-            variant: variant.to_string(),
-        })
+        Ok(Self { inner, variant: variant.to_string() })
     }
 
     pub fn eval(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<Vec4, String> {
@@ -95,18 +81,10 @@ impl MitsubaBsdf {
     }
 
     pub fn pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<f32, String> {
-        self.inner
-            .pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
-            .map_err(|e| e.what().to_string())
+        self.inner.pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths)).map_err(|e| e.what().to_string())
     }
 
-    pub fn eval_pdf(
-        &self,
-        c: &Context,
-        wi: Vec3,
-        wo: Vec3,
-        wavelengths: Vec4,
-    ) -> Result<(Vec4, f32), String> {
+    pub fn eval_pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<(Vec4, f32), String> {
         self.inner
             .eval_pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
             .map(|e| (Vec4::from_array(e.value.v), e.pdf))
@@ -122,9 +100,7 @@ impl MitsubaBsdf {
         u2: glam::Vec2,
         wavelengths: Vec4,
     ) -> Result<HostSample, String> {
-        self.inner
-            .sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths))
-            .map_err(|e| e.what().to_string())
+        self.inner.sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths)).map_err(|e| e.what().to_string())
     }
 
     pub fn flags(&self) -> u32 {

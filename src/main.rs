@@ -6,11 +6,7 @@ use lamina::host::MitsubaBsdf;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(
-    name = "lamina",
-    version,
-    about = "Physically based BSDFs for Mitsuba 3, with a conformance harness"
-)]
+#[command(name = "lamina", version, about = "Physically based BSDFs for Mitsuba 3, with a conformance harness")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -72,25 +68,9 @@ fn main() {
                 1
             }
         },
-        Command::Check {
-            bsdf,
-            variant,
-            wi,
-            samples,
-            seed,
-            json,
-            images,
-            expect_reciprocal,
-        } => check(
-            &bsdf,
-            &variant,
-            wi,
-            samples,
-            seed,
-            json,
-            images,
-            expect_reciprocal,
-        ),
+        Command::Check { bsdf, variant, wi, samples, seed, json, images, expect_reciprocal } => {
+            check(&bsdf, &variant, wi, samples, seed, json, images, expect_reciprocal)
+        }
     };
     std::process::exit(code);
 }
@@ -106,13 +86,8 @@ fn check(
     images: PathBuf,
     expect_reciprocal: bool,
 ) -> i32 {
-    if let Some(bad) = wi
-        .iter()
-        .find(|a| !a.is_finite() || **a < 0.0 || **a >= 90.0)
-    {
-        eprintln!(
-            "lamina check: --wi angle {bad} must be a finite zenith angle in [0, 90) degrees"
-        );
+    if let Some(bad) = wi.iter().find(|a| !a.is_finite() || **a < 0.0 || **a >= 90.0) {
+        eprintln!("lamina check: --wi angle {bad} must be a finite zenith angle in [0, 90) degrees");
         return 2;
     }
     if wi.is_empty() || samples == 0 {
@@ -137,36 +112,19 @@ fn check(
             return 2;
         }
     };
-    let opts = Options {
-        wi_deg: wi,
-        samples,
-        seed,
-        expect_reciprocal,
-        progress: true,
-        ..Options::default()
-    };
+    let opts = Options { wi_deg: wi, samples, seed, expect_reciprocal, progress: true, ..Options::default() };
     let mut report = harness::check(&subject, &opts);
-    report.subject = format!(
-        "{} ({variant})",
-        xml.split_whitespace().collect::<Vec<_>>().join(" ")
-    );
-    let delta_only =
-        subject.0.flags() & (lamina::bsdf::flags::ALL_LOBES & !lamina::bsdf::flags::DELTA) == 0;
+    report.subject = format!("{} ({variant})", xml.split_whitespace().collect::<Vec<_>>().join(" "));
+    let delta_only = subject.0.flags() & (lamina::bsdf::flags::ALL_LOBES & !lamina::bsdf::flags::DELTA) == 0;
     let scratch = images.join("scenes");
-    report
-        .results
-        .extend(harness::render_checks(&xml, variant, delta_only, &scratch));
+    report.results.extend(harness::render_checks(&xml, variant, delta_only, &scratch));
     print!("{}", report.table());
     for (k, c) in report.failed_chi2.iter().enumerate() {
         match harness::write_chi2_images(c, &images, &format!("chi2_{k}")) {
             Ok(paths) => println!(
                 "{}: images {}",
                 c.label,
-                paths
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
             ),
             Err(e) => eprintln!("lamina check: writing chi-square images: {e}"),
         }

@@ -11,9 +11,7 @@
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::ior;
 use crate::microfacet::{Beckmann, Distribution, Ggx};
-use crate::models::coating::{
-    AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, Tables, MAX_LAYERS,
-};
+use crate::models::coating::{AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, Tables, MAX_LAYERS};
 use crate::models::external::{BoundExternal, External};
 use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
 use crate::spectrum::{Spectrum, MAX_CHANNELS};
@@ -61,19 +59,11 @@ impl fmt::Display for ParamError {
 impl std::error::Error for ParamError {}
 
 fn err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError {
-        field: field.to_string(),
-        message: message.into(),
-        kind: ErrorKind::Value,
-    })
+    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Value })
 }
 
 fn structure_err<T>(field: &str, message: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError {
-        field: field.to_string(),
-        message: message.into(),
-        kind: ErrorKind::Structure,
-    })
+    Err(ParamError { field: field.to_string(), message: message.into(), kind: ErrorKind::Structure })
 }
 
 /// Per-call inputs besides the directions.
@@ -91,12 +81,8 @@ pub struct Query<'a> {
 }
 
 impl Query<'static> {
-    pub const RGB: Query<'static> = Query {
-        user: std::ptr::null(),
-        n_channels: 3,
-        wavelengths: Vec4::ZERO,
-        slots: &[],
-    };
+    pub const RGB: Query<'static> =
+        Query { user: std::ptr::null(), n_channels: 3, wavelengths: Vec4::ZERO, slots: &[] };
 }
 
 /// A spectrally varying parameter.
@@ -117,10 +103,7 @@ impl SpecParam {
         match self {
             SpecParam::Const(s) => *s,
             SpecParam::Slot(i) => slot4(q, *i),
-            SpecParam::Table {
-                wavelengths,
-                values,
-            } => {
+            SpecParam::Table { wavelengths, values } => {
                 let w = q.wavelengths.to_array();
                 Vec4::from_array(w.map(|l| interpolate(wavelengths, values, l)))
             }
@@ -186,18 +169,8 @@ pub struct ModelDoc {
     pub fields: &'static [FieldDoc],
 }
 
-const fn field(
-    name: &'static str,
-    ty: &'static str,
-    default: &'static str,
-    doc: &'static str,
-) -> FieldDoc {
-    FieldDoc {
-        name,
-        ty,
-        default,
-        doc,
-    }
+const fn field(name: &'static str, ty: &'static str, default: &'static str, doc: &'static str) -> FieldDoc {
+    FieldDoc { name, ty, default, doc }
 }
 
 /// Every model lamina provides.
@@ -266,12 +239,7 @@ const SMOOTH_COATING_FIELDS: [FieldDoc; 10] = [
     COATING_FIELDS[8],
     COATING_FIELDS[9],
     COATING_FIELDS[10],
-    field(
-        "distribution",
-        "string",
-        "—",
-        "not used (accepted for Mitsuba 0.6 scenes): the interface is smooth",
-    ),
+    field("distribution", "string", "—", "not used (accepted for Mitsuba 0.6 scenes): the interface is smooth"),
 ];
 
 /// A parsed model with its parameters (constants or slots).
@@ -383,45 +351,23 @@ impl AlbedoEstimate for Leaf<'_> {
 #[allow(clippy::large_enum_variant)]
 enum Bound<'a> {
     Leaf(Leaf<'a>),
-    Stack {
-        layers: [Layer<'a>; MAX_LAYERS],
-        n: usize,
-        base: Leaf<'a>,
-        sampling: Sampling,
-        form: Form,
-    },
+    Stack { layers: [Layer<'a>; MAX_LAYERS], n: usize, base: Leaf<'a>, sampling: Sampling, form: Form },
 }
 
 macro_rules! dispatch {
     ($self:expr, $b:ident => $e:expr) => {
         match $self {
             Bound::Leaf($b) => $e,
-            Bound::Stack {
-                layers,
-                n,
-                base,
-                sampling,
-                form,
-            } => {
-                let $b = Stack {
-                    layers: &layers[..*n],
-                    base,
-                    sampling: *sampling,
-                    form: *form,
-                };
+            Bound::Stack { layers, n, base, sampling, form } => {
+                let $b = Stack { layers: &layers[..*n], base, sampling: *sampling, form: *form };
                 $e
             }
         }
     };
 }
 
-const EMPTY_LAYER: Layer<'static> = Layer {
-    interface: Interface::Smooth,
-    eta: 1.0,
-    sigma_d: Vec4::ZERO,
-    specular: Vec4::ONE,
-    tables: None,
-};
+const EMPTY_LAYER: Layer<'static> =
+    Layer { interface: Interface::Smooth, eta: 1.0, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: None };
 
 /// Component flags: one per coating layer (its reflection lobe; 0 for an
 /// index-matched layer, which has none), then the base's.
@@ -429,9 +375,7 @@ fn components_of(model: &Model) -> Vec<u32> {
     match model {
         Model::Lambert { .. } => vec![Lambert::FLAGS],
         Model::External(e) => e.components.clone(),
-        Model::TorranceSparrow {
-            alpha_u, alpha_v, ..
-        } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
+        Model::TorranceSparrow { alpha_u, alpha_v, .. } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
         Model::Stack { layers, base, .. } => {
             let mut c: Vec<u32> = layers
                 .iter()
@@ -441,11 +385,7 @@ fn components_of(model: &Model) -> Vec<u32> {
                     (Some(_), _) => flags::GLOSSY_REFLECTION | flags::FRONT_SIDE,
                 })
                 .collect();
-            c.extend(
-                components_of(base)
-                    .into_iter()
-                    .map(|f| (f & !flags::BACK_SIDE) | flags::FRONT_SIDE),
-            );
+            c.extend(components_of(base).into_iter().map(|f| (f & !flags::BACK_SIDE) | flags::FRONT_SIDE));
             c
         }
     }
@@ -472,11 +412,7 @@ impl Material {
 
     /// Parse a description whose `{"type": "external", "index": i}` bases
     /// refer to `externals[i]` (BSDFs of the host renderer).
-    pub fn from_json_with_externals(
-        text: &str,
-        color: ColorMode,
-        externals: &[External],
-    ) -> Result<Self, ParamError> {
+    pub fn from_json_with_externals(text: &str, color: ColorMode, externals: &[External]) -> Result<Self, ParamError> {
         let value: Value = serde_json::from_str(text).map_err(|e| ParamError {
             field: String::new(),
             message: format!("malformed JSON: {e}"),
@@ -494,21 +430,11 @@ impl Material {
         color: ColorMode,
         externals: &[External],
     ) -> Result<Self, ParamError> {
-        let mut p = Parser {
-            color,
-            max_slot: None,
-            externals,
-        };
+        let mut p = Parser { color, max_slot: None, externals };
         let model = p.model(value, "")?;
         let components = components_of(&model);
         let flags = components.iter().fold(0, |a, f| a | f);
-        Ok(Self {
-            model,
-            color,
-            flags,
-            components,
-            slot_count: p.max_slot.map_or(0, |m| m + 1),
-        })
+        Ok(Self { model, color, flags, components, slot_count: p.max_slot.map_or(0, |m| m + 1) })
     }
 
     /// Union of the lobe flags (Mitsuba's `BSDFFlags` bits).
@@ -551,12 +477,7 @@ impl Material {
     #[inline]
     fn bind(&self, q: &Query) -> Bound<'_> {
         match &self.model {
-            Model::Stack {
-                layers,
-                base,
-                sampling,
-                form,
-            } => {
+            Model::Stack { layers, base, sampling, form } => {
                 let mut bound = [EMPTY_LAYER; MAX_LAYERS];
                 for (b, l) in bound.iter_mut().zip(layers) {
                     *b = Layer {
@@ -608,10 +529,7 @@ impl Material {
         }
         let b = self.bind(q);
         let (v, p) = dispatch!(&b, m => m.eval_pdf(ctx, wi, wo));
-        (
-            finite_or_zero(v),
-            if p.is_finite() && p > 0.0 { p } else { 0.0 },
-        )
+        (finite_or_zero(v), if p.is_finite() && p > 0.0 { p } else { 0.0 })
     }
 
     /// Sample `wo`; `None` when no direction could be drawn (including
@@ -631,25 +549,14 @@ impl Material {
 #[inline]
 fn bind_leaf<'a>(model: &'a Model, q: &Query) -> Leaf<'a> {
     match model {
-        Model::Lambert { reflectance } => Leaf::Lambert(Lambert {
-            reflectance: reflectance.get(q),
-        }),
-        Model::TorranceSparrow {
-            ggx,
-            alpha_u,
-            alpha_v,
-            masking,
-            sample_visible,
-            fresnel,
-            specular,
-        } => {
+        Model::Lambert { reflectance } => Leaf::Lambert(Lambert { reflectance: reflectance.get(q) }),
+        Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular } => {
             let au = sane_nonneg(alpha_u.get(q));
             let av = sane_nonneg(alpha_v.get(q));
             let fresnel = match fresnel {
-                FresnelDesc::Conductor { eta, k } => FresnelTerm::Conductor {
-                    eta: eta.get(q).max(Vec4::ZERO),
-                    k: k.get(q).max(Vec4::ZERO),
-                },
+                FresnelDesc::Conductor { eta, k } => {
+                    FresnelTerm::Conductor { eta: eta.get(q).max(Vec4::ZERO), k: k.get(q).max(Vec4::ZERO) }
+                }
                 FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
             };
             let specular = specular.get(q);
@@ -745,25 +652,14 @@ impl<'a> Fields<'a> {
             None => default,
             Some(Value::String(s)) => ior::lookup(s).ok_or_else(|| ParamError {
                 field: self.path(name),
-                message: format!(
-                    "unknown IOR name \"{s}\" (known: {})",
-                    ior::names().collect::<Vec<_>>().join(", ")
-                ),
+                message: format!("unknown IOR name \"{s}\" (known: {})", ior::names().collect::<Vec<_>>().join(", ")),
                 kind: ErrorKind::Value,
             })?,
             Some(Value::Number(n)) => n.as_f64().unwrap_or(f64::NAN) as f32,
-            Some(v) => {
-                return err(
-                    &self.path(name),
-                    format!("expected a number or an IOR name, got {v}"),
-                )
-            }
+            Some(v) => return err(&self.path(name), format!("expected a number or an IOR name, got {v}")),
         };
         if !(v.is_finite() && v > 0.0) {
-            return err(
-                &self.path(name),
-                format!("must be a finite number > 0 (got {v})"),
-            );
+            return err(&self.path(name), format!("must be a finite number > 0 (got {v})"));
         }
         Ok(v)
     }
@@ -773,81 +669,48 @@ impl Parser<'_> {
     fn model(&mut self, value: &Value, prefix: &str) -> Result<Model, ParamError> {
         let obj = match value {
             Value::Object(o) => o,
-            _ => {
-                return structure_err(
-                    prefix.trim_end_matches('.'),
-                    "a material must be a JSON object",
-                )
-            }
+            _ => return structure_err(prefix.trim_end_matches('.'), "a material must be a JSON object"),
         };
         let ty = match obj.get("type") {
             Some(Value::String(s)) => s.as_str(),
             Some(_) => return structure_err(&format!("{prefix}type"), "must be a string"),
-            None => {
-                return structure_err(
-                    &format!("{prefix}type"),
-                    "missing (the model name, e.g. \"lambert\")",
-                )
-            }
+            None => return structure_err(&format!("{prefix}type"), "missing (the model name, e.g. \"lambert\")"),
         };
-        let doc = MODELS
-            .iter()
-            .find(|m| m.name == ty)
-            .ok_or_else(|| ParamError {
-                field: format!("{prefix}type"),
-                message: format!(
-                    "unknown model \"{ty}\" (known: {})",
-                    MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-                ),
-                kind: ErrorKind::Structure,
-            })?;
+        let doc = MODELS.iter().find(|m| m.name == ty).ok_or_else(|| ParamError {
+            field: format!("{prefix}type"),
+            message: format!(
+                "unknown model \"{ty}\" (known: {})",
+                MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+            ),
+            kind: ErrorKind::Structure,
+        })?;
         for key in obj.keys() {
             if key != "type" && !doc.fields.iter().any(|f| f.name == key) {
                 return structure_err(
                     &format!("{prefix}{key}"),
                     format!(
                         "unknown field of \"{ty}\" (fields: {})",
-                        doc.fields
-                            .iter()
-                            .map(|f| f.name)
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        doc.fields.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
                     ),
                 );
             }
         }
-        let f = Fields {
-            obj,
-            prefix: prefix.to_string(),
-        };
+        let f = Fields { obj, prefix: prefix.to_string() };
         match ty {
-            "lambert" => Ok(Model::Lambert {
-                reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)?,
-            }),
+            "lambert" => Ok(Model::Lambert { reflectance: self.spectrum(&f, "reflectance", 0.5, Range::NonNeg)? }),
             "torrancesparrow" => self.torrance_sparrow(&f),
             "roughcoating" => self.coating(&f, false),
             "coating" => self.coating(&f, true),
             "external" => {
                 let path = f.path("index");
-                let i = f
-                    .get("index")
-                    .and_then(Value::as_u64)
-                    .ok_or_else(|| ParamError {
-                        field: path.clone(),
-                        message:
-                            "an external base needs an integer index into the host's BSDF list"
-                                .into(),
-                        kind: ErrorKind::Value,
-                    })? as usize;
+                let i = f.get("index").and_then(Value::as_u64).ok_or_else(|| ParamError {
+                    field: path.clone(),
+                    message: "an external base needs an integer index into the host's BSDF list".into(),
+                    kind: ErrorKind::Value,
+                })? as usize;
                 match self.externals.get(i) {
                     Some(e) => Ok(Model::External(e.clone())),
-                    None => err(
-                        &path,
-                        format!(
-                            "no external BSDF {i} (the host supplied {})",
-                            self.externals.len()
-                        ),
-                    ),
+                    None => err(&path, format!("no external BSDF {i} (the host supplied {})", self.externals.len())),
                 }
             }
             _ => unreachable!("every documented model is parsed"),
@@ -855,14 +718,18 @@ impl Parser<'_> {
     }
 
     fn coating(&mut self, f: &Fields, smooth: bool) -> Result<Model, ParamError> {
-        let alpha = if smooth {
-            0.0
-        } else {
-            match self.float(f, "alpha", 0.1, Range::NonNeg)? {
-                FloatParam::Const(a) => a,
-                FloatParam::Slot(_) => return err(&f.path("alpha"), "the roughness of a coating must be a constant (textured coat roughness is not supported yet)"),
-            }
-        };
+        let alpha =
+            if smooth {
+                0.0
+            } else {
+                match self.float(f, "alpha", 0.1, Range::NonNeg)? {
+                    FloatParam::Const(a) => a,
+                    FloatParam::Slot(_) => return err(
+                        &f.path("alpha"),
+                        "the roughness of a coating must be a constant (textured coat roughness is not supported yet)",
+                    ),
+                }
+            };
         let ggx = match f.string("distribution", "beckmann")?.as_str() {
             "beckmann" => false,
             "ggx" => true,
@@ -890,37 +757,19 @@ impl Parser<'_> {
         let sampling = match f.string("sampling", "local")?.as_str() {
             "local" => Sampling::Local,
             "global" => Sampling::Global,
-            other => {
-                return err(
-                    &f.path("sampling"),
-                    format!("unknown sampling \"{other}\" (allowed: local, global)"),
-                )
-            }
+            other => return err(&f.path("sampling"), format!("unknown sampling \"{other}\" (allowed: local, global)")),
         };
         let form = match f.string("form", "corrected")?.as_str() {
             "corrected" => Form::Corrected,
             "published" => Form::Published,
-            other => {
-                return err(
-                    &f.path("form"),
-                    format!("unknown form \"{other}\" (allowed: corrected, published)"),
-                )
-            }
+            other => return err(&f.path("form"), format!("unknown form \"{other}\" (allowed: corrected, published)")),
         };
         match f.string("mode", "closed")?.as_str() {
             "closed" => {}
             "reference" => {
-                return err(
-                    &f.path("mode"),
-                    "the random-walk reference mode is not available yet (allowed: closed)",
-                )
+                return err(&f.path("mode"), "the random-walk reference mode is not available yet (allowed: closed)")
             }
-            other => {
-                return err(
-                    &f.path("mode"),
-                    format!("unknown mode \"{other}\" (allowed: closed)"),
-                )
-            }
+            other => return err(&f.path("mode"), format!("unknown mode \"{other}\" (allowed: closed)")),
         }
         let base_value = f.get("base").ok_or_else(|| ParamError {
             field: f.path("base"),
@@ -935,17 +784,9 @@ impl Parser<'_> {
         };
         // An index-matched interface does not exist: no tables, no lobe.
         let tables = (eta != 1.0).then(|| Tables::new(interface, eta));
-        let layer = LayerDesc {
-            interface,
-            eta,
-            sigma_a,
-            thickness,
-            specular,
-            tables,
-        };
+        let layer = LayerDesc { interface, eta, sigma_a, thickness, specular, tables };
         // An index-matched layer without absorption vanishes exactly.
-        let vanishes = layer.tables.is_none()
-            && matches!(layer.sigma_a, SpecParam::Const(s) if s == Vec4::ZERO);
+        let vanishes = layer.tables.is_none() && matches!(layer.sigma_a, SpecParam::Const(s) if s == Vec4::ZERO);
         let (mut layers, base) = match base {
             Model::Stack { layers, base, .. } => (layers, base),
             leaf => (Vec::new(), Box::new(leaf)),
@@ -962,20 +803,12 @@ impl Parser<'_> {
             layers.insert(0, layer);
         }
         if layers.len() > MAX_LAYERS {
-            return err(
-                &f.path("base"),
-                format!("a stack may have at most {MAX_LAYERS} coatings"),
-            );
+            return err(&f.path("base"), format!("a stack may have at most {MAX_LAYERS} coatings"));
         }
         if layers.is_empty() {
             return Ok(*base);
         }
-        Ok(Model::Stack {
-            layers,
-            base,
-            sampling,
-            form,
-        })
+        Ok(Model::Stack { layers, base, sampling, form })
     }
 
     fn torrance_sparrow(&mut self, f: &Fields) -> Result<Model, ParamError> {
@@ -993,36 +826,26 @@ impl Parser<'_> {
         let masking = match f.string("masking", "smith")?.as_str() {
             "smith" => Masking::Smith,
             "vcavity" => Masking::VCavity,
-            other => {
-                return err(
-                    &f.path("masking"),
-                    format!("unknown masking \"{other}\" (allowed: smith, vcavity)"),
-                )
-            }
+            other => return err(&f.path("masking"), format!("unknown masking \"{other}\" (allowed: smith, vcavity)")),
         };
         let sample_visible = f.bool("sample_visible", true)?;
         let dielectric = f.has("int_ior") || f.has("ext_ior");
-        let conductor_keys = ["eta", "k", "material"]
-            .into_iter()
-            .filter(|k| f.has(k))
-            .collect::<Vec<_>>();
+        let conductor_keys = ["eta", "k", "material"].into_iter().filter(|k| f.has(k)).collect::<Vec<_>>();
         let fresnel = if dielectric {
             if let Some(k) = conductor_keys.first() {
-                return err(&f.path(k), "give either a conductor (eta/k/material) or a dielectric (int_ior/ext_ior), not both");
+                return err(
+                    &f.path(k),
+                    "give either a conductor (eta/k/material) or a dielectric (int_ior/ext_ior), not both",
+                );
             }
             let int_ior = f.ior("int_ior", 1.5046)?;
             let ext_ior = f.ior("ext_ior", 1.000277)?;
-            FresnelDesc::Dielectric {
-                eta: int_ior / ext_ior,
-            }
+            FresnelDesc::Dielectric { eta: int_ior / ext_ior }
         } else {
             let material = f.string("material", "none")?;
             if material != "none" {
                 if f.has("eta") || f.has("k") {
-                    return err(
-                        &f.path("material"),
-                        "give either eta/k or material, not both",
-                    );
+                    return err(&f.path("material"), "give either eta/k or material, not both");
                 }
                 return err(
                     &f.path("material"),
@@ -1035,25 +858,14 @@ impl Parser<'_> {
             }
         };
         let specular = self.spectrum(f, "specular_reflectance", 1.0, Range::NonNeg)?;
-        Ok(Model::TorranceSparrow {
-            ggx,
-            alpha_u,
-            alpha_v,
-            masking,
-            sample_visible,
-            fresnel,
-            specular,
-        })
+        Ok(Model::TorranceSparrow { ggx, alpha_u, alpha_v, masking, sample_visible, fresnel, specular })
     }
 
     fn roughness(&mut self, f: &Fields) -> Result<(FloatParam, FloatParam), ParamError> {
         let (hu, hv) = (f.has("alpha_u"), f.has("alpha_v"));
         if hu || hv {
             if f.has("alpha") {
-                return err(
-                    &f.path("alpha"),
-                    "give either alpha or alpha_u/alpha_v, not both",
-                );
+                return err(&f.path("alpha"), "give either alpha or alpha_u/alpha_v, not both");
             }
             if !(hu && hv) {
                 return err(
@@ -1061,10 +873,7 @@ impl Parser<'_> {
                     "alpha_u and alpha_v must be given together",
                 );
             }
-            Ok((
-                self.float(f, "alpha_u", 0.1, Range::NonNeg)?,
-                self.float(f, "alpha_v", 0.1, Range::NonNeg)?,
-            ))
+            Ok((self.float(f, "alpha_u", 0.1, Range::NonNeg)?, self.float(f, "alpha_v", 0.1, Range::NonNeg)?))
         } else {
             let a = self.float(f, "alpha", 0.1, Range::NonNeg)?;
             Ok((a, a))
@@ -1072,25 +881,16 @@ impl Parser<'_> {
     }
 
     fn slot(&mut self, field: &str, v: &Value) -> Result<usize, ParamError> {
-        let i = v
-            .as_u64()
-            .filter(|&i| (i as usize) < MAX_SLOTS)
-            .ok_or_else(|| ParamError {
-                field: field.to_string(),
-                message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
-                kind: ErrorKind::Value,
-            })? as usize;
+        let i = v.as_u64().filter(|&i| (i as usize) < MAX_SLOTS).ok_or_else(|| ParamError {
+            field: field.to_string(),
+            message: format!("slot must be an integer in 0..{MAX_SLOTS} (got {v})"),
+            kind: ErrorKind::Value,
+        })? as usize;
         self.max_slot = Some(self.max_slot.map_or(i, |m| m.max(i)));
         Ok(i)
     }
 
-    fn float(
-        &mut self,
-        f: &Fields,
-        name: &str,
-        default: f32,
-        range: Range,
-    ) -> Result<FloatParam, ParamError> {
+    fn float(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<FloatParam, ParamError> {
         let path = f.path(name);
         match f.get(name) {
             None => Ok(FloatParam::Const(default)),
@@ -1099,23 +899,14 @@ impl Parser<'_> {
                 range.check(&path, v)?;
                 Ok(FloatParam::Const(v))
             }
-            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => Ok(
-                FloatParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?),
-            ),
-            Some(v) => err(
-                &path,
-                format!("expected a number or {{\"slot\": n}}, got {v}"),
-            ),
+            Some(Value::Object(o)) if o.len() == 1 && o.contains_key("slot") => {
+                Ok(FloatParam::Slot(self.slot(&format!("{path}.slot"), &o["slot"])?))
+            }
+            Some(v) => err(&path, format!("expected a number or {{\"slot\": n}}, got {v}")),
         }
     }
 
-    fn spectrum(
-        &mut self,
-        f: &Fields,
-        name: &str,
-        default: f32,
-        range: Range,
-    ) -> Result<SpecParam, ParamError> {
+    fn spectrum(&mut self, f: &Fields, name: &str, default: f32, range: Range) -> Result<SpecParam, ParamError> {
         let path = f.path(name);
         let number = |v: &Value| -> Result<f32, ParamError> {
             let x = v.as_f64().map(|x| x as f32).ok_or_else(|| ParamError {
@@ -1143,7 +934,10 @@ impl Parser<'_> {
             }
             Some(Value::Object(o)) if o.contains_key("wavelengths") && o.contains_key("values") && o.len() == 2 => {
                 if self.color != ColorMode::Spectral {
-                    return err(&path, "a tabulated spectrum needs spectral mode; in RGB mode give a number or [r, g, b]");
+                    return err(
+                        &path,
+                        "a tabulated spectrum needs spectral mode; in RGB mode give a number or [r, g, b]",
+                    );
                 }
                 let list = |key: &str| -> Result<Vec<f32>, ParamError> {
                     match &o[key] {
@@ -1161,7 +955,10 @@ impl Parser<'_> {
                 }
                 Ok(SpecParam::Table { wavelengths, values })
             }
-            Some(v) => err(&path, format!("expected a number, [r, g, b], {{\"slot\": n}} or {{\"wavelengths\", \"values\"}}, got {v}")),
+            Some(v) => err(
+                &path,
+                format!("expected a number, [r, g, b], {{\"slot\": n}} or {{\"wavelengths\", \"values\"}}, got {v}"),
+            ),
         }
     }
 }
@@ -1186,10 +983,8 @@ impl Range {
 pub fn fields_markdown() -> String {
     let mut s = String::new();
     for m in MODELS {
-        s += &format!(
-            "#### `{}`\n\n{}\n\n| field | type | default | meaning |\n|---|---|---|---|\n",
-            m.name, m.summary
-        );
+        s +=
+            &format!("#### `{}`\n\n{}\n\n| field | type | default | meaning |\n|---|---|---|---|\n", m.name, m.summary);
         for f in m.fields {
             s += &format!("| `{}` | {} | {} | {} |\n", f.name, f.ty, f.default, f.doc);
         }
@@ -1211,12 +1006,7 @@ pub fn flag_names(f: u32) -> String {
         (flags::FRONT_SIDE, "front-side"),
         (flags::BACK_SIDE, "back-side"),
     ];
-    names
-        .iter()
-        .filter(|(b, _)| f & b != 0)
-        .map(|(_, n)| *n)
-        .collect::<Vec<_>>()
-        .join("|")
+    names.iter().filter(|(b, _)| f & b != 0).map(|(_, n)| *n).collect::<Vec<_>>().join("|")
 }
 
 #[cfg(test)]
@@ -1229,38 +1019,14 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","alpha":-0.1}"#).field,
-            "alpha"
-        );
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","alpah":0.1}"#).field,
-            "alpah"
-        );
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","distribution":"phong"}"#).field,
-            "distribution"
-        );
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","int_ior":0}"#).field,
-            "int_ior"
-        );
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","int_ior":"unobtainium"}"#).field,
-            "int_ior"
-        );
-        assert_eq!(
-            e(r#"{"type":"torrancesparrow","alpha_u":0.1}"#).field,
-            "alpha_v"
-        );
-        assert_eq!(
-            e(r#"{"type":"lambert","reflectance":[0.5,0.5]}"#).field,
-            "reflectance"
-        );
-        assert_eq!(
-            e(r#"{"type":"lambert","reflectance":{"slot":999}}"#).field,
-            "reflectance.slot"
-        );
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpha":-0.1}"#).field, "alpha");
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpah":0.1}"#).field, "alpah");
+        assert_eq!(e(r#"{"type":"torrancesparrow","distribution":"phong"}"#).field, "distribution");
+        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":0}"#).field, "int_ior");
+        assert_eq!(e(r#"{"type":"torrancesparrow","int_ior":"unobtainium"}"#).field, "int_ior");
+        assert_eq!(e(r#"{"type":"torrancesparrow","alpha_u":0.1}"#).field, "alpha_v");
+        assert_eq!(e(r#"{"type":"lambert","reflectance":[0.5,0.5]}"#).field, "reflectance");
+        assert_eq!(e(r#"{"type":"lambert","reflectance":{"slot":999}}"#).field, "reflectance.slot");
         assert_eq!(e(r#"{"type":"plastic"}"#).field, "type");
         assert_eq!(e(r#"{"alpha":1}"#).field, "type");
         assert!(e("{not json").message.contains("malformed JSON"));
@@ -1268,19 +1034,10 @@ mod tests {
 
     #[test]
     fn slots_are_counted_and_read() {
-        let m = Material::from_json(
-            r#"{"type":"lambert","reflectance":{"slot":1}}"#,
-            ColorMode::Rgb,
-        )
-        .unwrap();
+        let m = Material::from_json(r#"{"type":"lambert","reflectance":{"slot":1}}"#, ColorMode::Rgb).unwrap();
         assert_eq!(m.slot_count(), 2);
         let slots = [0.0, 0.0, 0.0, 0.0, 0.2, 0.4, 0.6, 0.0];
-        let q = Query {
-            user: std::ptr::null(),
-            n_channels: 4,
-            wavelengths: Vec4::ZERO,
-            slots: &slots,
-        };
+        let q = Query { user: std::ptr::null(), n_channels: 4, wavelengths: Vec4::ZERO, slots: &slots };
         let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z);
         assert!((v.y - 0.4 / std::f32::consts::PI).abs() < 1e-7);
     }
@@ -1299,39 +1056,25 @@ mod tests {
             slots: &[],
         };
         let v = m.eval(&Context::default(), &q, Vec3::Z, Vec3::Z) * std::f32::consts::PI;
-        assert!(
-            (v - Vec4::new(0.0, 0.3, 0.6, 0.6)).abs().max_element() < 1e-6,
-            "{v}"
-        );
+        assert!((v - Vec4::new(0.0, 0.3, 0.6, 0.6)).abs().max_element() < 1e-6, "{v}");
     }
 
     #[test]
     fn invalid_directions_give_zero() {
         let m = Material::from_json(r#"{"type":"lambert"}"#, ColorMode::Rgb).unwrap();
         let c = Context::default();
-        for w in [
-            Vec3::NAN,
-            Vec3::new(0.0, 0.0, 2.0),
-            Vec3::ZERO,
-            Vec3::new(f32::INFINITY, 0.0, 1.0),
-        ] {
+        for w in [Vec3::NAN, Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, Vec3::new(f32::INFINITY, 0.0, 1.0)] {
             assert_eq!(m.eval(&c, &Query::RGB, w, Vec3::Z), Spectrum::ZERO);
             assert_eq!(m.pdf(&c, &Query::RGB, Vec3::Z, w), 0.0);
-            assert!(m
-                .sample(&c, &Query::RGB, w, 0.5, Vec2::splat(0.5))
-                .is_none());
+            assert!(m.sample(&c, &Query::RGB, w, 0.5, Vec2::splat(0.5)).is_none());
         }
     }
 
     #[test]
     fn anisotropy_flag() {
-        let iso = Material::from_json(r#"{"type":"torrancesparrow","alpha":0.2}"#, ColorMode::Rgb)
-            .unwrap();
-        let aniso = Material::from_json(
-            r#"{"type":"torrancesparrow","alpha_u":0.2,"alpha_v":0.3}"#,
-            ColorMode::Rgb,
-        )
-        .unwrap();
+        let iso = Material::from_json(r#"{"type":"torrancesparrow","alpha":0.2}"#, ColorMode::Rgb).unwrap();
+        let aniso =
+            Material::from_json(r#"{"type":"torrancesparrow","alpha_u":0.2,"alpha_v":0.3}"#, ColorMode::Rgb).unwrap();
         assert_eq!(iso.flags() & flags::ANISOTROPIC, 0);
         assert_ne!(aniso.flags() & flags::ANISOTROPIC, 0);
     }

@@ -79,10 +79,7 @@ pub trait Distribution: Copy + Send + Sync {
         let wi_s = Vec3::new(au * wi.x, av * wi.y, wi.z).normalize();
         let (sin_phi, cos_phi) = sincos_phi(wi_s);
         let s = Self::sample_visible_11(wi_s.z, u);
-        let slope = Vec2::new(
-            (cos_phi * s.x - sin_phi * s.y) * au,
-            (sin_phi * s.x + cos_phi * s.y) * av,
-        );
+        let slope = Vec2::new((cos_phi * s.x - sin_phi * s.y) * au, (sin_phi * s.x + cos_phi * s.y) * av);
         let m = Vec3::new(-slope.x, -slope.y, 1.0).normalize();
         (m, self.pdf_visible(wi, m))
     }
@@ -120,10 +117,7 @@ pub struct Beckmann {
 impl Distribution for Beckmann {
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
-        Self {
-            au: alpha_u.max(MIN_ALPHA),
-            av: alpha_v.max(MIN_ALPHA),
-        }
+        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
     }
     #[inline]
     fn alpha_u(&self) -> f32 {
@@ -136,8 +130,7 @@ impl Distribution for Beckmann {
     #[inline]
     fn d(&self, m: Vec3) -> f32 {
         let c2 = m.z * m.z;
-        let r = (-((m.x / self.au).powi(2) + (m.y / self.av).powi(2)) / c2).exp()
-            / (PI * self.au * self.av * c2 * c2);
+        let r = (-((m.x / self.au).powi(2) + (m.y / self.av).powi(2)) / c2).exp() / (PI * self.au * self.av * c2 * c2);
         if r * m.z > 1e-20 && r.is_finite() {
             r
         } else {
@@ -184,10 +177,7 @@ pub struct Ggx {
 impl Distribution for Ggx {
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
-        Self {
-            au: alpha_u.max(MIN_ALPHA),
-            av: alpha_v.max(MIN_ALPHA),
-        }
+        Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
     }
     #[inline]
     fn alpha_u(&self) -> f32 {

@@ -36,37 +36,23 @@ pub fn independent_seed(k: u32) -> String {
 
 /// Path of a bundled scene.
 pub fn scene(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
 }
 
 /// Render `scene` in `variant` with `-D key=value` parameters, writing `out`
 /// (EXR), through `mitsuba -a <plugin folder>`. Returns the image.
-pub fn render(
-    scene: &Path,
-    variant: &str,
-    defines: &[(&str, String)],
-    out: &Path,
-) -> Result<Image, String> {
+pub fn render(scene: &Path, variant: &str, defines: &[(&str, String)], out: &Path) -> Result<Image, String> {
     let plugins = host::plugin_dir().ok_or("lamina plugin folder not found (build first)")?;
     if let Some(d) = out.parent() {
         std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
     }
     let mut cmd = Command::new(mitsuba_command());
-    cmd.arg("-m")
-        .arg(variant)
-        .arg("-a")
-        .arg(&plugins)
-        .arg("-o")
-        .arg(out);
+    cmd.arg("-m").arg(variant).arg("-a").arg(&plugins).arg("-o").arg(out);
     for (k, v) in defines {
         cmd.arg("-D").arg(format!("{k}={v}"));
     }
     cmd.arg(scene);
-    let o = cmd
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", mitsuba_command().display()))?;
+    let o = cmd.output().map_err(|e| format!("cannot run {}: {e}", mitsuba_command().display()))?;
     if !o.status.success() {
         return Err(format!(
             "mitsuba failed on {} ({}):\n{}{}",
@@ -95,11 +81,7 @@ pub fn read_exr(path: &Path) -> Result<self::Image, String> {
     .map_err(|e| format!("{}: {e}", path.display()))?;
     let size = img.layer_data.size;
     let (_, data) = img.layer_data.channel_data.pixels;
-    Ok(self::Image {
-        width: size.width(),
-        height: size.height(),
-        data,
-    })
+    Ok(self::Image { width: size.width(), height: size.height(), data })
 }
 
 impl Image {
@@ -109,16 +91,8 @@ impl Image {
 
     /// Per-value difference self - other.
     pub fn diff(&self, other: &Image) -> Vec<f64> {
-        assert_eq!(
-            (self.width, self.height),
-            (other.width, other.height),
-            "image sizes differ"
-        );
-        self.data
-            .iter()
-            .zip(&other.data)
-            .map(|(&a, &b)| a as f64 - b as f64)
-            .collect()
+        assert_eq!((self.width, self.height), (other.width, other.height), "image sizes differ");
+        self.data.iter().zip(&other.data).map(|(&a, &b)| a as f64 - b as f64).collect()
     }
 
     /// Mean absolute difference, relative to the mean of `other`.
@@ -139,27 +113,15 @@ impl Image {
         let mut bytes = Vec::with_capacity(d.len());
         for px in d.chunks(3) {
             let m = (px.iter().map(|v| v.abs()).fold(0.0, f64::max) as f32 / scale).clamp(0.0, 1.0);
-            bytes.extend_from_slice(&[
-                (255.0 * m) as u8,
-                (255.0 * m * m) as u8,
-                (255.0 * (1.0 - m) * 0.3) as u8,
-            ]);
+            bytes.extend_from_slice(&[(255.0 * m) as u8, (255.0 * m * m) as u8, (255.0 * (1.0 - m) * 0.3) as u8]);
         }
         write_rgb_png(path, self.width, self.height, &bytes)
     }
 }
 
 fn to_srgb8(v: f32) -> u8 {
-    let v = if v.is_finite() {
-        v.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let s = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
 }
 

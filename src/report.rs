@@ -31,35 +31,15 @@ pub const COMPARISONS: &[SceneComparison] = &[
         id: "ts_ggx_au",
         title: "torrancesparrow vs roughconductor (GGX, α 0.2, material Au)",
         scene: "compare_conductor.xml",
-        ours: &[
-            ("type", "torrancesparrow"),
-            ("distribution", "ggx"),
-            ("alpha", "0.2"),
-            ("material", "Au"),
-        ],
-        theirs: &[
-            ("type", "roughconductor"),
-            ("distribution", "ggx"),
-            ("alpha", "0.2"),
-            ("material", "Au"),
-        ],
+        ours: &[("type", "torrancesparrow"), ("distribution", "ggx"), ("alpha", "0.2"), ("material", "Au")],
+        theirs: &[("type", "roughconductor"), ("distribution", "ggx"), ("alpha", "0.2"), ("material", "Au")],
     },
     SceneComparison {
         id: "ts_beckmann_au",
         title: "torrancesparrow vs roughconductor (Beckmann, α 0.1, material Au)",
         scene: "compare_conductor.xml",
-        ours: &[
-            ("type", "torrancesparrow"),
-            ("distribution", "beckmann"),
-            ("alpha", "0.1"),
-            ("material", "Au"),
-        ],
-        theirs: &[
-            ("type", "roughconductor"),
-            ("distribution", "beckmann"),
-            ("alpha", "0.1"),
-            ("material", "Au"),
-        ],
+        ours: &[("type", "torrancesparrow"), ("distribution", "beckmann"), ("alpha", "0.1"), ("material", "Au")],
+        theirs: &[("type", "roughconductor"), ("distribution", "beckmann"), ("alpha", "0.1"), ("material", "Au")],
     },
     SceneComparison {
         id: "ts_beckmann_etak",
@@ -79,11 +59,7 @@ pub struct ComparisonResult {
     pub figures: Comparison,
 }
 
-fn defines(
-    base: &[(&'static str, &'static str)],
-    seed: u32,
-    spp: u32,
-) -> Vec<(&'static str, String)> {
+fn defines(base: &[(&'static str, &'static str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
     let mut d: Vec<(&str, String)> = base.iter().map(|&(k, v)| (k, v.to_string())).collect();
     d.push(("seed", render::independent_seed(seed)));
     d.push(("spp", spp.to_string()));
@@ -102,26 +78,10 @@ pub fn run_comparison(
     let path = |who: &str, seed: u32| dir.join(format!("{}_{variant}_{who}_{seed}.exr", c.id));
     let ours0 = render::render(&scene, variant, &defines(c.ours, 0, spp), &path("ours", 0))?;
     let ours1 = render::render(&scene, variant, &defines(c.ours, 1, spp), &path("ours", 1))?;
-    let theirs0 = render::render(
-        &scene,
-        variant,
-        &defines(c.theirs, 0, spp),
-        &path("theirs", 0),
-    )?;
-    let theirs1 = render::render(
-        &scene,
-        variant,
-        &defines(c.theirs, 1, spp),
-        &path("theirs", 1),
-    )?;
+    let theirs0 = render::render(&scene, variant, &defines(c.theirs, 0, spp), &path("theirs", 0))?;
+    let theirs1 = render::render(&scene, variant, &defines(c.theirs, 1, spp), &path("theirs", 1))?;
     let figures = Comparison::new(&ours0, &ours1, &theirs0, &theirs1);
-    Ok(ComparisonResult {
-        comparison: *c,
-        variant,
-        ours: ours0,
-        theirs: theirs0,
-        figures,
-    })
+    Ok(ComparisonResult { comparison: *c, variant, ours: ours0, theirs: theirs0, figures })
 }
 
 pub const VARIANTS: [&str; 2] = ["scalar_rgb", "scalar_spectral"];
@@ -149,12 +109,9 @@ pub fn run(out: &Path) -> Result<(), String> {
         for variant in VARIANTS {
             let r = run_comparison(c, variant, 64, &exr_dir)?;
             let stem = format!("{}_{variant}", c.id);
-            r.ours
-                .write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
-            r.theirs
-                .write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
-            r.ours
-                .write_diff_png(&r.theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
+            r.ours.write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
+            r.theirs.write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
+            r.ours.write_diff_png(&r.theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
             let f = &r.figures;
             let pass = f.passes_identical();
             failures += usize::from(!pass);
@@ -196,10 +153,7 @@ pub fn run(out: &Path) -> Result<(), String> {
 }
 
 fn html_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 /// `lamina check` over every lamina plugin's parameter table (scalar_rgb,
@@ -218,11 +172,7 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
     );
     for (xml, wi) in PLUGIN_TABLE {
         let subject = MitsubaSubject(crate::host::MitsubaBsdf::load("scalar_rgb", xml)?);
-        let opts = Options {
-            wi_deg: wi.to_vec(),
-            expect_reciprocal: true,
-            ..Options::default()
-        };
+        let opts = Options { wi_deg: wi.to_vec(), expect_reciprocal: true, ..Options::default() };
         let report = harness::check(&subject, &opts);
         let value = |check: &str, key: &str| -> f64 {
             report
@@ -262,11 +212,7 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
             if pass { "pass" } else { "fail" },
             if pass { "PASS" } else { "FAIL" }
         );
-        println!(
-            "conformance {:<110} {}",
-            xml,
-            if pass { "PASS" } else { "FAIL" }
-        );
+        println!("conformance {:<110} {}", xml, if pass { "PASS" } else { "FAIL" });
         if !pass {
             for r in report.results.iter().filter(|r| r.status == Status::Fail) {
                 println!("    {} {} ({})", r.check, r.measured, r.criterion);
@@ -281,30 +227,24 @@ fn conformance_section(failures: &mut usize) -> Result<String, String> {
 pub struct CoatingComparison {
     pub distribution: &'static str,
     pub alpha: &'static str,
+    /// Camera position: the default view, or a grazing one.
+    pub origin: &'static str,
 }
 
+const NORMAL_VIEW: &str = "0, 1.4, 4.2";
+const GRAZING_VIEW: &str = "0, 0.5, 4.2";
+
 pub const COATING_COMPARISONS: &[CoatingComparison] = &[
-    CoatingComparison {
-        distribution: "beckmann",
-        alpha: "0.05",
-    },
-    CoatingComparison {
-        distribution: "beckmann",
-        alpha: "0.2",
-    },
-    CoatingComparison {
-        distribution: "ggx",
-        alpha: "0.2",
-    },
-    CoatingComparison {
-        distribution: "ggx",
-        alpha: "0.5",
-    },
+    CoatingComparison { distribution: "beckmann", alpha: "0.05", origin: NORMAL_VIEW },
+    CoatingComparison { distribution: "beckmann", alpha: "0.2", origin: NORMAL_VIEW },
+    CoatingComparison { distribution: "ggx", alpha: "0.2", origin: NORMAL_VIEW },
+    CoatingComparison { distribution: "ggx", alpha: "0.5", origin: NORMAL_VIEW },
+    CoatingComparison { distribution: "beckmann", alpha: "0.05", origin: GRAZING_VIEW },
+    CoatingComparison { distribution: "ggx", alpha: "0.2", origin: GRAZING_VIEW },
 ];
 
 fn d(pairs: &[(&'static str, &str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
-    let mut v: Vec<(&'static str, String)> =
-        pairs.iter().map(|&(k, v)| (k, v.to_string())).collect();
+    let mut v: Vec<(&'static str, String)> = pairs.iter().map(|&(k, v)| (k, v.to_string())).collect();
     v.push(("seed", render::independent_seed(seed)));
     v.push(("spp", spp.to_string()));
     v
@@ -323,45 +263,25 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
          a rough interface masks to the base (F<sub>int</sub> from the transmittance by reciprocity) where Mitsuba \
          drops it (see tests/coating_plugin.rs). <em>mean difference</em>: relative difference of the image means; \
          <em>local vs global</em>: the two sampling modes of lamina rendered with independent seeds, noise ratio and \
-         bias z as above (they must agree statistically).</p><table><tr><th>distribution, alpha</th><th>lamina</th>\
+         bias z as above (they must agree statistically).</p><table><tr><th>distribution, alpha, view</th><th>lamina</th>\
          <th>roughplastic</th><th>|difference| ×10</th><th>mean difference</th><th>local vs global noise ratio</th>\
          <th>bias z</th><th>verdict</th></tr>",
     );
     let coat = render::scene("compare_coating.xml");
     let plastic = render::scene("compare_plastic.xml");
     for c in COATING_COMPARISONS {
-        let params = [("distribution", c.distribution), ("alpha", c.alpha)];
-        let stem = format!("coat_{}_{}", c.distribution, c.alpha);
-        let local0 = render::render(
-            &coat,
-            "scalar_rgb",
-            &d(&[params[0], params[1], ("sampling", "local")], 0, 64),
-            &exr.join(format!("{stem}_l0.exr")),
-        )?;
-        let local1 = render::render(
-            &coat,
-            "scalar_rgb",
-            &d(&[params[0], params[1], ("sampling", "local")], 1, 64),
-            &exr.join(format!("{stem}_l1.exr")),
-        )?;
-        let global0 = render::render(
-            &coat,
-            "scalar_rgb",
-            &d(&[params[0], params[1], ("sampling", "global")], 2, 64),
-            &exr.join(format!("{stem}_g0.exr")),
-        )?;
-        let global1 = render::render(
-            &coat,
-            "scalar_rgb",
-            &d(&[params[0], params[1], ("sampling", "global")], 3, 64),
-            &exr.join(format!("{stem}_g1.exr")),
-        )?;
-        let theirs = render::render(
-            &plastic,
-            "scalar_rgb",
-            &d(&params, 0, 64),
-            &exr.join(format!("{stem}_p.exr")),
-        )?;
+        let params = [("distribution", c.distribution), ("alpha", c.alpha), ("origin", c.origin)];
+        let view = if c.origin == GRAZING_VIEW { "grazing" } else { "normal" };
+        let stem = format!("coat_{}_{}_{view}", c.distribution, c.alpha);
+        let with = |sampling: &'static str| [params[0], params[1], params[2], ("sampling", sampling)];
+        let render_coat = |sampling: &'static str, seed: u32, tag: &str| {
+            render::render(&coat, "scalar_rgb", &d(&with(sampling), seed, 64), &exr.join(format!("{stem}_{tag}.exr")))
+        };
+        let local0 = render_coat("local", 0, "l0")?;
+        let local1 = render_coat("local", 1, "l1")?;
+        let global0 = render_coat("global", 2, "g0")?;
+        let global1 = render_coat("global", 3, "g1")?;
+        let theirs = render::render(&plastic, "scalar_rgb", &d(&params, 0, 64), &exr.join(format!("{stem}_p.exr")))?;
         local0.write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
         theirs.write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
         local0.write_diff_png(&theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
@@ -371,7 +291,7 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
         let md = mean_ratio(&local0, &theirs);
         let _ = write!(
             html,
-            "<tr><td>{} {}</td><td><img src=\"{stem}_ours.png\"></td><td><img src=\"{stem}_theirs.png\"></td>\
+            "<tr><td>{} {} ({view} view)</td><td><img src=\"{stem}_ours.png\"></td><td><img src=\"{stem}_theirs.png\"></td>\
              <td><img src=\"{stem}_diff.png\"></td><td>{:+.2} %</td><td>{:.3}</td><td>{:.2}</td><td class=\"{}\">{}</td></tr>",
             c.distribution,
             c.alpha,
@@ -382,7 +302,7 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
             if pass { "PASS" } else { "FAIL" }
         );
         println!(
-            "roughcoating/lambert vs roughplastic {} {:<5} mean difference {:+.2} %  local vs global: noise ratio {:.3} bias z {:.2}  {}",
+            "roughcoating/lambert vs roughplastic {} {:<5} {view:<7} mean difference {:+.2} %  local vs global: noise ratio {:.3} bias z {:.2}  {}",
             c.distribution,
             c.alpha,
             100.0 * md,

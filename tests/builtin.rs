@@ -40,10 +40,8 @@ fn rel(a: f32, b: f32, floor: f32) -> f32 {
 
 fn compare(ours_xml: &str, theirs_xml: &str, tol: f32) {
     for variant in ["scalar_rgb", "scalar_spectral"] {
-        let ours =
-            MitsubaBsdf::load(variant, ours_xml).unwrap_or_else(|e| panic!("{ours_xml}: {e}"));
-        let theirs =
-            MitsubaBsdf::load(variant, theirs_xml).unwrap_or_else(|e| panic!("{theirs_xml}: {e}"));
+        let ours = MitsubaBsdf::load(variant, ours_xml).unwrap_or_else(|e| panic!("{ours_xml}: {e}"));
+        let theirs = MitsubaBsdf::load(variant, theirs_xml).unwrap_or_else(|e| panic!("{theirs_xml}: {e}"));
         assert_eq!(ours.flags(), theirs.flags(), "flags of {ours_xml}");
         assert_eq!(ours.component_count(), theirs.component_count());
         let ctx = Context::default();
@@ -58,25 +56,13 @@ fn compare(ours_xml: &str, theirs_xml: &str, tol: f32) {
                 let p1 = ours.pdf(&ctx, wi, wo, WAVELENGTHS).unwrap();
                 let floor = 1e-3 * b.max_element().max(1e-6);
                 for c in 0..n {
-                    worst = worst
-                        .max(rel(a[c], b[c], floor))
-                        .max(rel(ea[c], b[c], floor));
+                    worst = worst.max(rel(a[c], b[c], floor)).max(rel(ea[c], b[c], floor));
                 }
-                worst = worst.max(rel(pa, pb, 1e-3 * pb.max(1e-6))).max(rel(
-                    p1,
-                    pb,
-                    1e-3 * pb.max(1e-6),
-                ));
-                assert!(
-                    worst <= tol,
-                    "{variant} {ours_xml} wi={wi} wo={wo}: ours ({a}, {pa}) vs ({b}, {pb})"
-                );
+                worst = worst.max(rel(pa, pb, 1e-3 * pb.max(1e-6))).max(rel(p1, pb, 1e-3 * pb.max(1e-6)));
+                assert!(worst <= tol, "{variant} {ours_xml} wi={wi} wo={wo}: ours ({a}, {pa}) vs ({b}, {pb})");
             }
             for i in 0..16 {
-                let u = Vec2::new(
-                    (i as f32 + 0.37) / 16.0,
-                    ((i * 7) % 16) as f32 / 16.0 + 0.03,
-                );
+                let u = Vec2::new((i as f32 + 0.37) / 16.0, ((i * 7) % 16) as f32 / 16.0 + 0.03);
                 let u1 = (i as f32 + 0.5) / 16.0;
                 let sa = ours.sample(&ctx, wi, u1, u, WAVELENGTHS).unwrap();
                 let sb = theirs.sample(&ctx, wi, u1, u, WAVELENGTHS).unwrap();
@@ -89,12 +75,7 @@ fn compare(ours_xml: &str, theirs_xml: &str, tol: f32) {
                     continue;
                 }
                 let d = (sample_wo(&sa) - sample_wo(&sb)).length();
-                assert!(
-                    d <= tol,
-                    "{variant} {ours_xml} wi={wi} u={u}: wo {:?} vs {:?}",
-                    sa.wo,
-                    sb.wo
-                );
+                assert!(d <= tol, "{variant} {ours_xml} wi={wi} u={u}: wo {:?} vs {:?}", sa.wo, sb.wo);
                 // The pdf of a sharp lobe is ill-conditioned in wo (at alpha 0.02 a
                 // 1e-6 change of wo moves it by ~1e-4), so the sampled pdf is
                 // compared with Mitsuba's pdf at *our* direction: the sample's
@@ -121,19 +102,14 @@ fn compare(ours_xml: &str, theirs_xml: &str, tol: f32) {
                 );
             }
         }
-        eprintln!(
-            "{variant}: {ours_xml}: worst relative difference {worst:.2e} (tolerance {tol:.0e})"
-        );
+        eprintln!("{variant}: {ours_xml}: worst relative difference {worst:.2e} (tolerance {tol:.0e})");
     }
 }
 
 #[test]
 fn lambert_equals_diffuse() {
-    for refl in [
-        r#"<float name="reflectance" value="0.5"/>"#,
-        r#"<rgb name="reflectance" value="0.2, 0.6, 0.9"/>"#,
-        "",
-    ] {
+    for refl in [r#"<float name="reflectance" value="0.5"/>"#, r#"<rgb name="reflectance" value="0.2, 0.6, 0.9"/>"#, ""]
+    {
         compare(
             &format!(r#"<bsdf type="lambert">{refl}</bsdf>"#),
             &format!(r#"<bsdf type="diffuse">{refl}</bsdf>"#),
@@ -145,11 +121,7 @@ fn lambert_equals_diffuse() {
 #[test]
 fn lambert_textured_equals_diffuse() {
     let tex = r#"<texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/><rgb name="color1" value="0.8, 0.7, 0.6"/></texture>"#;
-    compare(
-        &format!(r#"<bsdf type="lambert">{tex}</bsdf>"#),
-        &format!(r#"<bsdf type="diffuse">{tex}</bsdf>"#),
-        1e-6,
-    );
+    compare(&format!(r#"<bsdf type="lambert">{tex}</bsdf>"#), &format!(r#"<bsdf type="diffuse">{tex}</bsdf>"#), 1e-6);
 }
 
 #[test]
@@ -185,61 +157,28 @@ fn load_error(xml: &str) -> String {
 #[test]
 fn bad_input_is_a_clear_mitsuba_error() {
     let cases = [
-        (
-            r#"<bsdf type="torrancesparrow"><float name="alpha" value="-0.1"/></bsdf>"#,
-            "alpha",
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="distribution" value="phong"/></bsdf>"#,
-            "distribution",
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><float name="int_ior" value="-1.5"/></bsdf>"#,
-            "int_ior",
-        ),
+        (r#"<bsdf type="torrancesparrow"><float name="alpha" value="-0.1"/></bsdf>"#, "alpha"),
+        (r#"<bsdf type="torrancesparrow"><string name="distribution" value="phong"/></bsdf>"#, "distribution"),
+        (r#"<bsdf type="torrancesparrow"><float name="int_ior" value="-1.5"/></bsdf>"#, "int_ior"),
         (
             r#"<bsdf type="torrancesparrow"><float name="int_ior" value="1.5"/><float name="ext_ior" value="0"/></bsdf>"#,
             "ext_ior",
         ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="masking" value="ashikhmin"/></bsdf>"#,
-            "masking",
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><string name="material" value="Unobtainium"/></bsdf>"#,
-            "Unobtainium",
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><float name="eta" value="-1"/></bsdf>"#,
-            "eta",
-        ),
-        (
-            r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.1"/></bsdf>"#,
-            "alpha_v",
-        ),
-        (
-            r#"<bsdf type="lambert"><float name="reflectance" value="-0.5"/></bsdf>"#,
-            "reflectance",
-        ),
-        (
-            r#"<bsdf type="lambert"><float name="roughness" value="0.5"/></bsdf>"#,
-            "roughness",
-        ),
+        (r#"<bsdf type="torrancesparrow"><string name="masking" value="ashikhmin"/></bsdf>"#, "masking"),
+        (r#"<bsdf type="torrancesparrow"><string name="material" value="Unobtainium"/></bsdf>"#, "Unobtainium"),
+        (r#"<bsdf type="torrancesparrow"><float name="eta" value="-1"/></bsdf>"#, "eta"),
+        (r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.1"/></bsdf>"#, "alpha_v"),
+        (r#"<bsdf type="lambert"><float name="reflectance" value="-0.5"/></bsdf>"#, "reflectance"),
+        (r#"<bsdf type="lambert"><float name="roughness" value="0.5"/></bsdf>"#, "roughness"),
         (
             r#"<bsdf type="lambert"><texture type="checkerboard" name="reflectance"/><float name="alpha" value="1"/></bsdf>"#,
             "alpha",
         ),
-        (
-            r#"<bsdf type="torrancesparrow"><texture type="checkerboard" name="distribution"/></bsdf>"#,
-            "distribution",
-        ),
+        (r#"<bsdf type="torrancesparrow"><texture type="checkerboard" name="distribution"/></bsdf>"#, "distribution"),
     ];
     for (xml, needle) in cases {
         let e = load_error(xml);
-        assert!(
-            e.contains(needle),
-            "error for {xml} does not name '{needle}': {e}"
-        );
+        assert!(e.contains(needle), "error for {xml} does not name '{needle}': {e}");
     }
     // The process is still alive and the host still works.
     assert!(MitsubaBsdf::load("scalar_rgb", r#"<bsdf type="lambert"/>"#).is_ok());
@@ -247,13 +186,8 @@ fn bad_input_is_a_clear_mitsuba_error() {
 
 #[test]
 fn unsupported_variant_names_the_supported_ones() {
-    let e = MitsubaBsdf::load("llvm_ad_rgb", r#"<bsdf type="lambert"/>"#)
-        .err()
-        .unwrap();
-    assert!(
-        e.contains("scalar_rgb") && e.contains("scalar_spectral"),
-        "{e}"
-    );
+    let e = MitsubaBsdf::load("llvm_ad_rgb", r#"<bsdf type="lambert"/>"#).err().unwrap();
+    assert!(e.contains("scalar_rgb") && e.contains("scalar_spectral"), "{e}");
 }
 
 #[test]

@@ -36,15 +36,8 @@ const MATERIALS: [(&str, &str); 4] = [
 
 fn build_c_program() -> PathBuf {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let deps = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
-    assert!(
-        deps.join("liblamina.so").exists(),
-        "liblamina.so not next to the test binary"
-    );
+    let deps = std::env::current_exe().unwrap().parent().unwrap().to_path_buf();
+    assert!(deps.join("liblamina.so").exists(), "liblamina.so not next to the test binary");
     let out_dir = deps.join("c_abi_test");
     std::fs::create_dir_all(&out_dir).unwrap();
     let exe = out_dir.join("abi_test");
@@ -71,11 +64,7 @@ fn build_c_program() -> PathBuf {
         .arg("-lpthread")
         .arg("-lm");
     let out = cmd.output().expect("run the C compiler");
-    assert!(
-        out.status.success(),
-        "compiling abi_test.c failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "compiling abi_test.c failed:\n{}", String::from_utf8_lossy(&out.stderr));
     exe
 }
 
@@ -91,21 +80,12 @@ fn c_program_agrees_with_rust_and_mitsuba() {
     for line in stdout.lines().filter(|l| l.starts_with("FAIL")) {
         eprintln!("{line}");
     }
-    assert!(
-        out.status.success(),
-        "abi_test failed:\n{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "abi_test failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("checks passed"));
 
-    let rust: Vec<Material> = MATERIALS
-        .iter()
-        .map(|(j, _)| Material::from_json(j, ColorMode::Rgb).unwrap())
-        .collect();
-    let mitsuba: Vec<MitsubaBsdf> = MATERIALS
-        .iter()
-        .map(|(_, x)| MitsubaBsdf::load("scalar_rgb", x).unwrap())
-        .collect();
+    let rust: Vec<Material> = MATERIALS.iter().map(|(j, _)| Material::from_json(j, ColorMode::Rgb).unwrap()).collect();
+    let mitsuba: Vec<MitsubaBsdf> =
+        MATERIALS.iter().map(|(_, x)| MitsubaBsdf::load("scalar_rgb", x).unwrap()).collect();
     let ctx = Context::default();
     let (mut evals, mut samples) = (0, 0);
     for line in stdout.lines().filter_map(|l| l.strip_prefix("value ")) {
@@ -118,17 +98,10 @@ fn c_program_agrees_with_rust_and_mitsuba() {
                 let wo = Vec3::new(n(5), n(6), n(7));
                 let c_value = Vec3::new(n(8), n(9), n(10));
                 let (v, p) = rust[m].eval_pdf(&ctx, &Query::RGB, wi, wo);
-                assert_eq!(
-                    (c_value, n(11)),
-                    (v.truncate(), p),
-                    "C vs Rust, material {m}, wi {wi} wo {wo}"
-                );
+                assert_eq!((c_value, n(11)), (v.truncate(), p), "C vs Rust, material {m}, wi {wi} wo {wo}");
                 let (mv, mp) = mitsuba[m].eval_pdf(&ctx, wi, wo, Vec4::ZERO).unwrap();
                 for c in 0..3 {
-                    assert!(
-                        rel(c_value[c], mv[c]) < 1e-6,
-                        "C vs Mitsuba plugin, material {m}: {c_value} vs {mv}"
-                    );
+                    assert!(rel(c_value[c], mv[c]) < 1e-6, "C vs Mitsuba plugin, material {m}: {c_value} vs {mv}");
                 }
                 assert!(rel(n(11), mp) < 1e-6, "pdf: C {} vs Mitsuba {mp}", n(11));
                 evals += 1;
@@ -139,17 +112,13 @@ fn c_program_agrees_with_rust_and_mitsuba() {
                 let (wo, pdf) = (Vec3::new(n(8), n(9), n(10)), n(11));
                 match s {
                     Some(s) => {
-                        assert_eq!(
-                            (s.wo, s.pdf, s.weight.truncate()),
-                            (wo, pdf, Vec3::new(n(12), n(13), n(14)))
-                        );
+                        assert_eq!((s.wo, s.pdf, s.weight.truncate()), (wo, pdf, Vec3::new(n(12), n(13), n(14))));
                     }
                     None => assert_eq!(pdf, 0.0),
                 }
                 let ms = mitsuba[m].sample(&ctx, wi, u1, u2, Vec4::ZERO).unwrap();
                 assert!(
-                    rel(ms.pdf, pdf) < 1e-6
-                        && (Vec3::new(ms.wo.x, ms.wo.y, ms.wo.z) - wo).length() < 1e-6
+                    rel(ms.pdf, pdf) < 1e-6 && (Vec3::new(ms.wo.x, ms.wo.y, ms.wo.z) - wo).length() < 1e-6
                         || (ms.pdf == 0.0 && pdf == 0.0),
                     "sample: C ({wo}, {pdf}) vs Mitsuba plugin ({:?}, {})",
                     ms.wo,
@@ -160,9 +129,5 @@ fn c_program_agrees_with_rust_and_mitsuba() {
             other => panic!("unknown line kind {other}"),
         }
     }
-    assert_eq!(
-        (evals, samples),
-        (4 * 20, 4 * 16),
-        "every printed value was compared"
-    );
+    assert_eq!((evals, samples), (4 * 20, 4 * 16), "every printed value was compared");
 }

@@ -40,11 +40,8 @@ fn dir(deg: f32) -> Vec3 {
 /// interface: it must vanish exactly, leaving the base's values bit for bit.
 #[test]
 fn index_matched_coat_vanishes() {
-    let base =
-        r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.3, "eta": 0.2, "k": 3.9}"#;
-    let coated = m(&format!(
-        r#"{{"type": "roughcoating", "int_ior": 1.4, "ext_ior": 1.4, "base": {base}}}"#
-    ));
+    let base = r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.3, "eta": 0.2, "k": 3.9}"#;
+    let coated = m(&format!(r#"{{"type": "roughcoating", "int_ior": 1.4, "ext_ior": 1.4, "base": {base}}}"#));
     let plain = m(base);
     assert_eq!(coated, plain);
     assert_eq!(coated.layer_count(), 0);
@@ -69,15 +66,9 @@ fn smooth_coat_over_white_lambert_is_white() {
             let wi = dir(deg);
             let f = lamina::fresnel::dielectric(wi.z, eta).0;
             let total = f + smooth_albedo(&corrected, wi).x;
-            assert!(
-                (total - 1.0).abs() < 0.01,
-                "eta {eta}, {deg} deg: albedo {total}"
-            );
+            assert!((total - 1.0).abs() < 0.01, "eta {eta}, {deg} deg: albedo {total}");
             let total_pub = f + smooth_albedo(&published, wi).x;
-            assert!(
-                (total_pub - 1.0).abs() > 0.03,
-                "eta {eta}, {deg} deg: published albedo {total_pub}"
-            );
+            assert!((total_pub - 1.0).abs() > 0.03, "eta {eta}, {deg} deg: published albedo {total_pub}");
         }
     }
 }
@@ -97,10 +88,7 @@ fn published_form_gains_energy_over_a_glossy_base() {
     let wi = dir(0.0);
     let gain = smooth_albedo(&published, wi).x;
     let kept = smooth_albedo(&corrected, wi).x;
-    assert!(
-        gain > 1.5,
-        "published albedo {gain} (expected about eta^2 * 0.96 = 2.2)"
-    );
+    assert!(gain > 1.5, "published albedo {gain} (expected about eta^2 * 0.96 = 2.2)");
     assert!(kept <= 1.0 && kept > 0.8, "corrected albedo {kept}");
 }
 
@@ -116,16 +104,10 @@ fn absorption_is_beer_lambert() {
     };
     let (clear, once) = (make(0.0), make(0.5));
     let ctx = Context::default();
-    let (a0, a1) = (
-        clear.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z),
-        once.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z),
-    );
+    let (a0, a1) = (clear.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z), once.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z));
     // exp(-0.5 * 2) on the base term, times the change of the series.
     let ratio = a1.x / a0.x;
-    assert!(
-        ratio < (-1.0f32).exp() && ratio > (-1.0f32).exp() * 0.5,
-        "{ratio}"
-    );
+    assert!(ratio < (-1.0f32).exp() && ratio > (-1.0f32).exp() * 0.5, "{ratio}");
     assert_eq!(a1.y, a0.y, "unabsorbed channel unchanged");
     // Underflow: a thick absorber gives a finite zero, never NaN.
     let dark = make(1e3);
@@ -137,15 +119,11 @@ fn absorption_is_beer_lambert() {
 /// angle from outside nothing enters, so only the interface reflects.
 #[test]
 fn lower_index_coat_reflects_totally_beyond_critical() {
-    let mat = m(
-        r#"{"type": "coating", "int_ior": 1.0, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 1.0}}"#,
-    );
+    let mat =
+        m(r#"{"type": "coating", "int_ior": 1.0, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 1.0}}"#);
     // sin θc = 1/1.5: 41.8 degrees. At 60 degrees all light is reflected.
     let a = smooth_albedo(&mat, dir(60.0)).x;
-    assert_eq!(
-        a, 0.0,
-        "no light reaches the base beyond the critical angle"
-    );
+    assert_eq!(a, 0.0, "no light reaches the base beyond the critical angle");
     assert!(smooth_albedo(&mat, dir(20.0)).x > 0.5);
 }
 
@@ -158,10 +136,7 @@ fn stacks_flatten_and_report_their_lobes() {
     assert_eq!(three.components().len(), 3);
     assert_eq!(three.flags() & flags::ALL_LOBES, flags::GLOSSY_REFLECTION);
     let smooth = m(r#"{"type": "coating", "base": {"type": "lambert"}}"#);
-    assert_eq!(
-        smooth.flags() & flags::ALL_LOBES,
-        flags::DELTA_REFLECTION | flags::DIFFUSE_REFLECTION
-    );
+    assert_eq!(smooth.flags() & flags::ALL_LOBES, flags::DELTA_REFLECTION | flags::DIFFUSE_REFLECTION);
     // Errors name the nested field.
     let e = Material::from_json(
         r#"{"type": "roughcoating", "base": {"type": "lambert", "reflectance": -1}}"#,
@@ -169,8 +144,7 @@ fn stacks_flatten_and_report_their_lobes() {
     )
     .unwrap_err();
     assert_eq!(e.field, "base.reflectance");
-    let e = Material::from_json(r#"{"type": "roughcoating", "alpha": 0.1}"#, ColorMode::Rgb)
-        .unwrap_err();
+    let e = Material::from_json(r#"{"type": "roughcoating", "alpha": 0.1}"#, ColorMode::Rgb).unwrap_err();
     assert_eq!(e.field, "base");
     let e = Material::from_json(
         r#"{"type": "roughcoating", "thickness": -1, "base": {"type": "lambert"}}"#,
@@ -178,11 +152,9 @@ fn stacks_flatten_and_report_their_lobes() {
     )
     .unwrap_err();
     assert_eq!(e.field, "thickness");
-    let e = Material::from_json(
-        r#"{"type": "roughcoating", "int_ior": -1, "base": {"type": "lambert"}}"#,
-        ColorMode::Rgb,
-    )
-    .unwrap_err();
+    let e =
+        Material::from_json(r#"{"type": "roughcoating", "int_ior": -1, "base": {"type": "lambert"}}"#, ColorMode::Rgb)
+            .unwrap_err();
     assert_eq!(e.field, "int_ior");
     let e = Material::from_json(
         r#"{"type": "roughcoating", "base": {"type": "coating", "base": {"type": "lambert"}}}"#,
@@ -208,18 +180,8 @@ fn stacks_pass_the_harness_in_both_modes() {
         for sampling in ["local", "global"] {
             let text = json.replacen('{', &format!(r#"{{"sampling": "{sampling}", "#), 1);
             let s = MaterialSubject(m(&text));
-            let r = check(
-                &s,
-                &Options {
-                    wi_deg: vec![0.0, 45.0, 80.0],
-                    ..Options::default()
-                },
-            );
-            let failed: Vec<_> = r
-                .results
-                .iter()
-                .filter(|c| c.status == Status::Fail)
-                .collect();
+            let r = check(&s, &Options { wi_deg: vec![0.0, 45.0, 80.0], ..Options::default() });
+            let failed: Vec<_> = r.results.iter().filter(|c| c.status == Status::Fail).collect();
             assert!(failed.is_empty(), "{text}:\n{}", r.table());
         }
     }

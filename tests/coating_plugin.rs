@@ -32,21 +32,14 @@ fn max_rel_diff(a: &MitsubaBsdf, b: &MitsubaBsdf, ctx: &Context) -> f32 {
     let mut vals = Vec::new();
     for &wi in &grid {
         for &wo in &grid {
-            let (x, y) = (
-                a.eval(ctx, wi, wo, WL).unwrap(),
-                b.eval(ctx, wi, wo, WL).unwrap(),
-            );
+            let (x, y) = (a.eval(ctx, wi, wo, WL).unwrap(), b.eval(ctx, wi, wo, WL).unwrap());
             peak = peak.max(y.max_element());
             vals.push((x, y));
         }
     }
     let n = a.channels() as usize;
     vals.iter()
-        .map(|(x, y)| {
-            (0..n)
-                .map(|c| (x[c] - y[c]).abs() / y[c].abs().max(0.01 * peak))
-                .fold(0.0, f32::max)
-        })
+        .map(|(x, y)| (0..n).map(|c| (x[c] - y[c]).abs() / y[c].abs().max(0.01 * peak)).fold(0.0, f32::max))
         .fold(0.0, f32::max)
 }
 
@@ -83,18 +76,12 @@ fn coat_over_lambert_versus_roughplastic_nonlinear() {
             for variant in ["scalar_rgb", "scalar_spectral"] {
                 let (a, b) = (load(variant, &ours), load(variant, &theirs));
                 let spec = max_rel_diff(&a, &b, &Context::component(0));
-                assert!(
-                    spec < 1e-5,
-                    "{dist} {alpha} {variant}: specular lobes differ by {spec}"
-                );
+                assert!(spec < 1e-5, "{dist} {alpha} {variant}: specular lobes differ by {spec}");
                 let diffuse = Context::component(1);
                 let (mut lo, mut hi) = (f32::MAX, f32::MIN);
                 for &wi in &dirs() {
                     for &wo in &dirs() {
-                        let (x, y) = (
-                            a.eval(&diffuse, wi, wo, WL).unwrap().x,
-                            b.eval(&diffuse, wi, wo, WL).unwrap().x,
-                        );
+                        let (x, y) = (a.eval(&diffuse, wi, wo, WL).unwrap().x, b.eval(&diffuse, wi, wo, WL).unwrap().x);
                         if y > 1e-3 {
                             lo = lo.min(x / y);
                             hi = hi.max(x / y);
@@ -102,19 +89,10 @@ fn coat_over_lambert_versus_roughplastic_nonlinear() {
                     }
                 }
                 eprintln!("{dist} alpha {alpha} {variant}: diffuse ratio lamina/roughplastic {lo:.4} .. {hi:.4}");
-                assert!(
-                    hi / lo < 1.015,
-                    "{dist} {alpha} {variant}: ratio varies {lo} .. {hi}"
-                );
-                assert!(
-                    lo >= 0.995,
-                    "{dist} {alpha} {variant}: lamina darker ({lo})"
-                );
+                assert!(hi / lo < 1.015, "{dist} {alpha} {variant}: ratio varies {lo} .. {hi}");
+                assert!(lo >= 0.995, "{dist} {alpha} {variant}: lamina darker ({lo})");
                 if alpha == "0.05" && dist == "beckmann" {
-                    assert!(
-                        hi < 1.02,
-                        "{dist} {alpha} {variant}: ratio {hi} where the models coincide"
-                    );
+                    assert!(hi < 1.02, "{dist} {alpha} {variant}: ratio {hi} where the models coincide");
                 }
             }
         }
@@ -150,10 +128,7 @@ fn lamina_and_mitsuba_bases_coat_alike() {
         // Glossy bases: the series uses the albedo estimate (lamina: Fresnel at
         // cos 0.6; Mitsuba base: sampled at 45 degrees), a few percent apart.
         let d = max_rel_diff(&a, &b, &Context::default());
-        assert!(
-            d < 0.05,
-            "{variant}: torrancesparrow vs roughconductor base differ by {d}"
-        );
+        assert!(d < 0.05, "{variant}: torrancesparrow vs roughconductor base differ by {d}");
     }
 }
 
@@ -192,29 +167,13 @@ fn coatings_pass_the_harness() {
                 r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.1"/><string name="sampling" value="{sampling}"/>{base}</bsdf>"#
             );
             let s = MitsubaSubject(load("scalar_rgb", &xml));
-            let r = check(
-                &s,
-                &Options {
-                    wi_deg: vec![0.0, 45.0, 80.0],
-                    samples: 1_000_000,
-                    ..Options::default()
-                },
-            );
+            let r = check(&s, &Options { wi_deg: vec![0.0, 45.0, 80.0], samples: 1_000_000, ..Options::default() });
             assert!(r.passed(), "{xml}:\n{}", r.table());
         }
     }
     // The smooth coat (delta reflection) in spectral.
-    let s = MitsubaSubject(load(
-        "scalar_spectral",
-        r#"<bsdf type="coating"><bsdf type="lambert"/></bsdf>"#,
-    ));
-    let r = check(
-        &s,
-        &Options {
-            wi_deg: vec![0.0, 60.0],
-            ..Options::default()
-        },
-    );
+    let s = MitsubaSubject(load("scalar_spectral", r#"<bsdf type="coating"><bsdf type="lambert"/></bsdf>"#));
+    let r = check(&s, &Options { wi_deg: vec![0.0, 60.0], ..Options::default() });
     assert!(r.passed(), "coating:\n{}", r.table());
 }
 
@@ -229,26 +188,11 @@ fn load_error(xml: &str) -> String {
 fn bad_coating_input_names_the_parameter() {
     let cases = [
         (r#"<bsdf type="roughcoating"/>"#, "nested BSDF"),
-        (
-            r#"<bsdf type="roughcoating"><bsdf type="lambert"/><bsdf type="diffuse"/></bsdf>"#,
-            "exactly one nested BSDF",
-        ),
-        (
-            r#"<bsdf type="roughcoating"><float name="alpha" value="-0.1"/><bsdf type="lambert"/></bsdf>"#,
-            "alpha",
-        ),
-        (
-            r#"<bsdf type="roughcoating"><float name="int_ior" value="-1.5"/><bsdf type="lambert"/></bsdf>"#,
-            "int_ior",
-        ),
-        (
-            r#"<bsdf type="roughcoating"><float name="thickness" value="-1"/><bsdf type="lambert"/></bsdf>"#,
-            "thickness",
-        ),
-        (
-            r#"<bsdf type="roughcoating"><float name="sigma_a" value="-2"/><bsdf type="lambert"/></bsdf>"#,
-            "sigma_a",
-        ),
+        (r#"<bsdf type="roughcoating"><bsdf type="lambert"/><bsdf type="diffuse"/></bsdf>"#, "exactly one nested BSDF"),
+        (r#"<bsdf type="roughcoating"><float name="alpha" value="-0.1"/><bsdf type="lambert"/></bsdf>"#, "alpha"),
+        (r#"<bsdf type="roughcoating"><float name="int_ior" value="-1.5"/><bsdf type="lambert"/></bsdf>"#, "int_ior"),
+        (r#"<bsdf type="roughcoating"><float name="thickness" value="-1"/><bsdf type="lambert"/></bsdf>"#, "thickness"),
+        (r#"<bsdf type="roughcoating"><float name="sigma_a" value="-2"/><bsdf type="lambert"/></bsdf>"#, "sigma_a"),
         (
             r#"<bsdf type="roughcoating"><string name="sampling" value="random"/><bsdf type="lambert"/></bsdf>"#,
             "sampling",
@@ -257,38 +201,25 @@ fn bad_coating_input_names_the_parameter() {
             r#"<bsdf type="roughcoating"><texture type="checkerboard" name="alpha"/><bsdf type="lambert"/></bsdf>"#,
             "alpha",
         ),
-        (
-            r#"<bsdf type="roughcoating"><texture type="checkerboard" name="base"/></bsdf>"#,
-            "nested BSDF",
-        ),
+        (r#"<bsdf type="roughcoating"><texture type="checkerboard" name="base"/></bsdf>"#, "nested BSDF"),
     ];
     for (xml, needle) in cases {
         let e = load_error(xml);
-        assert!(
-            e.contains(needle),
-            "error for {xml} does not name '{needle}': {e}"
-        );
+        assert!(e.contains(needle), "error for {xml} does not name '{needle}': {e}");
     }
 }
 
 /// NaN and below-horizon directions give zero through the plugin.
 #[test]
 fn coating_hygiene() {
-    let b = load(
-        "scalar_rgb",
-        r#"<bsdf type="roughcoating"><bsdf type="roughconductor"/></bsdf>"#,
-    );
+    let b = load("scalar_rgb", r#"<bsdf type="roughcoating"><bsdf type="roughconductor"/></bsdf>"#);
     let s = MitsubaSubject(b);
     let r = lamina::harness::hygiene(&s);
     assert_eq!(r.status, Status::Pass, "{}", r.measured);
     let c = Context::default();
-    let v =
-        s.0.eval(&c, Vec3::new(f32::NAN, 0.0, 1.0), Vec3::Z, WL)
-            .unwrap();
+    let v = s.0.eval(&c, Vec3::new(f32::NAN, 0.0, 1.0), Vec3::Z, WL).unwrap();
     assert_eq!(v, Vec4::ZERO);
-    let v =
-        s.0.eval(&c, Vec3::Z, Vec3::new(0.0, 0.6, -0.8), WL)
-            .unwrap();
+    let v = s.0.eval(&c, Vec3::Z, Vec3::new(0.0, 0.6, -0.8), WL).unwrap();
     assert_eq!(v, Vec4::ZERO);
 }
 
@@ -314,5 +245,18 @@ fn showcase_bsdfs_are_clean() {
             let r = lamina::harness::hygiene(&s);
             assert_eq!(r.status, Status::Pass, "{variant} {f}: {}", r.measured);
         }
+    }
+}
+
+/// A Mitsuba 0.6 scene's roughcoating (camelCase names, version 0.6.0) is
+/// upgraded by Mitsuba's own parser and loads with the same values as the
+/// 3.x spelling.
+#[test]
+fn mitsuba_0_6_roughcoating_loads() {
+    let old = r#"<bsdf version="0.6.0" type="roughcoating"><float name="intIOR" value="1.6"/><float name="extIOR" value="1.0"/><spectrum name="sigmaA" value="0.3"/><float name="thickness" value="2"/><float name="alpha" value="0.15"/><bsdf type="diffuse"/></bsdf>"#;
+    let new = r#"<bsdf type="roughcoating"><float name="int_ior" value="1.6"/><float name="ext_ior" value="1.0"/><float name="sigma_a" value="0.3"/><float name="thickness" value="2"/><float name="alpha" value="0.15"/><bsdf type="diffuse"/></bsdf>"#;
+    for variant in ["scalar_rgb", "scalar_spectral"] {
+        let (a, b) = (load(variant, old), load(variant, new));
+        assert_eq!(max_rel_diff(&a, &b, &Context::default()), 0.0, "{variant}");
     }
 }

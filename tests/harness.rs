@@ -5,9 +5,7 @@
 
 use glam::{Vec2, Vec3, Vec4};
 use lamina::bsdf::Context;
-use lamina::harness::{
-    self, check, MaterialSubject, MitsubaSubject, Options, SampleRec, Status, Subject,
-};
+use lamina::harness::{self, check, MaterialSubject, MitsubaSubject, Options, SampleRec, Status, Subject};
 use lamina::host::MitsubaBsdf;
 use lamina::material::{ColorMode, Material};
 
@@ -20,11 +18,7 @@ fn mitsuba(variant: &str, xml: &str) -> MitsubaSubject {
 }
 
 fn opts(wi: &[f32]) -> Options {
-    Options {
-        wi_deg: wi.to_vec(),
-        expect_reciprocal: true,
-        ..Options::default()
-    }
+    Options { wi_deg: wi.to_vec(), expect_reciprocal: true, ..Options::default() }
 }
 
 fn assert_passes(s: &dyn Subject, o: &Options, what: &str) {
@@ -33,12 +27,7 @@ fn assert_passes(s: &dyn Subject, o: &Options, what: &str) {
 }
 
 fn failing_checks(s: &dyn Subject, o: &Options) -> Vec<String> {
-    check(s, o)
-        .results
-        .into_iter()
-        .filter(|r| r.status == Status::Fail)
-        .map(|r| r.check)
-        .collect()
+    check(s, o).results.into_iter().filter(|r| r.status == Status::Fail).map(|r| r.check).collect()
 }
 
 #[test]
@@ -48,10 +37,7 @@ fn mitsuba_builtins_pass() {
     let moderate = [0.0, 30.0, 60.0];
     let cases: &[(&str, &[f32])] = &[
         (r#"<bsdf type="diffuse"/>"#, &grazing),
-        (
-            r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.3, 0.1"/></bsdf>"#,
-            &grazing,
-        ),
+        (r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.3, 0.1"/></bsdf>"#, &grazing),
         (
             r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/></bsdf>"#,
             &grazing,
@@ -64,10 +50,7 @@ fn mitsuba_builtins_pass() {
             r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.3"/></bsdf>"#,
             &grazing,
         ),
-        (
-            r#"<bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf>"#,
-            &moderate,
-        ),
+        (r#"<bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf>"#, &moderate),
         (
             r#"<bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.25"/></bsdf>"#,
             &moderate,
@@ -75,11 +58,7 @@ fn mitsuba_builtins_pass() {
     ];
     for (xml, wi) in cases {
         for variant in ["scalar_rgb", "scalar_spectral"] {
-            assert_passes(
-                &mitsuba(variant, xml),
-                &opts(wi),
-                &format!("{variant} {xml}"),
-            );
+            assert_passes(&mitsuba(variant, xml), &opts(wi), &format!("{variant} {xml}"));
         }
     }
 }
@@ -92,18 +71,9 @@ fn mitsuba_builtins_pass() {
 /// shares this; the harness reports it rather than hiding it.
 #[test]
 fn beckmann_rational_g1_is_detected_at_grazing() {
-    let s = mitsuba(
-        "scalar_rgb",
-        r#"<bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf>"#,
-    );
+    let s = mitsuba("scalar_rgb", r#"<bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf>"#);
     let failing = failing_checks(&s, &opts(&[85.0]));
-    assert_eq!(
-        failing,
-        vec![
-            "chi2 all, wi 85 deg".to_string(),
-            "pdf integral, wi 85 deg".to_string()
-        ]
-    );
+    assert_eq!(failing, vec!["chi2 all, wi 85 deg".to_string(), "pdf integral, wi 85 deg".to_string()]);
 }
 
 /// Every lamina plugin passes over its parameter table, in both variants.
@@ -111,11 +81,7 @@ fn beckmann_rational_g1_is_detected_at_grazing() {
 fn lamina_plugins_pass() {
     for (xml, wi) in harness::PLUGIN_TABLE {
         for variant in ["scalar_rgb", "scalar_spectral"] {
-            assert_passes(
-                &mitsuba(variant, xml),
-                &opts(wi),
-                &format!("{variant} {xml}"),
-            );
+            assert_passes(&mitsuba(variant, xml), &opts(wi), &format!("{variant} {xml}"));
         }
     }
 }
@@ -129,9 +95,7 @@ fn rust_models_pass_directly() {
         "lambert",
     );
     assert_passes(
-        &material(
-            r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha_u": 0.1, "alpha_v": 0.4}"#,
-        ),
+        &material(r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha_u": 0.1, "alpha_v": 0.4}"#),
         &opts(&[0.0, 45.0, 85.0]),
         "torrancesparrow",
     );
@@ -166,13 +130,7 @@ impl Subject for Mismatched {
     fn eval_pdf(&self, c: &Context, wi: Vec3, wo: Vec3) -> Result<(Vec4, f32), String> {
         self.evaluator.eval_pdf(c, wi, wo)
     }
-    fn sample(
-        &self,
-        c: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: Vec2,
-    ) -> Result<Option<SampleRec>, String> {
+    fn sample(&self, c: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String> {
         // Report the evaluator's pdf and weight, so only the distribution of
         // directions is wrong.
         Ok(self.sampler.sample(c, wi, u1, u2)?.map(|mut r| {
@@ -195,10 +153,7 @@ struct Broken {
 
 impl Subject for Broken {
     fn describe(&self) -> String {
-        format!(
-            "negative control: drop_cosine {} pdf_scale {}",
-            self.drop_cosine, self.pdf_scale
-        )
+        format!("negative control: drop_cosine {} pdf_scale {}", self.drop_cosine, self.pdf_scale)
     }
     fn channels(&self) -> usize {
         3
@@ -219,13 +174,7 @@ impl Subject for Broken {
         let (e, p) = self.inner.eval_pdf(c, wi, wo)?;
         Ok((e, p * self.pdf_scale))
     }
-    fn sample(
-        &self,
-        c: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: Vec2,
-    ) -> Result<Option<SampleRec>, String> {
+    fn sample(&self, c: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String> {
         Ok(self.inner.sample(c, wi, u1, u2)?.map(|mut r| {
             r.pdf *= self.pdf_scale;
             r.weight /= self.pdf_scale;
@@ -246,47 +195,24 @@ fn rejects_pdf_with_a_different_roughness() {
         evaluator: material(r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.22}"#),
     };
     let failing = failing_checks(&s, &opts(&[0.0, 45.0]));
-    assert!(
-        failing.iter().any(|c| c.starts_with("chi2")),
-        "roughness mismatch not detected: {failing:?}"
-    );
+    assert!(failing.iter().any(|c| c.starts_with("chi2")), "roughness mismatch not detected: {failing:?}");
 }
 
 #[test]
 fn rejects_weight_without_cosine() {
     // Albedo 0.8: without the cosine the estimated albedo is 0.8 E[1/cos] = 1.6.
-    let s = Broken {
-        inner: material(r#"{"type": "lambert", "reflectance": 0.8}"#),
-        drop_cosine: true,
-        pdf_scale: 1.0,
-    };
+    let s = Broken { inner: material(r#"{"type": "lambert", "reflectance": 0.8}"#), drop_cosine: true, pdf_scale: 1.0 };
     let failing = failing_checks(&s, &opts(&[0.0, 45.0]));
-    assert!(
-        failing.iter().any(|c| c.starts_with("sample/eval/pdf")),
-        "missing cosine not detected: {failing:?}"
-    );
-    assert!(
-        failing.iter().any(|c| c.starts_with("energy")),
-        "albedo > 1 not detected: {failing:?}"
-    );
+    assert!(failing.iter().any(|c| c.starts_with("sample/eval/pdf")), "missing cosine not detected: {failing:?}");
+    assert!(failing.iter().any(|c| c.starts_with("energy")), "albedo > 1 not detected: {failing:?}");
 }
 
 #[test]
 fn rejects_pdf_off_by_a_constant() {
-    let s = Broken {
-        inner: material(GGX),
-        drop_cosine: false,
-        pdf_scale: 1.03,
-    };
+    let s = Broken { inner: material(GGX), drop_cosine: false, pdf_scale: 1.03 };
     let failing = failing_checks(&s, &opts(&[0.0, 45.0]));
-    assert!(
-        failing.iter().any(|c| c.starts_with("pdf integral")),
-        "pdf > 1 not detected: {failing:?}"
-    );
-    assert!(
-        failing.iter().any(|c| c.starts_with("chi2")),
-        "chi2 missed a 3 % pdf error: {failing:?}"
-    );
+    assert!(failing.iter().any(|c| c.starts_with("pdf integral")), "pdf > 1 not detected: {failing:?}");
+    assert!(failing.iter().any(|c| c.starts_with("chi2")), "chi2 missed a 3 % pdf error: {failing:?}");
 }
 
 #[test]
@@ -295,8 +221,7 @@ fn chi2_statistic_pools_small_cells() {
     // cell) are pooled: observed 3, expected 4. The pool's expectation is
     // still below 5, but it holds samples, so it stays in as one term:
     // (12-10)^2/10 + (8-10)^2/10 + (3-4)^2/4, with 3 terms and 2 dof.
-    let (stat, dof) =
-        harness::chi2_statistic(&[12.0, 8.0, 1.0, 2.0], &[10.0, 10.0, 2.0, 2.0], 0.0, 0.0);
+    let (stat, dof) = harness::chi2_statistic(&[12.0, 8.0, 1.0, 2.0], &[10.0, 10.0, 2.0, 2.0], 0.0, 0.0);
     assert!((stat - 0.8 - 1.0 / 4.0).abs() < 1e-12, "{stat}");
     assert_eq!(dof, 2);
     // The survival function: P(X >= 2 dof mean) for 2 dof is exp(-1).
@@ -307,37 +232,17 @@ fn chi2_statistic_pools_small_cells() {
 fn cli_exit_codes() {
     let bin = env!("CARGO_BIN_EXE_lamina");
     let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
-    let ok = run(&[
-        "check",
-        r#"<bsdf type="diffuse"/>"#,
-        "--samples",
-        "1000000",
-        "--wi",
-        "0,45",
-    ]);
-    assert_eq!(
-        ok.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&ok.stdout)
-    );
+    let ok = run(&["check", r#"<bsdf type="diffuse"/>"#, "--samples", "1000000", "--wi", "0,45"]);
+    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stdout));
     let table = String::from_utf8_lossy(&ok.stdout);
-    assert!(
-        table.contains("chi2 all, wi 45 deg") && table.contains("PASS"),
-        "{table}"
-    );
+    assert!(table.contains("chi2 all, wi 45 deg") && table.contains("PASS"), "{table}");
     for bad in [
         vec!["check", r#"<bsdf type="nonexistent_plugin"/>"#],
         vec!["check", "<bsdf type="],
         vec!["check", r#"<texture type="checkerboard"/>"#],
         vec!["check", "/no/such/file.xml"],
         vec!["check", r#"<bsdf type="diffuse"/>"#, "--wi", "NaN"],
-        vec![
-            "check",
-            r#"<bsdf type="diffuse"/>"#,
-            "--variant",
-            "llvm_ad_rgb",
-        ],
+        vec!["check", r#"<bsdf type="diffuse"/>"#, "--variant", "llvm_ad_rgb"],
         vec!["check", r#"<bsdf type="diffuse"/>"#, "--samples", "lots"],
     ] {
         let o = run(&bad);
@@ -362,14 +267,8 @@ fn cli_exit_codes() {
         "--images",
         std::env::temp_dir().to_str().unwrap(),
     ]);
-    assert_eq!(
-        fail.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&fail.stdout)
-    );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(fail.status.code(), Some(1), "{}", String::from_utf8_lossy(&fail.stdout));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(report["passed"], false);
     assert!(String::from_utf8_lossy(&fail.stdout).contains("_histogram.png"));
     let _ = std::fs::remove_file(json);
@@ -385,14 +284,7 @@ fn render_checks_pass() {
         r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#,
     ] {
         for r in harness::render_checks(xml, "scalar_rgb", false, &dir) {
-            assert_eq!(
-                r.status,
-                Status::Pass,
-                "{xml}: {} {} ({})",
-                r.check,
-                r.measured,
-                r.criterion
-            );
+            assert_eq!(r.status, Status::Pass, "{xml}: {} {} ({})", r.check, r.measured, r.criterion);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -8,14 +8,8 @@ fn readme() -> String {
 }
 
 fn between<'a>(text: &'a str, begin: &str, end: &str) -> &'a str {
-    let b = text
-        .find(begin)
-        .unwrap_or_else(|| panic!("README lacks {begin}"))
-        + begin.len();
-    let e = text[b..]
-        .find(end)
-        .unwrap_or_else(|| panic!("README lacks {end}"))
-        + b;
+    let b = text.find(begin).unwrap_or_else(|| panic!("README lacks {begin}")) + begin.len();
+    let e = text[b..].find(end).unwrap_or_else(|| panic!("README lacks {end}")) + b;
     &text[b..e]
 }
 
@@ -35,27 +29,12 @@ fn ctypes_example_runs() {
     let text = readme();
     let block = between(&text, "<!-- ctypes:begin -->", "<!-- ctypes:end -->");
     let code = between(block, "```python\n", "```");
-    let lib = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("liblamina.so");
-    let out = std::process::Command::new(lamina::host::mitsuba_python())
-        .arg("-c")
-        .arg(code)
-        .arg(&lib)
-        .output()
-        .unwrap();
+    let lib = std::env::current_exe().unwrap().parent().unwrap().join("liblamina.so");
+    let out =
+        std::process::Command::new(lamina::host::mitsuba_python()).arg("-c").arg(code).arg(&lib).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines[0], "[0.05093, 0.127324, 0.203718]");
-    assert_eq!(
-        lines[1],
-        "2 'albedo': unknown field of \"lambert\" (fields: reflectance)"
-    );
+    assert_eq!(lines[1], "2 'albedo': unknown field of \"lambert\" (fields: reflectance)");
 }

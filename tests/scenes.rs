@@ -18,8 +18,7 @@ fn plugins_render_like_the_builtins() {
     let dir = std::env::temp_dir().join(format!("lamina-scenes-{}", std::process::id()));
     for c in COMPARISONS {
         for variant in VARIANTS {
-            let r =
-                run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{}: {e}", c.id));
+            let r = run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{}: {e}", c.id));
             let f = &r.figures;
             eprintln!("{} {variant}: {f:?}", c.id);
             assert!(
@@ -54,11 +53,7 @@ fn comparison_rejects_a_different_material() {
     let dir = std::env::temp_dir().join(format!("lamina-scenes-neg-{}", std::process::id()));
     let scene = render::scene("compare_diffuse.xml");
     let r = |ty: &str, refl: &str, seed: u32, name: &str| {
-        let d = [
-            ("type", ty.to_string()),
-            ("reflectance", refl.to_string()),
-            ("seed", seed.to_string()),
-        ];
+        let d = [("type", ty.to_string()), ("reflectance", refl.to_string()), ("seed", seed.to_string())];
         render::render(&scene, "scalar_rgb", &d, &dir.join(name)).unwrap()
     };
     let theirs0 = r("diffuse", "0.2, 0.45, 0.8", 0, "t0.exr");
@@ -66,17 +61,11 @@ fn comparison_rejects_a_different_material() {
     let wrong0 = r("lambert", "0.206, 0.4635, 0.824", 0, "w0.exr");
     let wrong1 = r("lambert", "0.206, 0.4635, 0.824", 1, "w1.exr");
     let f = Comparison::new(&wrong0, &wrong1, &theirs0, &theirs1);
-    assert!(
-        !f.passes_identical(),
-        "a 3 % brighter Lambert passed: {f:?}"
-    );
+    assert!(!f.passes_identical(), "a 3 % brighter Lambert passed: {f:?}");
     let wrong0 = r("lambert", "0.23, 0.5175, 0.92", 0, "x0.exr");
     let wrong1 = r("lambert", "0.23, 0.5175, 0.92", 1, "x1.exr");
     let f = Comparison::new(&wrong0, &wrong1, &theirs0, &theirs1);
-    assert!(
-        !f.passes(),
-        "a 15 % brighter Lambert passed the seed-independent test: {f:?}"
-    );
+    assert!(!f.passes(), "a 15 % brighter Lambert passed the seed-independent test: {f:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -109,17 +98,9 @@ for variant in ["scalar_rgb", "scalar_spectral"]:
     print("ok", variant)
 "#
     );
-    let out = std::process::Command::new(lamina::host::mitsuba_python())
-        .arg("-c")
-        .arg(&script)
-        .output()
-        .unwrap();
+    let out = std::process::Command::new(lamina::host::mitsuba_python()).arg("-c").arg(&script).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("ok scalar_spectral"), "{stdout}");
 }
 
@@ -141,6 +122,7 @@ fn coating_scenes() {
             let mut d = vec![
                 ("distribution", c.distribution.to_string()),
                 ("alpha", c.alpha.to_string()),
+                ("origin", c.origin.to_string()),
                 ("seed", render::independent_seed(seed)),
                 ("spp", "32".to_string()),
             ];
@@ -149,29 +131,13 @@ fn coating_scenes() {
             }
             render::render(scene, "scalar_rgb", &d, &dir.join(name)).unwrap()
         };
-        let (l0, l1) = (
-            r(&coat, Some("local"), 0, "l0.exr"),
-            r(&coat, Some("local"), 1, "l1.exr"),
-        );
-        let (g0, g1) = (
-            r(&coat, Some("global"), 2, "g0.exr"),
-            r(&coat, Some("global"), 3, "g1.exr"),
-        );
+        let (l0, l1) = (r(&coat, Some("local"), 0, "l0.exr"), r(&coat, Some("local"), 1, "l1.exr"));
+        let (g0, g1) = (r(&coat, Some("global"), 2, "g0.exr"), r(&coat, Some("global"), 3, "g1.exr"));
         let modes = Comparison::new(&g0, &g1, &l0, &l1);
-        assert!(
-            modes.passes(),
-            "{} {}: local vs global sampling differ: {modes:?}",
-            c.distribution,
-            c.alpha
-        );
+        assert!(modes.passes(), "{} {}: local vs global sampling differ: {modes:?}", c.distribution, c.alpha);
         let p = r(&plastic, None, 0, "p.exr");
         let md = mean_ratio(&l0, &p);
-        eprintln!(
-            "{} {}: mean difference to roughplastic {:+.2} %",
-            c.distribution,
-            c.alpha,
-            100.0 * md
-        );
+        eprintln!("{} {} from ({}): mean difference to roughplastic {:+.2} %", c.distribution, c.alpha, c.origin, 100.0 * md);
         assert!(md.abs() < 0.04, "{} {}: {md}", c.distribution, c.alpha);
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -189,26 +155,15 @@ fn showcase_scenes_render_finite() {
     let dir = std::env::temp_dir().join(format!("lamina-showcase-{}", std::process::id()));
     for scene in ["showcase_layers.xml", "showcase_strip.xml"] {
         for variant in ["scalar_rgb", "scalar_spectral"] {
-            let img = render::render(
-                &render::scene(scene),
-                variant,
-                &[("spp", "8".to_string())],
-                &dir.join("s.exr"),
-            )
-            .unwrap();
-            assert!(
-                img.data.iter().all(|v| v.is_finite()),
-                "{scene} {variant}: NaN or Inf"
-            );
+            let img = render::render(&render::scene(scene), variant, &[("spp", "8".to_string())], &dir.join("s.exr"))
+                .unwrap();
+            assert!(img.data.iter().all(|v| v.is_finite()), "{scene} {variant}: NaN or Inf");
             let neg = img.data.iter().filter(|v| **v < 0.0).count();
             let min = img.data.iter().cloned().fold(f32::MAX, f32::min);
             if variant == "scalar_rgb" {
                 assert_eq!(neg, 0, "{scene} {variant}: negative pixels");
             } else {
-                assert!(
-                    min >= -0.05 && neg * 100 < img.data.len(),
-                    "{scene} {variant}: min {min}, {neg} negative"
-                );
+                assert!(min >= -0.05 && neg * 100 < img.data.len(), "{scene} {variant}: min {min}, {neg} negative");
             }
             assert!(img.mean() > 0.05, "{scene} {variant}: black image");
         }

@@ -166,11 +166,7 @@ impl Tables {
         }
         let transmitted_out = 2.0 * hemi / N as f64 / (eta * eta) as f64;
         let f_int = (1.0 - transmitted_out).clamp(0.0, 1.0) as f32;
-        Self {
-            r_ext,
-            t_ext,
-            f_int,
-        }
+        Self { r_ext, t_ext, f_int }
     }
 
     #[inline]
@@ -367,12 +363,7 @@ fn inner_context(ctx: &Context) -> Context {
 impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
     #[inline]
     fn below(&self) -> Stack<'a, B> {
-        Stack {
-            layers: &self.layers[1..],
-            base: self.base,
-            sampling: self.sampling,
-            form: self.form,
-        }
+        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form }
     }
 
     /// Whether any lobe below the first layer is enabled in `ctx`.
@@ -424,9 +415,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let rho = below.albedo_estimate();
         let d = below.diffuse_fraction();
         let floor = Vec4::splat(1e-3);
-        let diffuse = (Vec4::ONE - rho * t.f_int * l.mean_round_trip())
-            .max(floor)
-            .recip();
+        let diffuse = (Vec4::ONE - rho * t.f_int * l.mean_round_trip()).max(floor).recip();
         let a_o = l.absorption(wo_in, wo_in);
         let glossy = (Vec4::ONE - rho * t.r(wo.z) * a_o).max(floor).recip();
         diffuse * d + glossy * (1.0 - d)
@@ -449,9 +438,7 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
                 // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
                 let mu = 0.6;
                 let a = l.mean_round_trip();
-                let series = (Vec4::ONE - below * t.f_int * a)
-                    .max(Vec4::splat(1e-3))
-                    .recip();
+                let series = (Vec4::ONE - below * t.f_int * a).max(Vec4::splat(1e-3)).recip();
                 Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int))
             }
         }
@@ -476,11 +463,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec4::ZERO;
         }
-        let mut value = if ctx.is_enabled(l.spec_flag(), 0) {
-            l.spec_eval(wi, wo)
-        } else {
-            Vec4::ZERO
-        };
+        let mut value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
         let inner = inner_context(ctx);
         if inner.component == u32::MAX - 1 {
             return value;
@@ -576,26 +559,12 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
 impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
     /// A sample at `wo` with the weight eval/pdf of the whole stack (exact and
     /// consistent with `pdf()` whichever lobe drew it).
-    fn weighted(
-        &self,
-        ctx: &Context,
-        wi: Vec3,
-        wo: Vec3,
-        sampled_type: u32,
-        sampled_component: u32,
-    ) -> Option<Sample> {
+    fn weighted(&self, ctx: &Context, wi: Vec3, wo: Vec3, sampled_type: u32, sampled_component: u32) -> Option<Sample> {
         let pdf = self.pdf(ctx, wi, wo);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
         let value = self.eval(ctx, wi, wo);
-        Some(Sample {
-            wo,
-            pdf,
-            eta: 1.0,
-            weight: value / pdf,
-            sampled_type,
-            sampled_component,
-        })
+        Some(Sample { wo, pdf, eta: 1.0, weight: value / pdf, sampled_type, sampled_component })
     }
 }

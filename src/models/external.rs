@@ -11,9 +11,7 @@
 //! value or a failed sample).
 
 use crate::bsdf::{Bsdf, Context, Sample};
-use crate::capi::{
-    lamina_bsdf_sample, lamina_context, lamina_spectrum, lamina_status, lamina_vec3,
-};
+use crate::capi::{lamina_bsdf_sample, lamina_context, lamina_spectrum, lamina_status, lamina_vec3};
 use crate::models::coating::AlbedoEstimate;
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
@@ -69,11 +67,7 @@ impl BoundExternal<'_> {
 }
 
 fn v(w: Vec3) -> lamina_vec3 {
-    lamina_vec3 {
-        x: w.x,
-        y: w.y,
-        z: w.z,
-    }
+    lamina_vec3 { x: w.x, y: w.y, z: w.z }
 }
 
 impl Bsdf for BoundExternal<'_> {
@@ -103,14 +97,7 @@ impl Bsdf for BoundExternal<'_> {
         }
         let value = Vec4::from_array(value.v);
         let value = Vec4::select(value.is_finite_mask(), value.max(Vec4::ZERO), Vec4::ZERO);
-        (
-            value,
-            if pdf.is_finite() && pdf > 0.0 {
-                pdf
-            } else {
-                0.0
-            },
-        )
+        (value, if pdf.is_finite() && pdf > 0.0 { pdf } else { 0.0 })
     }
 
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
@@ -120,10 +107,7 @@ impl Bsdf for BoundExternal<'_> {
         // SAFETY: the callback contract of lamina.h.
         let status = unsafe { f(self.desc.user, &c, v(wi), u1, u2.x, u2.y, &mut out) };
         let wo = Vec3::new(out.wo.x, out.wo.y, out.wo.z);
-        if status != lamina_status::LAMINA_OK
-            || !(out.pdf > 0.0 && out.pdf.is_finite())
-            || !wo.is_finite()
-        {
+        if status != lamina_status::LAMINA_OK || !(out.pdf > 0.0 && out.pdf.is_finite()) || !wo.is_finite() {
             return None;
         }
         Some(Sample {

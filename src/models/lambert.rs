@@ -47,10 +47,7 @@ impl Bsdf for Lambert {
         if !ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) || wi.z <= 0.0 || wo.z <= 0.0 {
             return (Spectrum::ZERO, 0.0);
         }
-        (
-            self.reflectance * (FRAC_1_PI * wo.z),
-            warp::cosine_hemisphere_pdf(wo),
-        )
+        (self.reflectance * (FRAC_1_PI * wo.z), warp::cosine_hemisphere_pdf(wo))
     }
 
     #[inline]
@@ -77,9 +74,7 @@ mod tests {
 
     #[test]
     fn closed_form_value() {
-        let l = Lambert {
-            reflectance: Spectrum::new(0.5, 0.25, 1.0, 0.0),
-        };
+        let l = Lambert { reflectance: Spectrum::new(0.5, 0.25, 1.0, 0.0) };
         let wo = Vec3::new(0.6, 0.0, 0.8);
         let v = l.eval(&Context::default(), Vec3::Z, wo);
         // 0.5 / pi * 0.8
@@ -89,18 +84,11 @@ mod tests {
 
     #[test]
     fn component_selection() {
-        let l = Lambert {
-            reflectance: Spectrum::ONE,
-        };
+        let l = Lambert { reflectance: Spectrum::ONE };
         let wo = Vec3::new(0.0, 0.6, 0.8);
         assert_eq!(l.pdf(&Context::component(1), Vec3::Z, wo), 0.0);
         assert!(l.pdf(&Context::component(0), Vec3::Z, wo) > 0.0);
-        let glossy_only = Context {
-            type_mask: flags::GLOSSY_REFLECTION,
-            ..Context::default()
-        };
-        assert!(l
-            .sample(&glossy_only, Vec3::Z, 0.5, Vec2::splat(0.3))
-            .is_none());
+        let glossy_only = Context { type_mask: flags::GLOSSY_REFLECTION, ..Context::default() };
+        assert!(l.sample(&glossy_only, Vec3::Z, 0.5, Vec2::splat(0.3)).is_none());
     }
 }

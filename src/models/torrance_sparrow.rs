@@ -37,9 +37,7 @@ impl FresnelTerm {
     fn eval(&self, cos_theta: f32) -> Spectrum {
         match *self {
             FresnelTerm::Conductor { eta, k } => fresnel::conductor(cos_theta, eta, k),
-            FresnelTerm::Dielectric { eta } => {
-                Spectrum::splat(fresnel::dielectric(cos_theta, eta).0)
-            }
+            FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(cos_theta, eta).0),
         }
     }
 }
@@ -108,9 +106,7 @@ pub fn vcavity_g(wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
     if oh <= 0.0 || wi.dot(h) <= 0.0 {
         return 0.0;
     }
-    (2.0 * h.z * wo.z / oh)
-        .min(2.0 * h.z * wi.z / oh)
-        .clamp(0.0, 1.0)
+    (2.0 * h.z * wo.z / oh).min(2.0 * h.z * wi.z / oh).clamp(0.0, 1.0)
 }
 
 impl<D: Distribution> Bsdf for TorranceSparrow<D> {
@@ -147,11 +143,7 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
             return (Spectrum::ZERO, 0.0);
         }
         let dg = self.dg(wi, wo, h);
-        let value = if dg == 0.0 {
-            Spectrum::ZERO
-        } else {
-            self.fresnel.eval(wi.dot(h)) * self.specular * dg
-        };
+        let value = if dg == 0.0 { Spectrum::ZERO } else { self.fresnel.eval(wi.dot(h)) * self.specular * dg };
         (value, self.pdf_h(wi, wo, h))
     }
 
@@ -209,10 +201,7 @@ mod tests {
     fn ts<D: Distribution>(d: D, masking: Masking) -> TorranceSparrow<D> {
         TorranceSparrow {
             distribution: d,
-            fresnel: FresnelTerm::Conductor {
-                eta: Spectrum::ZERO,
-                k: Spectrum::ONE,
-            },
+            fresnel: FresnelTerm::Conductor { eta: Spectrum::ZERO, k: Spectrum::ONE },
             masking,
             sample_visible: true,
             specular: Spectrum::ONE,
