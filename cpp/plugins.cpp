@@ -229,12 +229,8 @@ private:
         if (props.has_property("distribution"))
             m_fixed += ",\"distribution\":" +
                        lamina_shim::json_string(string::to_lower(props.get<std::string_view>("distribution")));
-        if (!smooth) {
-            ref<Texture> alpha = props.get_unbounded_texture<Texture>("alpha", 0.1f);
-            if (alpha->is_spatially_varying())
-                Throw("%s: parameter 'alpha' must be a constant (a textured coat roughness is not supported)", m_type);
-            m_fixed += ",\"alpha\":" + lamina_shim::json_number(alpha->mean());
-        }
+        if (!smooth)
+            add_texture("alpha", props.get_unbounded_texture<Texture>("alpha", 0.1f), true);
         m_fixed += ",\"int_ior\":" + lamina_shim::json_number(lookup_ior(props, "int_ior", "bk7")) +
                    ",\"ext_ior\":" + lamina_shim::json_number(lookup_ior(props, "ext_ior", "air"));
         m_fixed += ",\"thickness\":" + lamina_shim::json_number(props.get<float>("thickness", 1.f));

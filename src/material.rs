@@ -11,7 +11,9 @@
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::ior;
 use crate::microfacet::{Beckmann, Distribution, Ggx};
-use crate::models::coating::{AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, Tables, MAX_LAYERS};
+use crate::models::coating::{
+    AlbedoEstimate, AlphaTables, Form, Interface, Layer, Sampling, Stack, TableRef, Tables, MAX_LAYERS,
+};
 use crate::models::external::{BoundExternal, External};
 use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
 use crate::spectrum::{Spectrum, MAX_CHANNELS};
@@ -218,7 +220,7 @@ pub const MODELS: &[ModelDoc] = &[
 const COATING_FIELDS: [FieldDoc; 11] = [
     field("base", "material", "required", "the coated material: any lamina model or another roughcoating (stacks of any depth); in Mitsuba the nested BSDF"),
     field("distribution", "string", "\"beckmann\"", "microfacet distribution of the interface: beckmann or ggx"),
-    field("alpha", "float", "0.1", "roughness of the interface, ≥ 0 (0: smooth; a constant)"),
+    field("alpha", "float", "0.1", "roughness of the interface, ≥ 0 (0: smooth); may be textured"),
     field("int_ior", "float or name", "\"bk7\"", "IOR of the coating"),
     field("ext_ior", "float or name", "\"air\"", "IOR above the coating (in a stack: the outer coating's int_ior)"),
     field("sigma_a", "spectrum", "0", "absorption coefficient of the layer, ≥ 0, per unit thickness"),
@@ -271,13 +273,24 @@ enum Model {
 /// One coating layer as parsed.
 #[derive(Clone, Debug, PartialEq)]
 struct LayerDesc {
-    interface: Interface,
+    /// Roughness (0: smooth); a slot for a textured coat.
+    alpha: FloatParam,
+    ggx: bool,
+    smooth: bool,
     eta: f32,
     sigma_a: SpecParam,
     thickness: f32,
     specular: SpecParam,
     /// None when index-matched (no interface).
-    tables: Option<Tables>,
+    tables: Option<LayerTables>,
+}
+
+/// The interface tables of a layer: one set for a constant roughness, a set
+/// per roughness for a textured one.
+#[derive(Clone, Debug, PartialEq)]
+enum LayerTables {
+    Fixed(Tables),
+    ByAlpha(AlphaTables),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -379,10 +392,10 @@ fn components_of(model: &Model) -> Vec<u32> {
         Model::Stack { layers, base, .. } => {
             let mut c: Vec<u32> = layers
                 .iter()
-                .map(|l| match (&l.tables, l.interface) {
+                .map(|l| match (&l.tables, l.smooth) {
                     (None, _) => 0,
-                    (Some(_), Interface::Smooth) => flags::DELTA_REFLECTION | flags::FRONT_SIDE,
-                    (Some(_), _) => flags::GLOSSY_REFLECTION | flags::FRONT_SIDE,
+                    (Some(_), true) => flags::DELTA_REFLECTION | flags::FRONT_SIDE,
+                    (Some(_), false) => flags::GLOSSY_REFLECTION | flags::FRONT_SIDE,
                 })
                 .collect();
             c.extend(components_of(base).into_iter().map(|f| (f & !flags::BACK_SIDE) | flags::FRONT_SIDE));
@@ -480,12 +493,20 @@ impl Material {
             Model::Stack { layers, base, sampling, form } => {
                 let mut bound = [EMPTY_LAYER; MAX_LAYERS];
                 for (b, l) in bound.iter_mut().zip(layers) {
+                    let alpha = sane_nonneg(l.alpha.get(q));
                     *b = Layer {
-                        interface: l.interface,
+                        interface: match (l.smooth, l.ggx) {
+                            (true, _) => Interface::Smooth,
+                            (false, false) => Interface::Beckmann(Beckmann::new(alpha, alpha)),
+                            (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
+                        },
                         eta: l.eta,
                         sigma_d: l.sigma_a.get(q).max(Vec4::ZERO) * l.thickness,
                         specular: l.specular.get(q).max(Vec4::ZERO),
-                        tables: l.tables.as_ref(),
+                        tables: l.tables.as_ref().map(|t| match t {
+                            LayerTables::Fixed(t) => TableRef::fixed(t),
+                            LayerTables::ByAlpha(t) => t.at(alpha),
+                        }),
                     };
                 }
                 Bound::Stack {
@@ -718,18 +739,7 @@ impl Parser<'_> {
     }
 
     fn coating(&mut self, f: &Fields, smooth: bool) -> Result<Model, ParamError> {
-        let alpha =
-            if smooth {
-                0.0
-            } else {
-                match self.float(f, "alpha", 0.1, Range::NonNeg)? {
-                    FloatParam::Const(a) => a,
-                    FloatParam::Slot(_) => return err(
-                        &f.path("alpha"),
-                        "the roughness of a coating must be a constant (textured coat roughness is not supported yet)",
-                    ),
-                }
-            };
+        let alpha = if smooth { FloatParam::Const(0.0) } else { self.float(f, "alpha", 0.1, Range::NonNeg)? };
         let ggx = match f.string("distribution", "beckmann")?.as_str() {
             "beckmann" => false,
             "ggx" => true,
@@ -777,14 +787,20 @@ impl Parser<'_> {
             kind: ErrorKind::Value,
         })?;
         let base = self.model(base_value, &format!("{}base.", f.prefix))?;
-        let interface = match (alpha == 0.0, ggx) {
-            (true, _) => Interface::Smooth,
-            (false, false) => Interface::Beckmann(Beckmann::new(alpha, alpha)),
-            (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
-        };
+        let smooth = alpha == FloatParam::Const(0.0);
         // An index-matched interface does not exist: no tables, no lobe.
-        let tables = (eta != 1.0).then(|| Tables::new(interface, eta));
-        let layer = LayerDesc { interface, eta, sigma_a, thickness, specular, tables };
+        let tables = (eta != 1.0).then(|| match alpha {
+            FloatParam::Const(a) => LayerTables::Fixed(Tables::new(
+                match (smooth, ggx) {
+                    (true, _) => Interface::Smooth,
+                    (false, false) => Interface::Beckmann(Beckmann::new(a, a)),
+                    (false, true) => Interface::Ggx(Ggx::new(a, a)),
+                },
+                eta,
+            )),
+            FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta)),
+        });
+        let layer = LayerDesc { alpha, ggx, smooth, eta, sigma_a, thickness, specular, tables };
         // An index-matched layer without absorption vanishes exactly.
         let vanishes = layer.tables.is_none() && matches!(layer.sigma_a, SpecParam::Const(s) if s == Vec4::ZERO);
         let (mut layers, base) = match base {
@@ -792,7 +808,7 @@ impl Parser<'_> {
             leaf => (Vec::new(), Box::new(leaf)),
         };
         if let Some(inner) = layers.first() {
-            if matches!(inner.interface, Interface::Smooth) && inner.tables.is_some() {
+            if inner.smooth && inner.tables.is_some() {
                 return err(
                     &format!("{}base.alpha", f.prefix),
                     "a smooth (alpha 0) coating is supported as the outermost layer only",

@@ -219,3 +219,31 @@ fn sampling_modes_agree() {
         );
     }
 }
+
+/// A textured (slot) coat roughness uses tables tabulated at 20 roughnesses
+/// and interpolated in log alpha: within 1.5 % of the constant-roughness coat
+/// (whose tables are computed at exactly that alpha) over a direction grid.
+#[test]
+fn textured_alpha_matches_constant() {
+    for alpha in [0.03f32, 0.2, 0.7] {
+        let slot = m(
+            r#"{"type": "roughcoating", "alpha": {"slot": 0}, "distribution": "ggx", "base": {"type": "lambert", "reflectance": 0.6}}"#,
+        );
+        let fixed = m(&format!(
+            r#"{{"type": "roughcoating", "alpha": {alpha}, "distribution": "ggx", "base": {{"type": "lambert", "reflectance": 0.6}}}}"#
+        ));
+        let slots = [alpha, 0.0, 0.0, 0.0];
+        let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
+        let ctx = Context::default();
+        let mut worst = 0.0f32;
+        for ti in [0.0f32, 30.0, 60.0, 80.0] {
+            for to in [0.0f32, 20.0, 45.0, 70.0, 85.0] {
+                let (wi, wo) = (dir(ti), Vec3::new(-dir(to).x, 0.0, dir(to).z));
+                let a = slot.eval(&ctx, &q, wi, wo).x;
+                let b = fixed.eval(&ctx, &Query::RGB, wi, wo).x;
+                worst = worst.max((a - b).abs() / b.max(1e-3));
+            }
+        }
+        assert!(worst < 0.015, "alpha {alpha}: {worst}");
+    }
+}

@@ -260,3 +260,18 @@ fn mitsuba_0_6_roughcoating_loads() {
         assert_eq!(max_rel_diff(&a, &b, &Context::default()), 0.0, "{variant}");
     }
 }
+
+/// A textured coat roughness: the interface tables are tabulated over alpha
+/// and interpolated per query. The plugin loads with a checkerboard alpha and
+/// stays clean; the interpolated values are checked on the Rust side
+/// (tests/coating.rs, `textured_alpha_matches_constant`).
+#[test]
+fn textured_coat_alpha_loads() {
+    let xml = r#"<bsdf type="roughcoating"><texture type="checkerboard" name="alpha"><float name="color0" value="0.05"/><float name="color1" value="0.4"/></texture><bsdf type="lambert"/></bsdf>"#;
+    for variant in ["scalar_rgb", "scalar_spectral"] {
+        let s = MitsubaSubject(load(variant, xml));
+        let r = lamina::harness::hygiene(&s);
+        assert_eq!(r.status, Status::Pass, "{variant}: {}", r.measured);
+        assert!(s.0.describe().contains("\"alpha\":{\"slot\""), "{}", s.0.describe());
+    }
+}

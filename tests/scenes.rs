@@ -137,7 +137,13 @@ fn coating_scenes() {
         assert!(modes.passes(), "{} {}: local vs global sampling differ: {modes:?}", c.distribution, c.alpha);
         let p = r(&plastic, None, 0, "p.exr");
         let md = mean_ratio(&l0, &p);
-        eprintln!("{} {} from ({}): mean difference to roughplastic {:+.2} %", c.distribution, c.alpha, c.origin, 100.0 * md);
+        eprintln!(
+            "{} {} from ({}): mean difference to roughplastic {:+.2} %",
+            c.distribution,
+            c.alpha,
+            c.origin,
+            100.0 * md
+        );
         assert!(md.abs() < 0.04, "{} {}: {md}", c.distribution, c.alpha);
     }
     let _ = std::fs::remove_dir_all(&dir);

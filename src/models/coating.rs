@@ -222,6 +222,75 @@ fn directional(interface: Interface, eta: f32, mu: f32) -> (f32, f32) {
     ((r / n) as f32, (t / n) as f32)
 }
 
+/// Interface tables tabulated over roughness, for a textured coat alpha:
+/// lookups interpolate linearly in log alpha between the two nearest tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlphaTables {
+    alphas: Vec<f32>,
+    tables: Vec<Tables>,
+}
+
+impl AlphaTables {
+    /// Tables at 20 roughnesses from 1e-3 to 1.5, log-spaced.
+    pub fn new(ggx: bool, eta: f32) -> Self {
+        let alphas: Vec<f32> = (0..20).map(|i| 1e-3f32 * 1500f32.powf(i as f32 / 19.0)).collect();
+        let tables = alphas
+            .iter()
+            .map(|&a| {
+                Tables::new(
+                    if ggx { Interface::Ggx(Ggx::new(a, a)) } else { Interface::Beckmann(Beckmann::new(a, a)) },
+                    eta,
+                )
+            })
+            .collect();
+        Self { alphas, tables }
+    }
+
+    pub fn at(&self, alpha: f32) -> TableRef<'_> {
+        let a = alpha.clamp(self.alphas[0], *self.alphas.last().unwrap());
+        let i = self.alphas.partition_point(|&x| x <= a).clamp(1, self.alphas.len() - 1);
+        let (a0, a1) = (self.alphas[i - 1], self.alphas[i]);
+        let w = ((a / a0).ln() / (a1 / a0).ln()).clamp(0.0, 1.0);
+        TableRef { lo: &self.tables[i - 1], hi: &self.tables[i], w }
+    }
+}
+
+/// The tables of one query: one set, or two blended (textured roughness).
+#[derive(Clone, Copy, Debug)]
+pub struct TableRef<'a> {
+    lo: &'a Tables,
+    hi: &'a Tables,
+    w: f32,
+}
+
+impl<'a> TableRef<'a> {
+    pub fn fixed(t: &'a Tables) -> Self {
+        Self { lo: t, hi: t, w: 0.0 }
+    }
+    #[inline]
+    pub fn r(&self, mu: f32) -> f32 {
+        let a = self.lo.r(mu);
+        if self.w == 0.0 {
+            a
+        } else {
+            a + (self.hi.r(mu) - a) * self.w
+        }
+    }
+    #[inline]
+    pub fn t(&self, mu: f32) -> f32 {
+        let a = self.lo.t(mu);
+        if self.w == 0.0 {
+            a
+        } else {
+            a + (self.hi.t(mu) - a) * self.w
+        }
+    }
+    #[inline]
+    pub fn f_int(&self) -> f32 {
+        self.lo.f_int + (self.hi.f_int - self.lo.f_int) * self.w
+    }
+}
+
 /// One coating layer with its parameters bound for a query.
 #[derive(Clone, Copy, Debug)]
 pub struct Layer<'a> {
@@ -233,7 +302,7 @@ pub struct Layer<'a> {
     /// Scale on the interface's reflection lobe.
     pub specular: Spectrum,
     /// None for an index-matched layer.
-    pub tables: Option<&'a Tables>,
+    pub tables: Option<TableRef<'a>>,
 }
 
 impl Layer<'_> {
@@ -415,7 +484,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let rho = below.albedo_estimate();
         let d = below.diffuse_fraction();
         let floor = Vec4::splat(1e-3);
-        let diffuse = (Vec4::ONE - rho * t.f_int * l.mean_round_trip()).max(floor).recip();
+        let diffuse = (Vec4::ONE - rho * t.f_int() * l.mean_round_trip()).max(floor).recip();
         let a_o = l.absorption(wo_in, wo_in);
         let glossy = (Vec4::ONE - rho * t.r(wo.z) * a_o).max(floor).recip();
         diffuse * d + glossy * (1.0 - d)
@@ -438,8 +507,8 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
                 // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
                 let mu = 0.6;
                 let a = l.mean_round_trip();
-                let series = (Vec4::ONE - below * t.f_int * a).max(Vec4::splat(1e-3)).recip();
-                Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int))
+                let series = (Vec4::ONE - below * t.f_int() * a).max(Vec4::splat(1e-3)).recip();
+                Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int()))
             }
         }
     }
