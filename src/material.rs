@@ -289,7 +289,7 @@ struct LayerDesc {
 /// per roughness for a textured one.
 #[derive(Clone, Debug, PartialEq)]
 enum LayerTables {
-    Fixed(Tables),
+    Fixed(Box<Tables>),
     ByAlpha(AlphaTables),
 }
 
@@ -790,14 +790,14 @@ impl Parser<'_> {
         let smooth = alpha == FloatParam::Const(0.0);
         // An index-matched interface does not exist: no tables, no lobe.
         let tables = (eta != 1.0).then(|| match alpha {
-            FloatParam::Const(a) => LayerTables::Fixed(Tables::new(
+            FloatParam::Const(a) => LayerTables::Fixed(Box::new(Tables::new(
                 match (smooth, ggx) {
                     (true, _) => Interface::Smooth,
                     (false, false) => Interface::Beckmann(Beckmann::new(a, a)),
                     (false, true) => Interface::Ggx(Ggx::new(a, a)),
                 },
                 eta,
-            )),
+            ))),
             FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta)),
         });
         let layer = LayerDesc { alpha, ggx, smooth, eta, sigma_a, thickness, specular, tables };
