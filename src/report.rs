@@ -311,7 +311,34 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
             if pass { "PASS" } else { "FAIL" }
         );
     }
-    html += "</table><h3>Showcase</h3>";
+    html += "</table>";
+    // A coat over lamina's conductor and over Mitsuba's (external callbacks).
+    let scene = render::scene("compare_coated_conductor.xml");
+    let a = render::render(&scene, "scalar_rgb", &d(&[("base", "torrancesparrow")], 0, 64), &exr.join("cc_a.exr"))?;
+    let a1 = render::render(&scene, "scalar_rgb", &d(&[("base", "torrancesparrow")], 1, 64), &exr.join("cc_a1.exr"))?;
+    let b = render::render(&scene, "scalar_rgb", &d(&[("base", "roughconductor")], 2, 64), &exr.join("cc_b.exr"))?;
+    let b1 = render::render(&scene, "scalar_rgb", &d(&[("base", "roughconductor")], 3, 64), &exr.join("cc_b1.exr"))?;
+    a.write_png(&out.join("cc_lamina.png"), 1.0)?;
+    b.write_png(&out.join("cc_mitsuba.png"), 1.0)?;
+    let f = Comparison::new(&a, &a1, &b, &b1);
+    let md = mean_ratio(&a, &b);
+    *failures += usize::from(!(md.abs() < 0.02 && f.noise_ratio <= Comparison::MAX_NOISE_RATIO));
+    let _ = write!(
+        html,
+        "<p>A clear coat (GGX 0.05) over gold, the base being lamina's <code>torrancesparrow</code> (left, one Rust \
+         evaluation) or Mitsuba's <code>roughconductor</code> (right, external callbacks): mean difference {:+.2} %, \
+         noise ratio {:.3}, bias z {:.2}.<br><img src=\"cc_lamina.png\"> <img src=\"cc_mitsuba.png\"></p>",
+        100.0 * md,
+        f.noise_ratio,
+        f.bias_z
+    );
+    println!(
+        "coat over torrancesparrow vs over roughconductor: mean difference {:+.2} %  noise ratio {:.3}  bias z {:.2}",
+        100.0 * md,
+        f.noise_ratio,
+        f.bias_z
+    );
+    html += "<h3>Showcase</h3>";
     for (scene, caption) in [
         ("showcase_layers.xml", "coated gold; tinted varnish over a checkerboard; three layers (clear over tinted over copper); a coat over Mitsuba's roughconductor (external callbacks); a smooth coat over Lambert"),
         ("showcase_strip.xml", "coat roughness 0.01 → 0.6 and absorbing-layer thickness 0 → 2, left to right"),

@@ -176,3 +176,27 @@ fn showcase_scenes_render_finite() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A coat over lamina's torrancesparrow (one Rust evaluation) and over
+/// Mitsuba's roughconductor (external callbacks) render alike: the bases are
+/// equal (tests/builtin.rs); the coats differ only through the albedo
+/// estimate of the base in the internal-reflection series (Fresnel at
+/// cos 0.6 for the lamina base, a sampled 45-degree albedo for the Mitsuba
+/// one). Bound: image means within 2 %, and the seed-independent statistics
+/// of a comparison (noise ratio ≤ 1.25).
+#[test]
+fn coat_over_lamina_and_mitsuba_conductors() {
+    let dir = std::env::temp_dir().join(format!("lamina-coated-conductor-{}", std::process::id()));
+    let scene = render::scene("compare_coated_conductor.xml");
+    let r = |base: &str, seed: u32, name: &str| {
+        let d = [("base", base.to_string()), ("seed", render::independent_seed(seed)), ("spp", "32".to_string())];
+        render::render(&scene, "scalar_rgb", &d, &dir.join(name)).unwrap()
+    };
+    let (a0, a1) = (r("torrancesparrow", 0, "a0.exr"), r("torrancesparrow", 1, "a1.exr"));
+    let (b0, b1) = (r("roughconductor", 2, "b0.exr"), r("roughconductor", 3, "b1.exr"));
+    let f = Comparison::new(&a0, &a1, &b0, &b1);
+    let md = lamina::report::mean_ratio(&a0, &b0);
+    eprintln!("coat over torrancesparrow vs over roughconductor: mean difference {:+.2} %, {f:?}", 100.0 * md);
+    assert!(md.abs() < 0.02 && f.noise_ratio <= Comparison::MAX_NOISE_RATIO, "{md} {f:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
