@@ -179,6 +179,23 @@ fn guard(f: impl FnOnce() -> lamina_status) -> lamina_status {
     catch_unwind(AssertUnwindSafe(f)).unwrap_or(LAMINA_ERROR_PANIC)
 }
 
+/// `guard` for the functions that report a message: a panic's message is
+/// written to `err` too.
+fn guard_with_message(err: *mut c_char, err_len: usize, f: impl FnOnce() -> lamina_status) -> lamina_status {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(s) => s,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            write_message(err, err_len, &format!("internal error in lamina (please report): {what}"));
+            LAMINA_ERROR_PANIC
+        }
+    }
+}
+
 fn write_message(buf: *mut c_char, len: usize, msg: &str) {
     if buf.is_null() || len == 0 {
         return;
@@ -233,7 +250,7 @@ pub unsafe extern "C" fn lamina_material_create_with_externals(
     err: *mut c_char,
     err_len: usize,
 ) -> lamina_status {
-    guard(|| {
+    guard_with_message(err, err_len, || {
         if out.is_null() {
             write_message(err, err_len, "out is NULL");
             return LAMINA_ERROR_NULL;
@@ -242,6 +259,11 @@ pub unsafe extern "C" fn lamina_material_create_with_externals(
         if json.is_null() {
             write_message(err, err_len, "json is NULL");
             return LAMINA_ERROR_NULL;
+        }
+        // Test hook: proves that an internal error (a panic) arrives at the
+        // host as an error code with a message, never as an abort.
+        if std::env::var_os("LAMINA_TEST_PANIC").is_some() {
+            panic!("forced by LAMINA_TEST_PANIC");
         }
         let color = match color_mode {
             LAMINA_COLOR_RGB => ColorMode::Rgb,

@@ -51,7 +51,9 @@ pub fn conductor(cos_theta_i: f32, eta: Spectrum, k: Spectrum) -> Spectrum {
     let term3 = a2pb2 * c2 + s4;
     let term4 = term2 * s2;
     let rp = rs * (term3 - term4) / (term3 + term4);
-    0.5 * (rs + rp)
+    // Clamped: where the IOR is (nearly) matched, eta = 1 and k = 0, the
+    // differences above round to values like -1e-8 (found by lamina stability).
+    (0.5 * (rs + rp)).clamp(Vec4::ZERO, Vec4::ONE)
 }
 
 /// Schlick's approximation F0 + (1 - F0)(1 - cos)^5.

@@ -27,4 +27,5 @@ pub mod models;
 pub mod render;
 pub mod report;
 pub mod spectrum;
+pub mod stability;
 pub mod warp;

@@ -52,6 +52,15 @@ enum Command {
     },
     /// Print the table of every model's JSON fields (Markdown).
     Models,
+    /// Randomised stability sweep: counts of NaN, Inf, negative values, large
+    /// sample weights and zero-pdf samples per model family.
+    Stability {
+        /// Queries per model family.
+        #[arg(long, default_value_t = 10_000_000)]
+        queries: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 fn main() {
@@ -68,6 +77,7 @@ fn main() {
                 1
             }
         },
+        Command::Stability { queries, seed } => stability(queries, seed),
         Command::Check { bsdf, variant, wi, samples, seed, json, images, expect_reciprocal } => {
             check(&bsdf, &variant, wi, samples, seed, json, images, expect_reciprocal)
         }
@@ -137,6 +147,38 @@ fn check(
         }
     }
     if report.passed() {
+        0
+    } else {
+        1
+    }
+}
+
+fn stability(queries: u64, seed: u64) -> i32 {
+    use lamina::stability::{sweep, FAMILIES, WEIGHT_BOUND};
+    println!(
+        "{:<16} {:>12} {:>6} {:>6} {:>9} {:>14} {:>10} {:>11}",
+        "family", "queries", "NaN", "Inf", "negative", "weight>bound", "pdf=0", "max weight"
+    );
+    let mut clean = true;
+    for family in FAMILIES {
+        let t = std::time::Instant::now();
+        let c = sweep(family, queries, seed);
+        clean &= c.clean();
+        println!(
+            "{:<16} {:>12} {:>6} {:>6} {:>9} {:>14} {:>10} {:>11.3}   ({:.1} s)",
+            family,
+            c.queries,
+            c.nan,
+            c.inf,
+            c.negative,
+            c.weight_above_bound,
+            c.zero_pdf_samples,
+            c.max_weight,
+            t.elapsed().as_secs_f64()
+        );
+    }
+    println!("weight bound {WEIGHT_BOUND}; NaN, Inf, negative and pdf=0 counts must be 0");
+    if clean {
         0
     } else {
         1
