@@ -370,14 +370,22 @@ private:
     /// Callbacks through which lamina evaluates a nested Mitsuba BSDF: the
     /// query's user pointer is the coat's SurfaceInteraction3f, whose frame
     /// the base shares; only wi is replaced (by the refracted direction).
+    /// The nested BSDF, the coat's shading point with wi replaced by the
+    /// refracted direction, and the context of a callback.
+    static std::tuple<const Base *, SurfaceInteraction3f, BSDFContext> nested_query(const void *user,
+                                                                                 const lamina_context *c,
+                                                                                 lamina_vec3 wi) {
+        SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
+        si.wi = Vector3f(wi.x, wi.y, wi.z);
+        BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
+                        c->component);
+        return { static_cast<const Base *>(user), si, ctx };
+    }
+
     static lamina_status external_eval_pdf(const void *user, const lamina_context *c, lamina_vec3 wi,
                                            lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
         try {
-            const Base *b = static_cast<const Base *>(user);
-            SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
-            si.wi = Vector3f(wi.x, wi.y, wi.z);
-            BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
-                            c->component);
+            auto [b, si, ctx] = nested_query(user, c, wi);
             auto [v, p] = b->eval_pdf(ctx, si, Vector3f(wo.x, wo.y, wo.z));
             UnpolarizedSpectrum u = unpolarized_spectrum(v);
             for (size_t j = 0; j < 4; ++j)
@@ -405,11 +413,7 @@ private:
     static lamina_status external_sample(const void *user, const lamina_context *c, lamina_vec3 wi, float u1,
                                          float u2x, float u2y, lamina_bsdf_sample *out) {
         try {
-            const Base *b = static_cast<const Base *>(user);
-            SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
-            si.wi = Vector3f(wi.x, wi.y, wi.z);
-            BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
-                            c->component);
+            auto [b, si, ctx] = nested_query(user, c, wi);
             auto [bs, w] = b->sample(ctx, si, u1, Point2f(u2x, u2y));
             UnpolarizedSpectrum u = unpolarized_spectrum(w);
             out->wo = lamina_vec3{ bs.wo.x(), bs.wo.y(), bs.wo.z() };

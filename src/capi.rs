@@ -422,6 +422,24 @@ unsafe fn prepare<'a>(
     Ok((c, Query { user: ctx.user, n_channels: ctx.n_channels, wavelengths: Vec4::from_array(ctx.wavelengths), slots }))
 }
 
+/// Check the handle and the context, convert the query and run `f` on it.
+unsafe fn query(
+    material: *const lamina_material,
+    ctx: *const lamina_context,
+    f: impl FnOnce(&Material, &Context, &Query),
+) -> lamina_status {
+    let (Some(m), Some(c)) = (material.as_ref(), ctx.as_ref()) else {
+        return LAMINA_ERROR_NULL;
+    };
+    match prepare(&m.inner, c, c.slots) {
+        Ok((cc, q)) => {
+            f(&m.inner, &cc, &q);
+            LAMINA_OK
+        }
+        Err(e) => e,
+    }
+}
+
 #[inline]
 fn v3(v: lamina_vec3) -> Vec3 {
     Vec3::new(v.x, v.y, v.z)
@@ -442,16 +460,10 @@ pub unsafe extern "C" fn lamina_eval(
     out: *mut lamina_spectrum,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false) = (material.as_ref(), ctx.as_ref(), out.is_null()) else {
+        if out.is_null() {
             return LAMINA_ERROR_NULL;
-        };
-        match prepare(&m.inner, c, c.slots) {
-            Ok((c, q)) => {
-                *out = spec(m.inner.eval(&c, &q, v3(wi), v3(wo)));
-                LAMINA_OK
-            }
-            Err(e) => e,
         }
+        query(material, ctx, |m, c, q| *out = spec(m.eval(c, q, v3(wi), v3(wo))))
     })
 }
 
@@ -465,16 +477,10 @@ pub unsafe extern "C" fn lamina_pdf(
     out: *mut f32,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false) = (material.as_ref(), ctx.as_ref(), out.is_null()) else {
+        if out.is_null() {
             return LAMINA_ERROR_NULL;
-        };
-        match prepare(&m.inner, c, c.slots) {
-            Ok((c, q)) => {
-                *out = m.inner.pdf(&c, &q, v3(wi), v3(wo));
-                LAMINA_OK
-            }
-            Err(e) => e,
         }
+        query(material, ctx, |m, c, q| *out = m.pdf(c, q, v3(wi), v3(wo)))
     })
 }
 
@@ -489,20 +495,14 @@ pub unsafe extern "C" fn lamina_eval_pdf(
     out_pdf: *mut f32,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false, false) =
-            (material.as_ref(), ctx.as_ref(), out_value.is_null(), out_pdf.is_null())
-        else {
+        if out_value.is_null() || out_pdf.is_null() {
             return LAMINA_ERROR_NULL;
-        };
-        match prepare(&m.inner, c, c.slots) {
-            Ok((c, q)) => {
-                let (v, p) = m.inner.eval_pdf(&c, &q, v3(wi), v3(wo));
-                *out_value = spec(v);
-                *out_pdf = p;
-                LAMINA_OK
-            }
-            Err(e) => e,
         }
+        query(material, ctx, |m, c, q| {
+            let (v, p) = m.eval_pdf(c, q, v3(wi), v3(wo));
+            *out_value = spec(v);
+            *out_pdf = p;
+        })
     })
 }
 
@@ -520,16 +520,10 @@ pub unsafe extern "C" fn lamina_sample(
     out: *mut lamina_bsdf_sample,
 ) -> lamina_status {
     guard(|| {
-        let (Some(m), Some(c), false) = (material.as_ref(), ctx.as_ref(), out.is_null()) else {
+        if out.is_null() {
             return LAMINA_ERROR_NULL;
-        };
-        match prepare(&m.inner, c, c.slots) {
-            Ok((c, q)) => {
-                *out = sample_one(&m.inner, &c, &q, wi, u1, u2x, u2y);
-                LAMINA_OK
-            }
-            Err(e) => e,
         }
+        query(material, ctx, |m, c, q| *out = sample_one(m, c, q, wi, u1, u2x, u2y))
     })
 }
 

@@ -660,6 +660,16 @@ impl<'a> Fields<'a> {
             Some(v) => err(&self.path(name), format!("expected a string, got {v}")),
         }
     }
+    /// A string field that must be one of `allowed` (lower-cased).
+    fn choice(&self, name: &str, default: &str, allowed: &[&str]) -> Result<String, ParamError> {
+        let v = self.string(name, default)?;
+        if allowed.contains(&v.as_str()) {
+            Ok(v)
+        } else {
+            err(&self.path(name), format!("unknown {name} \"{v}\" (allowed: {})", allowed.join(", ")))
+        }
+    }
+
     fn bool(&self, name: &str, default: bool) -> Result<bool, ParamError> {
         match self.get(name) {
             None => Ok(default),
@@ -740,16 +750,7 @@ impl Parser<'_> {
 
     fn coating(&mut self, f: &Fields, smooth: bool) -> Result<Model, ParamError> {
         let alpha = if smooth { FloatParam::Const(0.0) } else { self.float(f, "alpha", 0.1, Range::NonNeg)? };
-        let ggx = match f.string("distribution", "beckmann")?.as_str() {
-            "beckmann" => false,
-            "ggx" => true,
-            other => {
-                return err(
-                    &f.path("distribution"),
-                    format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)"),
-                )
-            }
-        };
+        let ggx = f.choice("distribution", "beckmann", &["beckmann", "ggx"])? == "ggx";
         let int_ior = f.ior("int_ior", 1.5046)?;
         let ext_ior = f.ior("ext_ior", 1.000277)?;
         let eta = int_ior / ext_ior;
@@ -764,15 +765,15 @@ impl Parser<'_> {
             Some(v) => return err(&f.path("thickness"), format!("expected a number, got {v}")),
         };
         let specular = self.spectrum(f, "specular_reflectance", 1.0, Range::NonNeg)?;
-        let sampling = match f.string("sampling", "local")?.as_str() {
-            "local" => Sampling::Local,
-            "global" => Sampling::Global,
-            other => return err(&f.path("sampling"), format!("unknown sampling \"{other}\" (allowed: local, global)")),
+        let sampling = if f.choice("sampling", "local", &["local", "global"])? == "local" {
+            Sampling::Local
+        } else {
+            Sampling::Global
         };
-        let form = match f.string("form", "corrected")?.as_str() {
-            "corrected" => Form::Corrected,
-            "published" => Form::Published,
-            other => return err(&f.path("form"), format!("unknown form \"{other}\" (allowed: corrected, published)")),
+        let form = if f.choice("form", "corrected", &["corrected", "published"])? == "corrected" {
+            Form::Corrected
+        } else {
+            Form::Published
         };
         match f.string("mode", "closed")?.as_str() {
             "closed" => {}
@@ -828,21 +829,12 @@ impl Parser<'_> {
     }
 
     fn torrance_sparrow(&mut self, f: &Fields) -> Result<Model, ParamError> {
-        let ggx = match f.string("distribution", "beckmann")?.as_str() {
-            "beckmann" => false,
-            "ggx" => true,
-            other => {
-                return err(
-                    &f.path("distribution"),
-                    format!("unknown distribution \"{other}\" (allowed: beckmann, ggx)"),
-                )
-            }
-        };
+        let ggx = f.choice("distribution", "beckmann", &["beckmann", "ggx"])? == "ggx";
         let (alpha_u, alpha_v) = self.roughness(f)?;
-        let masking = match f.string("masking", "smith")?.as_str() {
-            "smith" => Masking::Smith,
-            "vcavity" => Masking::VCavity,
-            other => return err(&f.path("masking"), format!("unknown masking \"{other}\" (allowed: smith, vcavity)")),
+        let masking = if f.choice("masking", "smith", &["smith", "vcavity"])? == "smith" {
+            Masking::Smith
+        } else {
+            Masking::VCavity
         };
         let sample_visible = f.bool("sample_visible", true)?;
         let dielectric = f.has("int_ior") || f.has("ext_ior");

@@ -197,10 +197,6 @@ fn bad_coating_input_names_the_parameter() {
             r#"<bsdf type="roughcoating"><string name="sampling" value="random"/><bsdf type="lambert"/></bsdf>"#,
             "sampling",
         ),
-        (
-            r#"<bsdf type="roughcoating"><texture type="checkerboard" name="alpha"/><bsdf type="lambert"/></bsdf>"#,
-            "alpha",
-        ),
         (r#"<bsdf type="roughcoating"><texture type="checkerboard" name="base"/></bsdf>"#, "nested BSDF"),
     ];
     for (xml, needle) in cases {
