@@ -67,7 +67,7 @@ fn mitsuba_builtins_pass() {
 /// exact Smith visible-normal distribution but its pdf() uses Walter et al.'s
 /// rational G1, which is 0.2 % low at 85 degrees for alpha 0.2. With 1e6
 /// samples the chi-square test sees the mismatch, and the pdf integrates to
-/// 0.9744 while 0.9769 of the samples succeed. lamina's torrancesparrow equals roughconductor, so it
+/// 0.9744 while 0.9768 of the samples succeed. lamina's torrancesparrow equals roughconductor, so it
 /// shares this; the harness reports it rather than hiding it.
 #[test]
 fn beckmann_rational_g1_is_detected_at_grazing() {
