@@ -142,6 +142,7 @@ pub fn run(out: &Path) -> Result<(), String> {
     html += "</table>";
     html += &coating_section(out, &exr_dir, &mut failures)?;
     html += &conformance_section(&mut failures)?;
+    html += &stability_section(&mut failures);
     html += "</body></html>";
     let index = out.join("index.html");
     std::fs::write(&index, html).map_err(|e| format!("{}: {e}", index.display()))?;
@@ -349,4 +350,33 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
         let _ = write!(html, "<p><img style=\"width:720px\" src=\"{png}\"><br>{caption} (<code>scenes/{scene}</code>)</p>");
     }
     Ok(html)
+}
+
+/// A seeded stability sweep (1e6 queries per family; `lamina stability` runs
+/// the 1e7 form).
+fn stability_section(failures: &mut usize) -> String {
+    use crate::stability::{sweep, FAMILIES, WEIGHT_BOUND};
+    let mut html = format!(
+        "<h2>Stability</h2><p>Random queries over hard cases (roughness 0 to 2.5, IOR 1 ± 1e-6 to 4 and below 1, \
+         σa·d up to 1e3, stacks of 2–8 coatings, grazing, normal, mirrored, below-horizon, non-normalised and NaN \
+         directions; see <code>src/stability.rs</code>), 1e6 per family, seed 1. NaN, Inf, negative and zero-pdf \
+         counts must be 0; weights above {WEIGHT_BOUND} are expected only where a sampler is known not to match \
+         its BSDF (V-cavity masking, all-normal sampling, the published form).</p><table><tr><th>family</th>\
+         <th>queries</th><th>NaN</th><th>Inf</th><th>negative</th><th>pdf = 0</th><th>weight &gt; bound</th>\
+         <th>max weight</th></tr>"
+    );
+    for family in FAMILIES {
+        let c = sweep(family, 1_000_000, 1);
+        *failures += usize::from(!c.clean());
+        let _ = write!(
+            html,
+            "<tr><td>{family}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}</td></tr>",
+            c.queries, c.nan, c.inf, c.negative, c.zero_pdf_samples, c.weight_above_bound, c.max_weight
+        );
+        println!(
+            "stability {family:<16} {} queries: NaN {} Inf {} negative {} pdf=0 {} weight>bound {} (max {:.1})",
+            c.queries, c.nan, c.inf, c.negative, c.zero_pdf_samples, c.weight_above_bound, c.max_weight
+        );
+    }
+    html + "</table>"
 }
