@@ -440,6 +440,26 @@ unsafe fn query(
     }
 }
 
+/// Run `f` for each item of a batch with its slots (per item when `slots`
+/// is not NULL, else the context's).
+unsafe fn for_each_item(
+    m: &Material,
+    ctx: &lamina_context,
+    n: usize,
+    slots: *const f32,
+    mut f: impl FnMut(usize, &Material, &Context, &Query),
+) -> lamina_status {
+    let stride = m.slot_count() * MAX_CHANNELS;
+    for i in 0..n {
+        let item_slots = if slots.is_null() { ctx.slots } else { slots.add(i * stride) };
+        match prepare(m, ctx, item_slots) {
+            Ok((c, q)) => f(i, m, &c, &q),
+            Err(e) => return e,
+        }
+    }
+    LAMINA_OK
+}
+
 #[inline]
 fn v3(v: lamina_vec3) -> Vec3 {
     Vec3::new(v.x, v.y, v.z)
@@ -575,20 +595,13 @@ pub unsafe extern "C" fn lamina_eval_batch(
         if wi.is_null() || wo.is_null() || out_value.is_null() {
             return LAMINA_ERROR_NULL;
         }
-        let stride = m.inner.slot_count() * MAX_CHANNELS;
-        for i in 0..n {
-            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
-            let (cc, q) = match prepare(&m.inner, c, item_slots) {
-                Ok(x) => x,
-                Err(e) => return e,
-            };
-            let (v, p) = m.inner.eval_pdf(&cc, &q, v3(*wi.add(i)), v3(*wo.add(i)));
+        for_each_item(&m.inner, c, n, slots, |i, m, c, q| {
+            let (v, p) = m.eval_pdf(c, q, v3(*wi.add(i)), v3(*wo.add(i)));
             *out_value.add(i) = spec(v);
             if !out_pdf.is_null() {
                 *out_pdf.add(i) = p;
             }
-        }
-        LAMINA_OK
+        })
     })
 }
 
@@ -614,16 +627,9 @@ pub unsafe extern "C" fn lamina_sample_batch(
         if wi.is_null() || u.is_null() || out.is_null() {
             return LAMINA_ERROR_NULL;
         }
-        let stride = m.inner.slot_count() * MAX_CHANNELS;
-        for i in 0..n {
-            let item_slots = if slots.is_null() { c.slots } else { slots.add(i * stride) };
-            let (cc, q) = match prepare(&m.inner, c, item_slots) {
-                Ok(x) => x,
-                Err(e) => return e,
-            };
+        for_each_item(&m.inner, c, n, slots, |i, m, c, q| {
             let r = u.add(3 * i);
-            *out.add(i) = sample_one(&m.inner, &cc, &q, *wi.add(i), *r, *r.add(1), *r.add(2));
-        }
-        LAMINA_OK
+            *out.add(i) = sample_one(m, c, q, *wi.add(i), *r, *r.add(1), *r.add(2));
+        })
     })
 }
