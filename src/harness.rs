@@ -91,6 +91,18 @@ pub const PLUGIN_TABLE: &[(&str, &[f32])] = &[
         r#"<bsdf type="torrancesparrow"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0.1"/><string name="masking" value="vcavity"/></bsdf>"#,
         MODERATE_ANGLES,
     ),
+    (
+        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.1"/><rgb name="sigma_a" value="0.1, 0.4, 0.8"/><bsdf type="lambert"/></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.05"/><string name="sampling" value="global"/><bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf></bsdf>"#,
+        ALL_ANGLES,
+    ),
+    (
+        r#"<bsdf type="coating"><float name="int_ior" value="1.6"/><bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.5, 0.8"/></bsdf></bsdf>"#,
+        ALL_ANGLES,
+    ),
 ];
 
 /// Wavelengths the harness uses in spectral variants (nm).

@@ -35,7 +35,9 @@
 //!   (including total internal reflection; from T by reciprocity,
 //!   1 − F_int = 2 ∫ T(μ) μ dμ / η²) and ā the mean absorption of a diffuse
 //!   round trip. A glossy base keeps the angle, so its light returns with the
-//!   directional R(θo) instead; the base's diffuse fraction blends the two.
+//!   directional R at its angle instead (the geometric mean over the wi and
+//!   wo paths, which keeps f reciprocal); the base's diffuse fraction blends
+//!   the two.
 //!   For a Lambert base this is the closed form of Mitsuba's `roughplastic`
 //!   with `nonlinear = true`, and a smooth coat over a white Lambert base is
 //!   exactly white (`smooth_coat_over_white_lambert_is_white`).
@@ -56,8 +58,9 @@
 //!
 //! Status: energy conserving in the corrected form (albedo ≤ 1 measured by
 //! `lamina check`; the series is exact for a Lambert base and an estimate for
-//! others); reciprocal up to the asymmetric series estimate; not reciprocal in
-//! the published form.
+//! others); reciprocal in the corrected form (`lamina check
+//! --expect-reciprocal` over the plugin table); not reciprocal in the
+//! published form, whose t depends on θo alone.
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
@@ -477,7 +480,11 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
     /// base sends up keeps its angle, so it returns with the directional
     /// reflectance at that angle, R(θo), and is absorbed along that path. The
     /// base's diffuse fraction blends the two geometric series.
-    fn series(&self, wo: Vec3, wo_in: Vec3) -> Spectrum {
+    ///
+    /// The glossy series is the geometric mean of the series along wi and
+    /// along wo, which keeps the stack reciprocal (the light of a glossy
+    /// lobe returns near its own angle on either path).
+    fn series(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
         let l = &self.layers[0];
         let t = l.tables.unwrap();
         let below = self.below();
@@ -485,8 +492,11 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let d = below.diffuse_fraction();
         let floor = Vec4::splat(1e-3);
         let diffuse = (Vec4::ONE - rho * t.f_int() * l.mean_round_trip()).max(floor).recip();
-        let a_o = l.absorption(wo_in, wo_in);
-        let glossy = (Vec4::ONE - rho * t.r(wo.z) * a_o).max(floor).recip();
+        if d >= 1.0 {
+            return diffuse;
+        }
+        let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
+        let glossy = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
         diffuse * d + glossy * (1.0 - d)
     }
 }
@@ -552,7 +562,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         value += match self.form {
             Form::Corrected => {
                 let tt = t.t(wi.z) * t.t(wo.z) / (l.eta * l.eta);
-                below * a * self.series(wo, wo_in) * (tt * wo.z / wo_in.z)
+                below * a * self.series(wi, wo, wi_in, wo_in) * (tt * wo.z / wo_in.z)
             }
             Form::Published => {
                 let t12 = 1.0 - fresnel::dielectric(wi.z, l.eta).0;
