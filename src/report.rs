@@ -59,8 +59,9 @@ pub struct ComparisonResult {
     pub figures: Comparison,
 }
 
-fn defines(base: &[(&'static str, &'static str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
-    let mut d: Vec<(&str, String)> = base.iter().map(|&(k, v)| (k, v.to_string())).collect();
+/// `-D` parameters: `pairs`, an independent seed and the sample count.
+fn defines(pairs: &[(&'static str, &str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
+    let mut d: Vec<(&'static str, String)> = pairs.iter().map(|&(k, v)| (k, v.to_string())).collect();
     d.push(("seed", render::independent_seed(seed)));
     d.push(("spp", spp.to_string()));
     d
@@ -244,13 +245,6 @@ pub const COATING_COMPARISONS: &[CoatingComparison] = &[
     CoatingComparison { distribution: "ggx", alpha: "0.2", origin: GRAZING_VIEW },
 ];
 
-fn d(pairs: &[(&'static str, &str)], seed: u32, spp: u32) -> Vec<(&'static str, String)> {
-    let mut v: Vec<(&'static str, String)> = pairs.iter().map(|&(k, v)| (k, v.to_string())).collect();
-    v.push(("seed", render::independent_seed(seed)));
-    v.push(("spp", spp.to_string()));
-    v
-}
-
 /// Relative difference of image means, (mean(a) − mean(b)) / mean(b).
 pub fn mean_ratio(a: &Image, b: &Image) -> f64 {
     a.mean() / b.mean() - 1.0
@@ -276,13 +270,19 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
         let stem = format!("coat_{}_{}_{view}", c.distribution, c.alpha);
         let with = |sampling: &'static str| [params[0], params[1], params[2], ("sampling", sampling)];
         let render_coat = |sampling: &'static str, seed: u32, tag: &str| {
-            render::render(&coat, "scalar_rgb", &d(&with(sampling), seed, 64), &exr.join(format!("{stem}_{tag}.exr")))
+            render::render(
+                &coat,
+                "scalar_rgb",
+                &defines(&with(sampling), seed, 64),
+                &exr.join(format!("{stem}_{tag}.exr")),
+            )
         };
         let local0 = render_coat("local", 0, "l0")?;
         let local1 = render_coat("local", 1, "l1")?;
         let global0 = render_coat("global", 2, "g0")?;
         let global1 = render_coat("global", 3, "g1")?;
-        let theirs = render::render(&plastic, "scalar_rgb", &d(&params, 0, 64), &exr.join(format!("{stem}_p.exr")))?;
+        let theirs =
+            render::render(&plastic, "scalar_rgb", &defines(&params, 0, 64), &exr.join(format!("{stem}_p.exr")))?;
         local0.write_png(&out.join(format!("{stem}_ours.png")), 1.0)?;
         theirs.write_png(&out.join(format!("{stem}_theirs.png")), 1.0)?;
         local0.write_diff_png(&theirs, &out.join(format!("{stem}_diff.png")), 0.1)?;
@@ -315,10 +315,14 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
     html += "</table>";
     // A coat over lamina's conductor and over Mitsuba's (external callbacks).
     let scene = render::scene("compare_coated_conductor.xml");
-    let a = render::render(&scene, "scalar_rgb", &d(&[("base", "torrancesparrow")], 0, 64), &exr.join("cc_a.exr"))?;
-    let a1 = render::render(&scene, "scalar_rgb", &d(&[("base", "torrancesparrow")], 1, 64), &exr.join("cc_a1.exr"))?;
-    let b = render::render(&scene, "scalar_rgb", &d(&[("base", "roughconductor")], 2, 64), &exr.join("cc_b.exr"))?;
-    let b1 = render::render(&scene, "scalar_rgb", &d(&[("base", "roughconductor")], 3, 64), &exr.join("cc_b1.exr"))?;
+    let a =
+        render::render(&scene, "scalar_rgb", &defines(&[("base", "torrancesparrow")], 0, 64), &exr.join("cc_a.exr"))?;
+    let a1 =
+        render::render(&scene, "scalar_rgb", &defines(&[("base", "torrancesparrow")], 1, 64), &exr.join("cc_a1.exr"))?;
+    let b =
+        render::render(&scene, "scalar_rgb", &defines(&[("base", "roughconductor")], 2, 64), &exr.join("cc_b.exr"))?;
+    let b1 =
+        render::render(&scene, "scalar_rgb", &defines(&[("base", "roughconductor")], 3, 64), &exr.join("cc_b1.exr"))?;
     a.write_png(&out.join("cc_lamina.png"), 1.0)?;
     b.write_png(&out.join("cc_mitsuba.png"), 1.0)?;
     let f = Comparison::new(&a, &a1, &b, &b1);
@@ -344,7 +348,7 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
         ("showcase_layers.xml", "coated gold; tinted varnish over a checkerboard; three layers (clear over tinted over copper); a coat over Mitsuba's roughconductor (external callbacks); a smooth coat over Lambert"),
         ("showcase_strip.xml", "coat roughness 0.01 → 0.6 and absorbing-layer thickness 0 → 2, left to right"),
     ] {
-        let img = render::render(&render::scene(scene), "scalar_rgb", &d(&[("res", "96"), ("width", "480")], 0, 128), &exr.join(scene.replace(".xml", ".exr")))?;
+        let img = render::render(&render::scene(scene), "scalar_rgb", &defines(&[("res", "96"), ("width", "480")], 0, 128), &exr.join(scene.replace(".xml", ".exr")))?;
         let png = scene.replace(".xml", ".png");
         img.write_png(&out.join(&png), 1.0)?;
         let _ = write!(html, "<p><img style=\"width:720px\" src=\"{png}\"><br>{caption} (<code>scenes/{scene}</code>)</p>");

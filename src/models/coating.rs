@@ -270,23 +270,23 @@ impl<'a> TableRef<'a> {
     pub fn fixed(t: &'a Tables) -> Self {
         Self { lo: t, hi: t, w: 0.0 }
     }
+    /// `f` of the lower table, blended towards the upper one.
     #[inline]
-    pub fn r(&self, mu: f32) -> f32 {
-        let a = self.lo.r(mu);
+    fn blend(&self, f: impl Fn(&Tables) -> f32) -> f32 {
+        let a = f(self.lo);
         if self.w == 0.0 {
             a
         } else {
-            a + (self.hi.r(mu) - a) * self.w
+            a + (f(self.hi) - a) * self.w
         }
     }
     #[inline]
+    pub fn r(&self, mu: f32) -> f32 {
+        self.blend(|t| t.r(mu))
+    }
+    #[inline]
     pub fn t(&self, mu: f32) -> f32 {
-        let a = self.lo.t(mu);
-        if self.w == 0.0 {
-            a
-        } else {
-            a + (self.hi.t(mu) - a) * self.w
-        }
+        self.blend(|t| t.t(mu))
     }
     #[inline]
     pub fn f_int(&self) -> f32 {
