@@ -804,8 +804,8 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
             },
         ]
     }
-    let over_lambert = Stack { layers: &layer, base: &lambert, sampling: Sampling::Local, form: Form::Corrected };
-    let over_gold = Stack { layers: &layer, base: &gold, sampling: Sampling::Local, form: Form::Corrected };
+    let over_lambert = Stack { layers: &layer, base: &lambert, sampling: Sampling::Local, form: Form::Lossless };
+    let over_gold = Stack { layers: &layer, base: &gold, sampling: Sampling::Local, form: Form::Lossless };
     let mut all: Vec<Job> = Vec::new();
     all.extend(jobs(&over_lambert, &inside));
     all.extend(jobs(&over_gold, &inside));

@@ -108,6 +108,8 @@ const WORDS: &[&str] = &[
     "vcavity",
     "local",
     "global",
+    "physical",
+    "lossless",
     "corrected",
     "published",
     "closed",

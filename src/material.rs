@@ -315,7 +315,7 @@ const COATING_FIELDS: [FieldDoc; 13] = [
     field("thickness", "float", "1", "layer thickness, ≥ 0"),
     field("specular_reflectance", "spectrum", "1", "scale on the interface's reflection lobe"),
     field("sampling", "string", "\"local\"", "global (per layer, by Fresnel) or local (mixture weighted by Fresnel, absorption and albedo)"),
-    field("form", "string", "\"corrected\"", "corrected (energy-conserving closed form) or published (the lecture's form, for comparison)"),
+    field("form", "string", "\"physical\"", "physical (the closed form that agrees with the geometric slab), lossless (lamina 0.1's corrected form; \"corrected\" is accepted for it) or published (the lecture's form), the last two for comparison"),
     field("mode", "string", "\"closed\"", "closed (the closed form) or reference (an unbiased random walk through the stack: noisy, slow; pdf and sampling stay the closed form's)"),
     field("nsamples", "integer", "16", "reference mode: walks per evaluation, 1 to 2^20"),
     field("max_depth", "integer", "64", "reference mode: scattering events per walk, 1 to 2^16 (Russian roulette after 3)"),
@@ -678,7 +678,7 @@ impl Prebound {
             return Self::None;
         }
         let leaf = match model {
-            Model::Stack { layers, base, sampling, form: Form::Corrected, reference: None } => {
+            Model::Stack { layers, base, sampling, form: Form::Lossless | Form::Physical, reference: None } => {
                 return Self::coat_lambert(layers, base, *sampling);
             }
             Model::Stack { .. } | Model::External(_) => return Self::None,
@@ -1324,10 +1324,11 @@ impl Parser<'_> {
         } else {
             Sampling::Global
         };
-        let form = if f.choice("form", "corrected", &["corrected", "published"])? == "corrected" {
-            Form::Corrected
-        } else {
-            Form::Published
+        let form = match f.choice("form", "physical", &["physical", "lossless", "corrected", "published"])?.as_str() {
+            "physical" => Form::Physical,
+            "published" => Form::Published,
+            // "corrected" was lamina 0.1's name of the lossless form.
+            _ => Form::Lossless,
         };
         let reference = match f.choice("mode", "closed", &["closed", "reference"])?.as_str() {
             "reference" => Some(Reference {

@@ -249,7 +249,7 @@ fn coat(rng: &mut impl Rng, base: String) -> String {
         pick(rng, &["beckmann", "ggx"]),
         eta(rng),
         pick(rng, &["local", "global"]),
-        pick(rng, &["corrected", "published"])
+        pick(rng, &["physical", "lossless", "published"])
     )
 }
 

@@ -95,8 +95,15 @@ pub enum Sampling {
 /// Which closed form evaluates a stack.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Form {
+    /// The lecture's form, for comparison (`form = "published"`).
     Published,
-    Corrected,
+    /// The corrected form of lamina 0.1 (`form = "lossless"`, also accepted
+    /// as `"corrected"`): masked light returns to the base, the internal
+    /// reflectance is taken as 1 − T (a lossless interface).
+    Lossless,
+    /// The default (`form = "physical"`): the closed form measured against
+    /// the geometric slab (see the module documentation).
+    Physical,
 }
 
 /// The microfacet distribution of an interface.
@@ -596,7 +603,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             return a;
         };
         match self.form {
-            Form::Corrected => a * self.series(wi, wo, wi_in, wo_in) * (t.t(wi.z) * t.t(wo.z)),
+            Form::Lossless | Form::Physical => a * self.series(wi, wo, wi_in, wo_in) * (t.t(wi.z) * t.t(wo.z)),
             Form::Published => {
                 let t12 = 1.0 - fresnel::dielectric(wi.z, l.eta).0;
                 let t21 = 1.0 - fresnel::dielectric(wo_in.z, 1.0 / l.eta).0;

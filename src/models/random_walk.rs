@@ -142,7 +142,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
 
     /// The closed form (corrected) on the same layers, base and sampling.
     pub fn stack(&self) -> Stack<'a, B> {
-        Stack { layers: self.used_layers(), base: self.base, sampling: self.sampling, form: Form::Corrected }
+        Stack { layers: self.used_layers(), base: self.base, sampling: self.sampling, form: Form::Lossless }
     }
 
     /// Component flags of the layers (index i: interface i's reflection lobe,
