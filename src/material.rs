@@ -14,7 +14,8 @@ use crate::ior;
 use crate::microfacet::{Beckmann, BeckmannExact, Distribution, Ggx};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    AlbedoEstimate, AlphaTables, Form, Interface, Layer, Sampling, Stack, TableRef, Tables, MAX_LAYERS,
+    absorption_nodes, AlbedoEstimate, AlphaTables, Form, Interface, Layer, Sampling, Stack, TableRef, Tables,
+    MAX_LAYERS,
 };
 use crate::models::external::{BoundExternal, External};
 use crate::models::lafortune::MAX_LOBES;
@@ -647,7 +648,7 @@ fn model_heap_bytes(model: &Model) -> usize {
         }
         Model::Stack { layers, base, .. } => {
             let tables = |l: &LayerDesc| match &l.tables {
-                Some(LayerTables::Fixed(_)) => size_of::<Tables>() + 2 * size_of::<usize>(),
+                Some(LayerTables::Fixed(t)) => size_of::<Tables>() + 2 * size_of::<usize>() + t.heap_bytes(),
                 Some(LayerTables::ByAlpha(t)) => t.heap_bytes(),
                 None => 0,
             };
@@ -678,8 +679,14 @@ impl Prebound {
             return Self::None;
         }
         let leaf = match model {
-            Model::Stack { layers, base, sampling, form: Form::Lossless | Form::Physical, reference: None } => {
-                return Self::coat_lambert(layers, base, *sampling);
+            Model::Stack {
+                layers,
+                base,
+                sampling,
+                form: form @ (Form::Lossless | Form::Physical),
+                reference: None,
+            } => {
+                return Self::coat_lambert(layers, base, *sampling, *form);
             }
             Model::Stack { .. } | Model::External(_) => return Self::None,
             // Tabulated spectra depend on the query's wavelengths.
@@ -705,7 +712,7 @@ impl Prebound {
 
     /// The kernel for one rough coat of constant parameters over a Lambert
     /// base of constant reflectance (bound as `StackDesc::bind` binds).
-    fn coat_lambert(layers: &[LayerDesc], base: &Model, sampling: Sampling) -> Self {
+    fn coat_lambert(layers: &[LayerDesc], base: &Model, sampling: Sampling, form: Form) -> Self {
         let ([l], Model::Lambert { reflectance: SpecParam::Const(rho) }) = (layers, base) else {
             return Self::None;
         };
@@ -728,7 +735,7 @@ impl Prebound {
             Interface::Beckmann(BeckmannExact::new(alpha, alpha))
         };
         let sigma_d = sigma_a.max(Vec4::ZERO) * l.thickness;
-        match CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), *rho, sampling) {
+        match CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), *rho, sampling, form) {
             Some(k) => Self::CoatLambert(Box::new(k)),
             None => Self::None,
         }
@@ -1352,17 +1359,26 @@ impl Parser<'_> {
         })?;
         let base = self.model(base_value, &format!("{}base.", f.prefix))?;
         let smooth = alpha == FloatParam::Const(0.0);
+        // The optical depths the physical form's tables need: none without
+        // absorption, the channels of a constant one, else a grid (built
+        // whatever this coat's form: the outermost coat's form is the stack's).
+        let taus = match &sigma_a {
+            SpecParam::Const(s) if *s == Vec4::ZERO => Vec::new(),
+            SpecParam::Const(s) => absorption_nodes(Some(s.max(Vec4::ZERO) * thickness)),
+            _ => absorption_nodes(None),
+        };
         // An index-matched interface does not exist: no tables, no lobe.
         let tables = (eta != 1.0).then(|| match alpha {
-            FloatParam::Const(a) => LayerTables::Fixed(Arc::new(Tables::new(
+            FloatParam::Const(a) => LayerTables::Fixed(Arc::new(Tables::with_absorption(
                 match (smooth, ggx) {
                     (true, _) => Interface::Smooth,
                     (false, false) => Interface::Beckmann(BeckmannExact::new(a, a)),
                     (false, true) => Interface::Ggx(Ggx::new(a, a)),
                 },
                 eta,
+                &taus,
             ))),
-            FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta)),
+            FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta, &taus)),
         });
         let layer = LayerDesc { alpha, ggx, smooth, eta, sigma_a, thickness, specular, tables };
         // An index-matched layer without absorption vanishes exactly.

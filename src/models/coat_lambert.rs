@@ -21,12 +21,25 @@
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
-use crate::models::coating::{Interface, Layer, Sampling, TableRef, Tables};
+use crate::models::coating::TABLE_RES;
+use crate::models::coating::{Form, Interface, Layer, Sampling, TableRef, Tables};
 use crate::models::lambert::Lambert;
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3, Vec4};
 use std::sync::Arc;
+
+/// How the diffuse term reads the interface's transmittance.
+#[derive(Clone, Debug)]
+enum Transmit {
+    /// Lossless form: the shared T table, absorption along the Snell directions.
+    Lossless,
+    /// Physical form without absorption: T_0(μ).
+    Physical(Box<[f32; TABLE_RES]>),
+    /// Physical form with absorption: T_τ(μ) per channel (the interface's
+    /// tables read at each channel's optical depth).
+    Absorbed(Box<[[f32; TABLE_RES]; 4]>),
+}
 
 /// The bound parameters of the coat and the base, and the constants of the
 /// closed form.
@@ -39,17 +52,21 @@ pub struct CoatLambert {
     tables: Arc<Tables>,
     reflectance: Spectrum,
     sampling: Sampling,
-    /// The internal-reflection series of a diffuse base, 1 / (1 − ρ F_int ā).
+    /// The internal-reflection series of a diffuse base: 1 / (1 − ρ r̄_τ)
+    /// in the physical form, 1 / (1 − ρ F_int ā) in the lossless one.
     series: Spectrum,
     /// ρ · series / (π η²): the base's term is this times T(θi) T(θo) cos θo
     /// without absorption (the refracted cosine cancels against the
     /// Jacobian of the refraction).
     diffuse: Spectrum,
+    /// The transmittances of the diffuse term.
+    transmit: Transmit,
 }
 
 impl CoatLambert {
     /// The kernel of a coat (`interface` rough, `eta` > 1) over a Lambert
     /// base of `reflectance`; None where the general stack must be used.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         interface: Interface,
         eta: f32,
@@ -58,8 +75,9 @@ impl CoatLambert {
         tables: Arc<Tables>,
         reflectance: Spectrum,
         sampling: Sampling,
+        form: Form,
     ) -> Option<Self> {
-        if matches!(interface, Interface::Smooth) || !(eta > 1.0 && eta.is_finite()) {
+        if matches!(interface, Interface::Smooth) || !(eta > 1.0 && eta.is_finite()) || form == Form::Published {
             return None;
         }
         let mut k = Self {
@@ -72,12 +90,27 @@ impl CoatLambert {
             sampling,
             series: Vec4::ONE,
             diffuse: Vec4::ZERO,
+            transmit: Transmit::Lossless,
         };
         // Stack::series for a diffuse base: ρ̄ is the base's albedo estimate.
         let l = k.layer();
         let t = l.tables.unwrap();
         let floor = Vec4::splat(1e-3);
-        k.series = (Vec4::ONE - reflectance * t.f_int() * l.mean_round_trip()).max(floor).recip();
+        let series = match form {
+            Form::Physical => (Vec4::ONE - reflectance * t.r_bar(sigma_d)).max(floor).recip(),
+            _ => (Vec4::ONE - reflectance * t.f_int() * l.mean_round_trip()).max(floor).recip(),
+        };
+        let transmit = match form {
+            Form::Physical if sigma_d == Vec4::ZERO => Transmit::Physical(Box::new(k.tables.absorbed.t[0])),
+            Form::Physical => Transmit::Absorbed(Box::new(std::array::from_fn(|c| {
+                let (i, j, w) = k.tables.absorbed.node(sigma_d[c]);
+                debug_assert!(w == 0.0 && i == j, "a constant absorption has a node per channel");
+                k.tables.absorbed.t[i]
+            }))),
+            _ => Transmit::Lossless,
+        };
+        k.series = series;
+        k.transmit = transmit;
         k.diffuse = reflectance * k.series * (std::f32::consts::FRAC_1_PI / (eta * eta));
         Some(k)
     }
@@ -90,9 +123,13 @@ impl CoatLambert {
             && ctx.is_enabled(flags::DIFFUSE_REFLECTION, 1)
     }
 
-    /// Bytes held on the heap (the interface tables, shared with the material).
+    /// Bytes held on the heap (the interface tables are shared with the material).
     pub fn heap_bytes(&self) -> usize {
-        0
+        match self.transmit {
+            Transmit::Lossless => 0,
+            Transmit::Physical(_) => std::mem::size_of::<[f32; TABLE_RES]>(),
+            Transmit::Absorbed(_) => std::mem::size_of::<[[f32; TABLE_RES]; 4]>(),
+        }
     }
 
     #[inline]
@@ -120,11 +157,22 @@ impl CoatLambert {
         let (mut value, spec_pdf) = l.spec_eval_pdf(wi, wo);
         let mut pdf = if p > 0.0 { p * spec_pdf } else { 0.0 };
         pdf += (1.0 - p) * warp::cosine_hemisphere_pdf(wo);
-        let transmitted = t_wi * self.tables.t(wo.z) * wo.z;
-        if self.sigma_d == Vec4::ZERO {
-            value += self.diffuse * transmitted;
-        } else if let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) {
-            value += self.diffuse * l.absorption(wi_in, wo_in) * transmitted;
+        match &self.transmit {
+            Transmit::Physical(t) => {
+                value += self.diffuse * (Tables::lookup(t, wi.z) * Tables::lookup(t, wo.z) * wo.z);
+            }
+            Transmit::Absorbed(a) => {
+                let t = |mu: f32| Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], mu)));
+                value += self.diffuse * t(wi.z) * t(wo.z) * wo.z;
+            }
+            Transmit::Lossless if self.sigma_d == Vec4::ZERO => {
+                value += self.diffuse * (t_wi * self.tables.t(wo.z) * wo.z);
+            }
+            Transmit::Lossless => {
+                if let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) {
+                    value += self.diffuse * l.absorption(wi_in, wo_in) * (t_wi * self.tables.t(wo.z) * wo.z);
+                }
+            }
         }
         (value, pdf)
     }

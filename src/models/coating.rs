@@ -152,46 +152,311 @@ impl Interface {
 }
 
 /// Directional reflectance and transmittance of an interface, tabulated
-/// over cos θ from outside, and its hemispherical reflectance from inside.
+/// over cos θ from outside, and its hemispherical reflectance from inside;
+/// and what the physical form needs (see [`Absorbed`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tables {
     pub r_ext: [f32; TABLE_RES],
     pub t_ext: [f32; TABLE_RES],
     /// Hemispherical (cosine-weighted) reflectance seen from inside,
-    /// including total internal reflection.
+    /// including total internal reflection, from T by reciprocity as if the
+    /// interface were lossless (the lossless form's F_int).
     pub f_int: f32,
+    /// The interface with its layer's absorption, at the optical depths the
+    /// material needs (the physical form).
+    pub absorbed: Absorbed,
+}
+
+/// Stratified visible-normal quadrature of an interface of relative IOR
+/// `eta` lit at cosine `mu` from the side the normal points to: `f` gets,
+/// per stratum, the reflected weight F · G1(wr) with cos θr, and the
+/// transmitted weight (1 − F) · G1(wt) with |cos θt| (24 × 24 strata; a
+/// smooth interface is one stratum in the mirror and Snell directions).
+/// Returns the number of strata the weights are averaged over.
+fn strata(interface: Interface, eta: f32, mu: f32, mut f: impl FnMut(f32, f32, f32, f32)) -> f32 {
+    if let Interface::Smooth = interface {
+        let (r, cos_t, ..) = fresnel::dielectric(mu, eta);
+        f(r, mu, 1.0 - r, cos_t.abs());
+        return 1.0;
+    }
+    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    const K: usize = 24;
+    for a in 0..K {
+        for b in 0..K {
+            let u = Vec2::new((a as f32 + 0.5) / K as f32, (b as f32 + 0.5) / K as f32);
+            let (m, _) = interface.sample_visible(wi, u);
+            let c = wi.dot(m);
+            if c <= 0.0 {
+                continue;
+            }
+            let fr = fresnel::dielectric(c, eta).0;
+            let wr = reflect(wi, m);
+            let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
+            let (tw, tz) = match crate::frame::refract(wi, m, eta) {
+                Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
+                _ => (0.0, 1.0),
+            };
+            f(rw, rz, tw, tz);
+        }
+    }
+    (K * K) as f32
+}
+
+/// As [`strata`], over `n` points of the R2 low-discrepancy sequence
+/// (Roberts 2018) shifted by a rotation drawn from `seed`: the midpoints of
+/// 24² strata miss the tails of the visible-normal distribution and the
+/// edge of total internal reflection on the microsurface (r̄ of a GGX 0.2
+/// interface 3.5 % high against Mitsuba's `roughdielectric`), where this
+/// rule converges to it (tests below).
+fn strata_qmc(
+    interface: Interface,
+    eta: f32,
+    mu: f32,
+    n: usize,
+    seed: u32,
+    mut f: impl FnMut(f32, f32, f32, f32),
+) -> f32 {
+    if let Interface::Smooth = interface {
+        return strata(interface, eta, mu, f);
+    }
+    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    const G: f64 = 1.324_717_957_244_746;
+    let (a1, a2) = (1.0 / G, 1.0 / (G * G));
+    // A rotation per table entry, so that the entries' errors do not align.
+    let h = |x: u32| {
+        let mut z = x.wrapping_mul(0x9E37_79B9) ^ 0x85EB_CA6B;
+        z = (z ^ (z >> 16)).wrapping_mul(0x7FEB_352D);
+        z = (z ^ (z >> 15)).wrapping_mul(0x846C_A68B);
+        f64::from(z ^ (z >> 16)) / 4_294_967_296.0
+    };
+    let (o1, o2) = (h(2 * seed), h(2 * seed + 1));
+    for k in 0..n {
+        let u = Vec2::new(((o1 + a1 * k as f64) % 1.0) as f32, ((o2 + a2 * k as f64) % 1.0) as f32);
+        let (m, _) = interface.sample_visible(wi, u);
+        let c = wi.dot(m);
+        if c <= 0.0 {
+            continue;
+        }
+        let fr = fresnel::dielectric(c, eta).0;
+        let wr = reflect(wi, m);
+        let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
+        let (tw, tz) = match crate::frame::refract(wi, m, eta) {
+            Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
+            _ => (0.0, 1.0),
+        };
+        f(rw, rz, tw, tz);
+    }
+    n as f32
+}
+
+/// Points per table entry of the physical form's tables.
+const QMC_POINTS: usize = 1024;
+
+/// The interface of a layer together with the layer's absorption, exact
+/// for the single-scattering microfacet interface (Mitsuba's
+/// `roughdielectric`, the slab of `lamina slab`), at a list of optical depths
+/// τ (σa · thickness per normal crossing):
+/// - T_τ(μ): the fraction of light arriving from outside at cos μ that
+///   crosses the interface and the layer (absorbed along each refracted
+///   direction, exp(−τ / |cos θt|), not along the Snell direction alone);
+/// - r̄_τ: of diffuse light leaving the bottom of the layer upwards, the
+///   fraction the interface returns to the bottom: its actual inside
+///   reflection lobe (total internal reflection included, the masking loss
+///   kept), absorbed on the way up and down;
+/// - t̄_τ = 2 ∫ T_τ(μ) μ dμ / η²: the fraction of that light that leaves the
+///   coat (by reciprocity of the interface's BTDF). r̄ + t̄ < 1 by what the
+///   microsurface masks (equal for a smooth interface without absorption).
+///
+/// Over a Lambert base of albedo ρ the stack is separable, and
+/// f cos θo = ρ T_τ(θi) T_τ(θo) cos θo / (π η² (1 − ρ r̄_τ)) is its diffuse
+/// term exactly, up to the tables' interpolation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Absorbed {
+    /// Optical depths at which the tables are exact, ascending, 0 first.
+    pub tau: Vec<f32>,
+    pub t: Vec<[f32; TABLE_RES]>,
+    pub r_bar: Vec<f32>,
+    pub t_bar: Vec<f32>,
+}
+
+/// Entries over cos θ inside of the internal reflectance integral r̄.
+const INTERNAL_RES: usize = 128;
+
+impl Absorbed {
+    /// The tables at the optical depths `taus` (0 is always included).
+    pub fn new(interface: Interface, eta: f32, taus: &[f32]) -> Self {
+        let mut tau: Vec<f32> =
+            std::iter::once(0.0).chain(taus.iter().copied().filter(|t| t.is_finite() && *t > 0.0)).collect();
+        tau.sort_by(f32::total_cmp);
+        tau.dedup();
+        let n = tau.len();
+        let mut t = vec![[0.0f32; TABLE_RES]; n];
+        let mut acc = vec![0.0f64; n];
+        for i in 0..TABLE_RES {
+            let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-4);
+            acc.iter_mut().for_each(|a| *a = 0.0);
+            let count = strata_qmc(interface, eta, mu, QMC_POINTS, i as u32, |_, _, tw, tz| {
+                if tw > 0.0 {
+                    for (a, &d) in acc.iter_mut().zip(&tau) {
+                        *a += (tw * (-d / tz).exp()) as f64;
+                    }
+                }
+            });
+            for (k, a) in acc.iter().enumerate() {
+                t[k][i] = (*a / count as f64) as f32;
+            }
+        }
+        // r̄_τ = 2 ∫ μ exp(−τ/μ) r_τ(μ) dμ over the inside, where r_τ(μ) is
+        // the inside reflection (relative IOR 1/η) absorbed on the way down.
+        let mut r_bar = vec![0.0f64; n];
+        for j in 0..INTERNAL_RES {
+            let mu = (j as f32 + 0.5) / INTERNAL_RES as f32;
+            acc.iter_mut().for_each(|a| *a = 0.0);
+            let count = strata_qmc(interface, 1.0 / eta, mu, QMC_POINTS, (TABLE_RES + j) as u32, |rw, rz, _, _| {
+                if rw > 0.0 {
+                    for (a, &d) in acc.iter_mut().zip(&tau) {
+                        *a += (rw * (-d / rz).exp()) as f64;
+                    }
+                }
+            });
+            for (k, a) in acc.iter().enumerate() {
+                r_bar[k] += a / count as f64 * (mu * (-tau[k] / mu).exp()) as f64;
+            }
+        }
+        let r_bar = r_bar.iter().map(|r| (2.0 * r / INTERNAL_RES as f64).clamp(0.0, 1.0) as f32).collect();
+        let t_bar = t.iter().map(|tt| (hemispherical(tt) / (eta * eta) as f64).clamp(0.0, 1.0) as f32).collect();
+        Self { tau, t, r_bar, t_bar }
+    }
+
+    /// Bytes held on the heap.
+    pub fn heap_bytes(&self) -> usize {
+        self.tau.capacity() * 4
+            + self.t.capacity() * TABLE_RES * 4
+            + self.r_bar.capacity() * 4
+            + self.t_bar.capacity() * 4
+    }
+
+    /// The two nodes around τ and the weight of the upper one (beyond the
+    /// last node, the last one).
+    #[inline]
+    pub(crate) fn node(&self, tau: f32) -> (usize, usize, f32) {
+        let n = self.tau.len();
+        if n == 1 || tau <= 0.0 {
+            return (0, 0, 0.0);
+        }
+        let i = self.tau.partition_point(|&x| x <= tau);
+        if i >= n {
+            return (n - 1, n - 1, 0.0);
+        }
+        let (a, b) = (self.tau[i - 1], self.tau[i]);
+        (i - 1, i, (tau - a) / (b - a))
+    }
+
+    /// Per channel of the optical depths `tau`, `f` at the nodes around it,
+    /// interpolated linearly in τ in the logarithm (what absorption makes
+    /// nearly linear; exact at the nodes).
+    #[inline]
+    fn per_channel(&self, tau: Spectrum, f: impl Fn(usize) -> f32) -> Spectrum {
+        if tau == Vec4::ZERO || self.tau.len() == 1 {
+            return Vec4::splat(f(0));
+        }
+        let mut out = [0.0f32; 4];
+        for (c, o) in out.iter_mut().enumerate() {
+            let (i, j, w) = self.node(tau[c]);
+            let a = f(i);
+            *o = if w == 0.0 {
+                a
+            } else {
+                let b = f(j);
+                if a > 0.0 && b > 0.0 {
+                    a * (b / a).powf(w)
+                } else {
+                    a + (b - a) * w
+                }
+            };
+        }
+        Vec4::from_array(out)
+    }
+
+    /// T_τ(μ) per channel.
+    #[inline]
+    pub fn t(&self, mu: f32, tau: Spectrum) -> Spectrum {
+        self.per_channel(tau, |k| Tables::lookup(&self.t[k], mu))
+    }
+
+    /// r̄_τ per channel.
+    #[inline]
+    pub fn r_bar(&self, tau: Spectrum) -> Spectrum {
+        self.per_channel(tau, |k| self.r_bar[k])
+    }
+
+    /// t̄_τ per channel.
+    #[inline]
+    pub fn t_bar(&self, tau: Spectrum) -> Spectrum {
+        self.per_channel(tau, |k| self.t_bar[k])
+    }
+}
+
+/// 2 ∫ T(μ) μ dμ of a table over cos θ.
+fn hemispherical(table: &[f32; TABLE_RES]) -> f64 {
+    const N: usize = 4096;
+    let mut hemi = 0.0f64;
+    for k in 0..N {
+        let mu = (k as f32 + 0.5) / N as f32;
+        hemi += (Tables::lookup(table, mu) * mu) as f64;
+    }
+    2.0 * hemi / N as f64
+}
+
+/// The optical depths at which a layer's absorption tables are built: the
+/// channels of a constant σa · d exactly, else (a spectrum that varies with
+/// the wavelength, a texture) a grid of factor √2 from 1/64 to 64 that
+/// linear interpolation reads to a fraction of a percent.
+pub fn absorption_nodes(constant: Option<Spectrum>) -> Vec<f32> {
+    match constant {
+        Some(s) => s.to_array().to_vec(),
+        None => (0..=24).map(|k| 2f32.powf(-6.0 + 0.5 * k as f32)).collect(),
+    }
 }
 
 impl Tables {
     /// Tabulate by deterministic stratified integration over visible
-    /// normals (24 × 24 strata per entry).
+    /// normals (24 × 24 strata per entry), without absorption.
     pub fn new(interface: Interface, eta: f32) -> Self {
-        let mut r_ext = [0.0; TABLE_RES];
-        let mut t_ext = [0.0; TABLE_RES];
+        Self::with_absorption(interface, eta, &[])
+    }
+
+    /// As [`Tables::new`], with the physical form's tables at the optical
+    /// depths `taus` too.
+    pub fn with_absorption(interface: Interface, eta: f32, taus: &[f32]) -> Self {
+        let absorbed = Absorbed::new(interface, eta, taus);
+        let (mut r_ext, mut t_ext) = ([0.0; TABLE_RES], [0.0; TABLE_RES]);
         for i in 0..TABLE_RES {
             let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-4);
-            let (r, t) = directional(interface, eta, mu);
-            r_ext[i] = r;
-            t_ext[i] = t;
+            let (mut r, mut t) = (0.0f64, 0.0f64);
+            let count = strata(interface, eta, mu, |rw, _, tw, _| {
+                r += rw as f64;
+                t += tw as f64;
+            });
+            r_ext[i] = (r / count as f64) as f32;
+            t_ext[i] = (t / count as f64) as f32;
         }
         // F_int from the transmittance by reciprocity (Stokes): diffuse light
         // crossing the interface outwards is η² times rarer than inwards,
         // 1 − F_int = (1/η²) · 2 ∫ T(μ) μ dμ. Defining F_int from the same
         // table the evaluation uses makes a white base under a smooth coat
         // exactly white (tests/coating.rs).
-        const N: usize = 4096;
-        let mut hemi = 0.0f64;
-        for k in 0..N {
-            let mu = (k as f32 + 0.5) / N as f32;
-            hemi += (Self::lookup(&t_ext, mu) * mu) as f64;
-        }
-        let transmitted_out = 2.0 * hemi / N as f64 / (eta * eta) as f64;
-        let f_int = (1.0 - transmitted_out).clamp(0.0, 1.0) as f32;
-        Self { r_ext, t_ext, f_int }
+        let f_int = (1.0 - hemispherical(&t_ext) / (eta * eta) as f64).clamp(0.0, 1.0) as f32;
+        Self { r_ext, t_ext, f_int, absorbed }
+    }
+
+    /// Bytes held on the heap.
+    pub fn heap_bytes(&self) -> usize {
+        self.absorbed.heap_bytes()
     }
 
     #[inline]
-    fn lookup(table: &[f32; TABLE_RES], mu: f32) -> f32 {
+    pub(crate) fn lookup(table: &[f32; TABLE_RES], mu: f32) -> f32 {
         let x = mu.clamp(0.0, 1.0) * (TABLE_RES - 1) as f32;
         let i = (x as usize).min(TABLE_RES - 2);
         let t = x - i as f32;
@@ -209,40 +474,6 @@ impl Tables {
     }
 }
 
-/// (reflectance, transmittance) of an interface of relative IOR `eta` for
-/// light arriving at cosine `mu` from the side the normal points to.
-fn directional(interface: Interface, eta: f32, mu: f32) -> (f32, f32) {
-    if let Interface::Smooth = interface {
-        let f = fresnel::dielectric(mu, eta).0;
-        return (f, 1.0 - f);
-    }
-    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-    const K: usize = 24;
-    let (mut r, mut t) = (0.0f64, 0.0f64);
-    for a in 0..K {
-        for b in 0..K {
-            let u = Vec2::new((a as f32 + 0.5) / K as f32, (b as f32 + 0.5) / K as f32);
-            let (m, _) = interface.sample_visible(wi, u);
-            let c = wi.dot(m);
-            if c <= 0.0 {
-                continue;
-            }
-            let f = fresnel::dielectric(c, eta).0;
-            let wr = reflect(wi, m);
-            if wr.z > 0.0 {
-                r += (f * interface.g1(wr, m)) as f64;
-            }
-            if let Some(wt) = crate::frame::refract(wi, m, eta) {
-                if wt.z < 0.0 {
-                    t += ((1.0 - f) * interface.g1(wt, m)) as f64;
-                }
-            }
-        }
-    }
-    let n = (K * K) as f64;
-    ((r / n) as f32, (t / n) as f32)
-}
-
 /// Interface tables tabulated over roughness, for a textured coat alpha:
 /// lookups interpolate linearly in log alpha between the two nearest tables.
 #[derive(Clone, Debug, PartialEq)]
@@ -252,15 +483,17 @@ pub struct AlphaTables {
 }
 
 impl AlphaTables {
-    /// Tables at 20 roughnesses from 1e-3 to 1.5, log-spaced.
-    pub fn new(ggx: bool, eta: f32) -> Self {
+    /// Tables at 20 roughnesses from 1e-3 to 1.5, log-spaced, with the
+    /// physical form's tables at the optical depths `taus`.
+    pub fn new(ggx: bool, eta: f32, taus: &[f32]) -> Self {
         let alphas: Vec<f32> = (0..20).map(|i| 1e-3f32 * 1500f32.powf(i as f32 / 19.0)).collect();
         let tables = alphas
             .iter()
             .map(|&a| {
-                Tables::new(
+                Tables::with_absorption(
                     if ggx { Interface::Ggx(Ggx::new(a, a)) } else { Interface::Beckmann(BeckmannExact::new(a, a)) },
                     eta,
+                    taus,
                 )
             })
             .collect();
@@ -269,7 +502,9 @@ impl AlphaTables {
 
     /// Bytes held on the heap (the roughness list and the tables).
     pub fn heap_bytes(&self) -> usize {
-        self.alphas.capacity() * std::mem::size_of::<f32>() + self.tables.capacity() * std::mem::size_of::<Tables>()
+        self.alphas.capacity() * std::mem::size_of::<f32>()
+            + self.tables.capacity() * std::mem::size_of::<Tables>()
+            + self.tables.iter().map(Tables::heap_bytes).sum::<usize>()
     }
 
     pub fn at(&self, alpha: f32) -> TableRef<'_> {
@@ -314,6 +549,31 @@ impl<'a> TableRef<'a> {
     #[inline]
     pub fn f_int(&self) -> f32 {
         self.lo.f_int + (self.hi.f_int - self.lo.f_int) * self.w
+    }
+    /// `f` of the lower table's absorbed tables, blended towards the upper one.
+    #[inline]
+    fn blend4(&self, f: impl Fn(&Absorbed) -> Spectrum) -> Spectrum {
+        let a = f(&self.lo.absorbed);
+        if self.w == 0.0 {
+            a
+        } else {
+            a + (f(&self.hi.absorbed) - a) * self.w
+        }
+    }
+    /// T_τ(μ) per channel (see [`Absorbed`]).
+    #[inline]
+    pub fn t_abs(&self, mu: f32, tau: Spectrum) -> Spectrum {
+        self.blend4(|a| a.t(mu, tau))
+    }
+    /// r̄_τ per channel.
+    #[inline]
+    pub fn r_bar(&self, tau: Spectrum) -> Spectrum {
+        self.blend4(|a| a.r_bar(tau))
+    }
+    /// t̄_τ per channel.
+    #[inline]
+    pub fn t_bar(&self, tau: Spectrum) -> Spectrum {
+        self.blend4(|a| a.t_bar(tau))
     }
 }
 
@@ -591,26 +851,34 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
     /// The factor by which the first layer scales light that enters at wi,
     /// reaches the layer below as wi_in, returns from it as wo_in and leaves
     /// at wo: transmittances, absorption and the internal-reflection series
-    /// (corrected form) or the lecture's T12 · t (published form). For a
+    /// (physical and lossless forms) or the lecture's T12 · t (published
+    /// form). For a
     /// delta lobe below, this is the radiance factor (the η² gained entering
     /// is lost leaving); a smooth lobe below also takes the Jacobian.
     #[inline]
     fn through(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
         let l = &self.layers[0];
-        let a = l.absorption(wi_in, wo_in);
         let Some(t) = l.tables else {
             // Index-matched: only absorption (no refraction, no Fresnel).
-            return a;
+            return l.absorption(wi_in, wo_in);
         };
+        let a = || l.absorption(wi_in, wo_in);
         match self.form {
-            Form::Lossless | Form::Physical => a * self.series(wi, wo, wi_in, wo_in) * (t.t(wi.z) * t.t(wo.z)),
+            Form::Physical if self.base.diffuse_fraction() >= 1.0 => {
+                // Light below that a diffuse base scatters: separable and, over
+                // Lambert, exact (see `Absorbed`); absorption is in T_τ.
+                let below = self.below().albedo_estimate();
+                let series = (Vec4::ONE - below * t.r_bar(l.sigma_d)).max(Vec4::splat(1e-3)).recip();
+                t.t_abs(wi.z, l.sigma_d) * t.t_abs(wo.z, l.sigma_d) * series
+            }
+            Form::Lossless | Form::Physical => a() * self.series(wi, wo, wi_in, wo_in) * (t.t(wi.z) * t.t(wo.z)),
             Form::Published => {
                 let t12 = 1.0 - fresnel::dielectric(wi.z, l.eta).0;
                 let t21 = 1.0 - fresnel::dielectric(wo_in.z, 1.0 / l.eta).0;
                 let g = l.interface.g1(wo, Vec3::Z);
                 // The published form has no radiance compression: η²
                 // undoes the Jacobian's 1/η².
-                a * (t12 * ((1.0 - g) + t21 * g) * l.eta * l.eta)
+                a() * (t12 * ((1.0 - g) + t21 * g) * l.eta * l.eta)
             }
         }
     }
@@ -628,6 +896,12 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
         let below = self.below().albedo_estimate();
         match l.tables {
             None => below * l.mean_round_trip(),
+            Some(t) if self.form == Form::Physical => {
+                // R + T_τ ρ̄ t̄_τ / (1 − ρ̄ r̄_τ) at a typical angle.
+                let mu = 0.6;
+                let series = (Vec4::ONE - below * t.r_bar(l.sigma_d)).max(Vec4::splat(1e-3)).recip();
+                Vec4::splat(t.r(mu)) * l.specular + below * t.t_abs(mu, l.sigma_d) * t.t_bar(l.sigma_d) * series
+            }
             Some(t) => {
                 // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
                 let mu = 0.6;
@@ -831,5 +1105,72 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             value += f_below * self.through(wi, wo, wi_in, wo_in) * jacobian;
         }
         (value, pdf)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ggx(a: f32) -> Interface {
+        Interface::Ggx(Ggx::new(a, a))
+    }
+
+    /// The internal reflectance r̄ against the values computed from
+    /// Mitsuba's own `roughdielectric` (Monte Carlo over its `sample`, 2^22
+    /// samples; ../shared/docs/physical-reference.md): 0.294 at GGX 0.5 and
+    /// 0.494 at GGX 0.2, η 1.5. Tolerance 0.006: the reference's rounding
+    /// (3 digits), its noise (≈ 3e-4) and the 24² strata of the tables.
+    #[test]
+    fn internal_reflectance_matches_mitsubas_roughdielectric() {
+        for (alpha, expected) in [(0.5, 0.294), (0.2, 0.494)] {
+            let t = Tables::new(ggx(alpha), 1.5);
+            let r = t.absorbed.r_bar[0];
+            println!("GGX {alpha}: r_bar {r:.4} (Mitsuba {expected}), lossless F_int {:.4}", t.f_int);
+            assert!((r - expected).abs() < 0.006, "GGX {alpha}: r_bar {r} vs {expected}");
+        }
+    }
+
+    /// A smooth interface loses nothing: r̄ + t̄ = 1 up to the quadrature
+    /// (2e-3: the step of total internal reflection on a 128-point rule);
+    /// a rough one loses what its microsurface masks, more as α grows.
+    #[test]
+    fn smooth_interfaces_conserve_rough_ones_lose_the_masked_light() {
+        for eta in [1.3f32, 1.5, 2.0, 1.0 / 1.5] {
+            let a = Absorbed::new(Interface::Smooth, eta, &[]);
+            assert!((a.r_bar[0] + a.t_bar[0] - 1.0).abs() < 2e-3, "eta {eta}: {} + {}", a.r_bar[0], a.t_bar[0]);
+        }
+        let mut last = 0.0;
+        for alpha in [0.05, 0.2, 0.5, 0.8] {
+            let a = Absorbed::new(ggx(alpha), 1.5, &[]);
+            let loss = 1.0 - a.r_bar[0] - a.t_bar[0];
+            assert!(loss > last - 1e-3 && loss < 0.5, "alpha {alpha}: loss {loss}");
+            last = loss;
+        }
+        assert!(last > 0.1, "a GGX 0.8 interface masks {last}");
+    }
+
+    /// Absorption: at a node the tables are exact; between nodes linear
+    /// interpolation stays within 0.5 % of the exact value for the grid of
+    /// `absorption_nodes(None)` (r̄ within 1e-3); a smooth interface's T_τ is (1 − F) times
+    /// the Snell direction's exp(−τ / cos θt).
+    #[test]
+    fn absorbed_tables_at_and_between_nodes() {
+        let grid = Absorbed::new(ggx(0.3), 1.5, &absorption_nodes(None));
+        for tau in [0.03f32, 0.3, 1.1, 3.7] {
+            let exact = Absorbed::new(ggx(0.3), 1.5, &[tau]);
+            for mu in [0.2f32, 0.6, 1.0] {
+                let (a, b) = (grid.t(mu, Vec4::splat(tau)).x, exact.t(mu, Vec4::splat(tau)).x);
+                assert!((a / b - 1.0).abs() < 5e-3, "tau {tau}, mu {mu}: {a} vs {b}");
+            }
+            // r̄ falls fast with τ: judged absolutely (what 1 − ρ r̄ sees).
+            let (a, b) = (grid.r_bar(Vec4::splat(tau)).x, exact.r_bar(Vec4::splat(tau)).x);
+            assert!((a - b).abs() < 1e-3, "tau {tau}: r_bar {a} vs {b}");
+        }
+        let s = Absorbed::new(Interface::Smooth, 1.5, &[0.5]);
+        let (f, cos_t, ..) = fresnel::dielectric(0.6, 1.5);
+        let expected = (1.0 - f) * (-0.5 / cos_t.abs()).exp();
+        let got = s.t(0.6, Vec4::splat(0.5)).x;
+        assert!((got / expected - 1.0).abs() < 2e-3, "{got} vs {expected}");
     }
 }
