@@ -167,90 +167,90 @@ pub struct Tables {
     pub absorbed: Absorbed,
 }
 
+/// One visible normal drawn by `u` from `wi` on an interface of relative IOR
+/// `eta`: the reflected weight F · G1(wr) with cos θr, and the transmitted
+/// weight (1 − F) · G1(wt) with |cos θt| (weight 0 where the direction does
+/// not leave on its side); None where the normal faces away.
+#[inline]
+fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32, f32, f32, f32)> {
+    let (m, _) = interface.sample_visible(wi, u);
+    let c = wi.dot(m);
+    if c <= 0.0 {
+        return None;
+    }
+    let fr = fresnel::dielectric(c, eta).0;
+    let wr = reflect(wi, m);
+    let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
+    let (tw, tz) = match crate::frame::refract(wi, m, eta) {
+        Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
+        _ => (0.0, 1.0),
+    };
+    Some((rw, rz, tw, tz))
+}
+
+/// The direction at cosine `mu` in the xz plane.
+#[inline]
+fn at_cos(mu: f32) -> Vec3 {
+    Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu)
+}
+
 /// Stratified visible-normal quadrature of an interface of relative IOR
-/// `eta` lit at cosine `mu` from the side the normal points to: `f` gets,
-/// per stratum, the reflected weight F · G1(wr) with cos θr, and the
-/// transmitted weight (1 − F) · G1(wt) with |cos θt| (24 × 24 strata; a
-/// smooth interface is one stratum in the mirror and Snell directions).
-/// Returns the number of strata the weights are averaged over.
+/// `eta` lit at cosine `mu` from the side the normal points to: `f` gets
+/// [`scatter`]'s weights per stratum (24 × 24 strata; a smooth interface is
+/// one stratum in the mirror and Snell directions). Returns the number of
+/// strata the weights are averaged over. The lossless form's tables.
 fn strata(interface: Interface, eta: f32, mu: f32, mut f: impl FnMut(f32, f32, f32, f32)) -> f32 {
     if let Interface::Smooth = interface {
         let (r, cos_t, ..) = fresnel::dielectric(mu, eta);
         f(r, mu, 1.0 - r, cos_t.abs());
         return 1.0;
     }
-    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let wi = at_cos(mu);
     const K: usize = 24;
     for a in 0..K {
         for b in 0..K {
             let u = Vec2::new((a as f32 + 0.5) / K as f32, (b as f32 + 0.5) / K as f32);
-            let (m, _) = interface.sample_visible(wi, u);
-            let c = wi.dot(m);
-            if c <= 0.0 {
-                continue;
+            if let Some((rw, rz, tw, tz)) = scatter(interface, eta, wi, u) {
+                f(rw, rz, tw, tz);
             }
-            let fr = fresnel::dielectric(c, eta).0;
-            let wr = reflect(wi, m);
-            let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
-            let (tw, tz) = match crate::frame::refract(wi, m, eta) {
-                Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
-                _ => (0.0, 1.0),
-            };
-            f(rw, rz, tw, tz);
         }
     }
     (K * K) as f32
 }
 
-/// As [`strata`], over `n` points of the R2 low-discrepancy sequence
-/// (Roberts 2018) shifted by a rotation drawn from `seed`: the midpoints of
-/// 24² strata miss the tails of the visible-normal distribution and the
-/// edge of total internal reflection on the microsurface (r̄ of a GGX 0.2
-/// interface 3.5 % high against Mitsuba's `roughdielectric`), where this
-/// rule converges to it (tests below).
-fn strata_qmc(
-    interface: Interface,
-    eta: f32,
-    mu: f32,
-    n: usize,
-    seed: u32,
-    mut f: impl FnMut(f32, f32, f32, f32),
-) -> f32 {
-    if let Interface::Smooth = interface {
-        return strata(interface, eta, mu, f);
-    }
-    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-    const G: f64 = 1.324_717_957_244_746;
-    let (a1, a2) = (1.0 / G, 1.0 / (G * G));
-    // A rotation per table entry, so that the entries' errors do not align.
+/// Point `k` of the Rd low-discrepancy sequence (Roberts 2018) in `D`
+/// dimensions, rotated by a shift drawn from `seed`.
+#[inline]
+fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
+    // The generalised golden ratios: x^(D+1) = x + 1.
+    let g: f64 = match D {
+        1 => 1.618_033_988_749_895,
+        2 => 1.324_717_957_244_746,
+        _ => 1.220_744_084_605_759,
+    };
     let h = |x: u32| {
         let mut z = x.wrapping_mul(0x9E37_79B9) ^ 0x85EB_CA6B;
         z = (z ^ (z >> 16)).wrapping_mul(0x7FEB_352D);
         z = (z ^ (z >> 15)).wrapping_mul(0x846C_A68B);
         f64::from(z ^ (z >> 16)) / 4_294_967_296.0
     };
-    let (o1, o2) = (h(2 * seed), h(2 * seed + 1));
-    for k in 0..n {
-        let u = Vec2::new(((o1 + a1 * k as f64) % 1.0) as f32, ((o2 + a2 * k as f64) % 1.0) as f32);
-        let (m, _) = interface.sample_visible(wi, u);
-        let c = wi.dot(m);
-        if c <= 0.0 {
-            continue;
-        }
-        let fr = fresnel::dielectric(c, eta).0;
-        let wr = reflect(wi, m);
-        let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
-        let (tw, tz) = match crate::frame::refract(wi, m, eta) {
-            Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
-            _ => (0.0, 1.0),
-        };
-        f(rw, rz, tw, tz);
+    let mut out = [0.0f32; D];
+    let mut a = 1.0;
+    for (d, o) in out.iter_mut().enumerate() {
+        a /= g;
+        *o = ((h(seed.wrapping_mul(D as u32) + d as u32) + a * k as f64) % 1.0) as f32;
     }
-    n as f32
+    out
 }
 
-/// Points per table entry of the physical form's tables.
-const QMC_POINTS: usize = 1024;
+/// Points per entry of the physical form's table over cos θ (R2), and in
+/// all for its internal reflectance (R3 over the cosine and the normal).
+/// The 24² midpoints of [`strata`] miss the tails of the visible-normal
+/// distribution and the edge of total internal reflection on the
+/// microsurface (r̄ of a GGX 0.2 interface 3.5 % above Mitsuba's
+/// `roughdielectric`); these converge to it (tests below).
+const QMC_POINTS: usize = 256;
+const INTERNAL_POINTS: usize = 16384;
 
 /// The interface of a layer together with the layer's absorption, exact
 /// for the single-scattering microfacet interface (Mitsuba's
@@ -279,9 +279,6 @@ pub struct Absorbed {
     pub t_bar: Vec<f32>,
 }
 
-/// Entries over cos θ inside of the internal reflectance integral r̄.
-const INTERNAL_RES: usize = 128;
-
 impl Absorbed {
     /// The tables at the optical depths `taus` (0 is always included).
     pub fn new(interface: Interface, eta: f32, taus: &[f32]) -> Self {
@@ -290,40 +287,54 @@ impl Absorbed {
         tau.sort_by(f32::total_cmp);
         tau.dedup();
         let n = tau.len();
+        let smooth = matches!(interface, Interface::Smooth);
         let mut t = vec![[0.0f32; TABLE_RES]; n];
         let mut acc = vec![0.0f64; n];
+        let add = |acc: &mut [f64], w: f32, depth: &dyn Fn(f32) -> f32| {
+            if w > 0.0 {
+                for (a, &d) in acc.iter_mut().zip(&tau) {
+                    *a += (w * depth(d)) as f64;
+                }
+            }
+        };
         for i in 0..TABLE_RES {
             let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-4);
             acc.iter_mut().for_each(|a| *a = 0.0);
-            let count = strata_qmc(interface, eta, mu, QMC_POINTS, i as u32, |_, _, tw, tz| {
-                if tw > 0.0 {
-                    for (a, &d) in acc.iter_mut().zip(&tau) {
-                        *a += (tw * (-d / tz).exp()) as f64;
+            let count = if smooth {
+                strata(interface, eta, mu, |_, _, tw, tz| add(&mut acc, tw, &|d| (-d / tz).exp()))
+            } else {
+                let wi = at_cos(mu);
+                for k in 0..QMC_POINTS {
+                    let [u1, u2] = rd::<2>(k, i as u32);
+                    if let Some((_, _, tw, tz)) = scatter(interface, eta, wi, Vec2::new(u1, u2)) {
+                        add(&mut acc, tw, &|d| (-d / tz).exp());
                     }
                 }
-            });
+                QMC_POINTS as f32
+            };
             for (k, a) in acc.iter().enumerate() {
                 t[k][i] = (*a / count as f64) as f32;
             }
         }
         // r̄_τ = 2 ∫ μ exp(−τ/μ) r_τ(μ) dμ over the inside, where r_τ(μ) is
-        // the inside reflection (relative IOR 1/η) absorbed on the way down.
-        let mut r_bar = vec![0.0f64; n];
-        for j in 0..INTERNAL_RES {
-            let mu = (j as f32 + 0.5) / INTERNAL_RES as f32;
-            acc.iter_mut().for_each(|a| *a = 0.0);
-            let count = strata_qmc(interface, 1.0 / eta, mu, QMC_POINTS, (TABLE_RES + j) as u32, |rw, rz, _, _| {
-                if rw > 0.0 {
-                    for (a, &d) in acc.iter_mut().zip(&tau) {
-                        *a += (rw * (-d / rz).exp()) as f64;
-                    }
-                }
-            });
-            for (k, a) in acc.iter().enumerate() {
-                r_bar[k] += a / count as f64 * (mu * (-tau[k] / mu).exp()) as f64;
+        // the inside reflection (relative IOR 1/η) absorbed on the way down:
+        // cosines drawn ∝ 2μ (μ = √ξ), one visible normal each.
+        acc.iter_mut().for_each(|a| *a = 0.0);
+        let points = if smooth { 4096 } else { INTERNAL_POINTS };
+        for k in 0..points {
+            let [x, u1, u2] = rd::<3>(k, 0x5EED);
+            let mu = x.sqrt().max(1e-4);
+            let hit = if smooth {
+                let r = fresnel::dielectric(mu, 1.0 / eta).0;
+                Some((r, mu, 0.0, 1.0))
+            } else {
+                scatter(interface, 1.0 / eta, at_cos(mu), Vec2::new(u1, u2))
+            };
+            if let Some((rw, rz, _, _)) = hit {
+                add(&mut acc, rw, &|d| (-d / mu - d / rz).exp());
             }
         }
-        let r_bar = r_bar.iter().map(|r| (2.0 * r / INTERNAL_RES as f64).clamp(0.0, 1.0) as f32).collect();
+        let r_bar = acc.iter().map(|r| (r / points as f64).clamp(0.0, 1.0) as f32).collect();
         let t_bar = t.iter().map(|tt| (hemispherical(tt) / (eta * eta) as f64).clamp(0.0, 1.0) as f32).collect();
         Self { tau, t, r_bar, t_bar }
     }
