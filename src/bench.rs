@@ -3,7 +3,8 @@
 //! Three measurements, each printed as a table:
 //!
 //! 1. **The accuracy ladder** of each stack of [`STACKS`]: the lecture's
-//!    closed form as published, the corrected closed form, and the random-walk
+//!    closed form as published, lamina 0.1's lossless closed form, the
+//!    physical closed form (the default), and the random-walk
 //!    reference (`mode = "reference"`) at N = 1, 4, 16, 64, 256 walks per
 //!    evaluation. Each rung's error is measured against a converged reference
 //!    (the same random walk at N = `n_ref`, as two independent halves of
@@ -15,7 +16,7 @@
 //!    (SVG) shows error against eval time, log-log, with each stack's Pareto
 //!    front.
 //! 2. **Effects**: what absorption, the internal-reflection (TIR) series, one
-//!    more layer, textured parameters and spectral mode add to the corrected
+//!    more layer, textured parameters and spectral mode add to the default
 //!    closed form, and that a stack without an effect costs what the simpler
 //!    stack costs (the specialisations).
 //! 3. **Cost inside Mitsuba**: render times of the bench scenes
@@ -114,8 +115,10 @@ pub const STACKS: &[BenchStack] = &[
 pub enum Rung {
     /// The lecture's closed form as published.
     Published,
-    /// lamina's corrected closed form (the default).
-    Corrected,
+    /// lamina 0.1's corrected closed form (`form = "lossless"`).
+    Lossless,
+    /// The physical closed form (the default).
+    Physical,
     /// The random walk with this many walks per evaluation.
     Reference(u32),
 }
@@ -124,7 +127,8 @@ impl Rung {
     pub fn label(&self) -> String {
         match self {
             Rung::Published => "published".into(),
-            Rung::Corrected => "corrected".into(),
+            Rung::Lossless => "lossless".into(),
+            Rung::Physical => "physical".into(),
             Rung::Reference(n) => format!("walk N={n}"),
         }
     }
@@ -132,7 +136,8 @@ impl Rung {
     fn short(&self) -> String {
         match self {
             Rung::Published => "pub".into(),
-            Rung::Corrected => "corr".into(),
+            Rung::Lossless => "loss".into(),
+            Rung::Physical => "phys".into(),
             Rung::Reference(n) => format!("{n}"),
         }
     }
@@ -146,7 +151,10 @@ pub fn rung_material(stack: &BenchStack, rung: Rung) -> Material {
         Rung::Published => {
             o.insert("form".into(), "published".into());
         }
-        Rung::Corrected => {}
+        Rung::Lossless => {
+            o.insert("form".into(), "lossless".into());
+        }
+        Rung::Physical => {}
         Rung::Reference(n) => {
             o.insert("mode".into(), "reference".into());
             o.insert("nsamples".into(), n.into());
@@ -410,7 +418,7 @@ pub fn ladder(stack: &BenchStack, o: &Options) -> Ladder {
     let ref_noise_rms = 0.5 * relative_rms(&ref_a.f, &ref_b.f, &r_f);
     let ref_noise_albedo = 0.5 * albedo_error(&ref_a.albedo, &ref_b.albedo).abs();
 
-    let mut rungs = vec![Rung::Published, Rung::Corrected];
+    let mut rungs = vec![Rung::Published, Rung::Lossless, Rung::Physical];
     rungs.extend(o.rungs.iter().map(|&n| Rung::Reference(n)));
     let materials: Vec<Material> = rungs.iter().map(|&r| rung_material(stack, r)).collect();
     let accuracy: Vec<(f64, f64)> = materials
@@ -454,10 +462,10 @@ pub fn ladder_table(ladders: &[Ladder]) -> String {
     let _ = writeln!(
         s,
         "{:<18} {:<11} {:>9} {:>10} {:>10} {:>7} {:>11} {:>7} {:>7}",
-        "stack", "rung", "rel. RMS", "albedo", "ns/eval", "×corr", "ns/sample", "×corr", "bytes"
+        "stack", "rung", "rel. RMS", "albedo", "ns/eval", "×phys", "ns/sample", "×phys", "bytes"
     );
     for l in ladders {
-        let corr = l.rung(Rung::Corrected);
+        let corr = l.rung(Rung::Physical);
         for r in &l.rungs {
             let (ce, cs) = corr.map_or((f64::NAN, f64::NAN), |c| (c.ns_eval, c.ns_sample));
             let _ = writeln!(
@@ -596,9 +604,15 @@ pub fn write_plot(ladders: &[Ladder], path: &Path) -> Result<(), String> {
                         chart.draw_series(std::iter::once(shape)).map_err(|x| e(&x))?;
                     }
                 }
-                Rung::Corrected => {
+                Rung::Lossless => {
                     let w = if on_front { 3 } else { 1 };
                     chart.draw_series(std::iter::once(Cross::new((x, y), 6, c.stroke_width(w)))).map_err(|x| e(&x))?;
+                }
+                Rung::Physical => {
+                    let d = vec![(0, -7), (7, 0), (0, 7), (-7, 0), (0, -7)];
+                    let shape =
+                        EmptyElement::at((x, y)) + PathElement::new(d, c.stroke_width(if on_front { 3 } else { 1 }));
+                    chart.draw_series(std::iter::once(shape)).map_err(|x| e(&x))?;
                 }
                 Rung::Reference(_) => {
                     chart.draw_series(std::iter::once(Circle::new((x, y), 4, style))).map_err(|x| e(&x))?;
@@ -621,7 +635,7 @@ pub fn write_plot(ladders: &[Ladder], path: &Path) -> Result<(), String> {
         .draw()
         .map_err(|x| e(&x))?;
     root.draw(&Text::new(
-        "triangle: published closed form; cross: corrected closed form; circle: random walk with N walks per eval; filled or bold: on the Pareto front",
+        "triangle: published closed form; cross: lossless (0.1) closed form; diamond: physical closed form (default); circle: random walk with N walks per eval; filled or bold: on the Pareto front",
         (70, 628),
         ("sans-serif", 12),
     ))
@@ -631,7 +645,7 @@ pub fn write_plot(ladders: &[Ladder], path: &Path) -> Result<(), String> {
 }
 
 // ---------------------------------------------------------------------------
-// Effects: what each addition costs in the corrected closed form.
+// Effects: what each addition costs in the default closed form.
 
 /// One side of an effect row: a material and the query it is evaluated with.
 struct Variant {
@@ -818,7 +832,7 @@ pub fn effects_table(rows: &[EffectRow], tir: &[(&str, f64, f64)]) -> String {
     let _ = writeln!(
         s,
         "{:<46} {:>9} {:>9} {:>7}   {:>9} {:>9} {:>7}",
-        "effect (corrected closed form, plastic-like stack)",
+        "effect (default closed form, plastic-like stack)",
         "eval with",
         "without",
         "ratio",

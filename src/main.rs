@@ -72,7 +72,7 @@ enum Command {
         precision_only: bool,
     },
     /// What accuracy costs in time: the accuracy ladder of the bench stacks
-    /// (published and corrected closed forms, the random walk at N = 1 to
+    /// (published, lossless and physical closed forms, the random walk at N = 1 to
     /// 256) against a converged reference, with ns per eval and sample and
     /// bytes per material; a log-log plot of error against time with the
     /// Pareto fronts; what each effect costs; render times inside Mitsuba

@@ -19,9 +19,10 @@ fn reduced() -> Options {
 
 /// The plastic-like stack: the random walk's error falls with N (RMS
 /// ∝ N^(−1/2): a factor 8 from N = 4 to 256, asserted ≥ 4 with the reference's
-/// own noise at N = 1024 included), and the corrected closed form is closer
-/// to the reference than the published one, in f·cos and in albedo. The
-/// table names every rung and the plot is written.
+/// own noise at N = 1024 included), and the physical closed form (the
+/// default) is closer to the reference than the lossless and the published
+/// ones, in f·cos and in albedo. The table names every rung and the plot is
+/// written.
 #[test]
 fn reduced_ladder_plastic() {
     let plastic = STACKS.iter().find(|s| s.id == "plastic").unwrap();
@@ -34,13 +35,15 @@ fn reduced_ladder_plastic() {
         rms(Rung::Reference(256)),
         rms(Rung::Reference(4))
     );
-    assert!(rms(Rung::Corrected) < rms(Rung::Published), "{} vs {}", rms(Rung::Corrected), rms(Rung::Published));
-    assert!(
-        albedo(Rung::Corrected) < albedo(Rung::Published),
-        "{} vs {}",
-        albedo(Rung::Corrected),
-        albedo(Rung::Published)
-    );
+    for worse in [Rung::Lossless, Rung::Published] {
+        assert!(rms(Rung::Physical) < rms(worse), "physical {} vs {worse:?} {}", rms(Rung::Physical), rms(worse));
+        assert!(
+            albedo(Rung::Physical) < albedo(worse),
+            "physical {} vs {worse:?} {}",
+            albedo(Rung::Physical),
+            albedo(worse)
+        );
+    }
     // The reference (4 × the walks of the best rung) is less noisy than the
     // rungs it judges: expected ratio sqrt(1/1024) / sqrt(1/256 + 1/1024) = 0.45.
     assert!(
@@ -54,7 +57,7 @@ fn reduced_ladder_plastic() {
     }
 
     let table = ladder_table(std::slice::from_ref(&l));
-    for label in ["published", "corrected", "walk N=4", "walk N=256"] {
+    for label in ["published", "lossless", "physical", "walk N=4", "walk N=256"] {
         assert!(table.contains(label), "{table}");
     }
     let dir = std::env::temp_dir().join(format!("lamina-bench-test-{}", std::process::id()));
