@@ -770,7 +770,7 @@ pub fn effects(o: &Options) -> Vec<EffectRow> {
 /// Returns (label, ns of S, ns of the stack's eval).
 pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
     use crate::microfacet::{Distribution, Ggx};
-    use crate::models::coating::{AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, TableRef, Tables};
+    use crate::models::coating::{AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, TableRef, Tables};
     use crate::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
     let qs = queries(&STACKS[0], o);
     let pairs = shuffled(&qs.pairs);
@@ -818,8 +818,20 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
             },
         ]
     }
-    let over_lambert = Stack { layers: &layer, base: &lambert, sampling: Sampling::Local, form: Form::Lossless };
-    let over_gold = Stack { layers: &layer, base: &gold, sampling: Sampling::Local, form: Form::Lossless };
+    let over_lambert = Stack {
+        layers: &layer,
+        base: &lambert,
+        sampling: Sampling::Local,
+        form: Form::Lossless,
+        diffuse: Diffuse::Closed,
+    };
+    let over_gold = Stack {
+        layers: &layer,
+        base: &gold,
+        sampling: Sampling::Local,
+        form: Form::Lossless,
+        diffuse: Diffuse::Closed,
+    };
     let mut all: Vec<Job> = Vec::new();
     all.extend(jobs(&over_lambert, &inside));
     all.extend(jobs(&over_gold, &inside));

@@ -14,8 +14,8 @@ use crate::ior;
 use crate::microfacet::{Beckmann, BeckmannExact, Distribution, Ggx};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    absorption_nodes, AlbedoEstimate, AlphaTables, Form, Interface, Layer, Sampling, Stack, TableRef, Tables,
-    MAX_LAYERS,
+    absorption_nodes, AlbedoEstimate, AlphaTables, Diffuse, Form, Interface, Layer, Sampling, Stack, StackDiffuse,
+    TableRef, Tables, MAX_LAYERS,
 };
 use crate::models::external::{BoundExternal, External};
 use crate::models::lafortune::MAX_LOBES;
@@ -405,6 +405,9 @@ enum Model {
         form: Form,
         /// The random-walk reference instead of the closed form.
         reference: Option<Reference>,
+        /// The physical form of several coats over a Lambert base: the base's
+        /// term from the coats' added tables (built once, see `adding.rs`).
+        diffuse: Option<Arc<StackDiffuse>>,
     },
 }
 
@@ -526,15 +529,23 @@ impl AlbedoEstimate for Leaf<'_> {
 /// the layer count (no allocation per query, nothing copied out).
 enum Bound<'a> {
     Leaf(Leaf<'a>),
-    Stack { layers: &'a [Layer<'a>], base: Leaf<'a>, sampling: Sampling, form: Form, reference: Option<Reference> },
+    Stack {
+        layers: &'a [Layer<'a>],
+        base: Leaf<'a>,
+        sampling: Sampling,
+        form: Form,
+        reference: Option<Reference>,
+        diffuse: Option<&'a StackDiffuse>,
+    },
 }
 
 macro_rules! dispatch {
     ($self:expr, $b:ident => $e:expr) => {
         match $self {
             Bound::Leaf($b) => $e,
-            Bound::Stack { layers, base, sampling, form, reference: None } => {
-                let $b = Stack { layers, base, sampling: *sampling, form: *form };
+            Bound::Stack { layers, base, sampling, form, reference: None, diffuse } => {
+                let diffuse = diffuse.map_or(Diffuse::Closed, Diffuse::Tabulated);
+                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse };
                 $e
             }
             Bound::Stack { layers, base, sampling, reference: Some(r), .. } => {
@@ -646,7 +657,8 @@ fn model_heap_bytes(model: &Model) -> usize {
                 + lobes.capacity() * size_of::<(Vec3, f32, SpecParam)>()
                 + lobes.iter().map(|(_, _, r)| spec(r)).sum::<usize>()
         }
-        Model::Stack { layers, base, .. } => {
+        Model::Stack { layers, base, diffuse, .. } => {
+            let added = diffuse.as_ref().map_or(0, |_| size_of::<StackDiffuse>() + 2 * size_of::<usize>());
             let tables = |l: &LayerDesc| match &l.tables {
                 Some(LayerTables::Fixed(t)) => size_of::<Tables>() + 2 * size_of::<usize>() + t.heap_bytes(),
                 Some(LayerTables::ByAlpha(t)) => t.heap_bytes(),
@@ -656,6 +668,7 @@ fn model_heap_bytes(model: &Model) -> usize {
                 + layers.iter().map(|l| tables(l) + specs(&[&l.sigma_a, &l.specular])).sum::<usize>()
                 + size_of::<Model>()
                 + model_heap_bytes(base)
+                + added
         }
     }
 }
@@ -685,6 +698,7 @@ impl Prebound {
                 sampling,
                 form: form @ (Form::Lossless | Form::Physical),
                 reference: None,
+                ..
             } => {
                 return Self::coat_lambert(layers, base, *sampling, *form);
             }
@@ -804,7 +818,8 @@ impl Material {
         externals: &[External],
     ) -> Result<Self, ParamError> {
         let mut p = Parser { color, max_slot: None, externals, warnings: Vec::new() };
-        let model = p.model(value, "")?;
+        let mut model = p.model(value, "")?;
+        add_coats(&mut model);
         let components = components_of(&model);
         let flags = components.iter().fold(0, |a, f| a | f);
         let slot_count = p.max_slot.map_or(0, |m| m + 1);
@@ -886,8 +901,15 @@ impl Material {
     #[inline]
     fn with_bound<R>(&self, q: &Query, f: impl FnOnce(&Bound) -> R) -> R {
         match &self.model {
-            Model::Stack { layers, base, sampling, form, reference } => {
-                let s = StackDesc { layers, base, sampling: *sampling, form: *form, reference: *reference };
+            Model::Stack { layers, base, sampling, form, reference, diffuse } => {
+                let s = StackDesc {
+                    layers,
+                    base,
+                    sampling: *sampling,
+                    form: *form,
+                    reference: *reference,
+                    diffuse: diffuse.as_deref(),
+                };
                 match layers.len() {
                     1 => s.bind::<1, R>(q, f),
                     2 => s.bind::<2, R>(q, f),
@@ -975,8 +997,45 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
     (s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite()).then_some(s)
 }
 
+/// The physical form of several coats over a Lambert base: add the coats'
+/// transfer matrices once ([`StackDiffuse`]), where every coat's roughness
+/// and absorption are constants (a texture or a spectrum that varies with
+/// the wavelength keeps the layer-by-layer closed form).
+fn add_coats(model: &mut Model) {
+    let Model::Stack { layers, base, form: Form::Physical, reference: None, diffuse, .. } = model else {
+        return;
+    };
+    if layers.len() < 2 || !matches!(**base, Model::Lambert { .. }) {
+        return;
+    }
+    let mut bound = Vec::with_capacity(layers.len());
+    for l in layers.iter() {
+        let (FloatParam::Const(alpha), SpecParam::Const(sigma_a)) = (l.alpha, &l.sigma_a) else {
+            return;
+        };
+        let alpha = sane_nonneg(alpha);
+        bound.push(Layer {
+            interface: match (l.smooth, l.ggx) {
+                (true, _) => Interface::Smooth,
+                (false, false) => Interface::Beckmann(BeckmannExact::new(alpha, alpha)),
+                (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
+            },
+            eta: l.eta,
+            sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
+            specular: Vec4::ONE,
+            tables: match &l.tables {
+                Some(LayerTables::Fixed(t)) => Some(TableRef::fixed(t)),
+                Some(LayerTables::ByAlpha(_)) => return,
+                None => None,
+            },
+        });
+    }
+    *diffuse = Some(Arc::new(StackDiffuse::new(&bound)));
+}
+
 /// A parsed stack, borrowed for binding.
 struct StackDesc<'a> {
+    diffuse: Option<&'a StackDiffuse>,
     layers: &'a [LayerDesc],
     base: &'a Model,
     sampling: Sampling,
@@ -1013,6 +1072,7 @@ impl StackDesc<'_> {
             sampling: self.sampling,
             form: self.form,
             reference: self.reference,
+            diffuse: self.diffuse,
         })
     }
 }
@@ -1396,7 +1456,7 @@ impl Parser<'_> {
         if layers.is_empty() {
             return Ok(*base);
         }
-        Ok(Model::Stack { layers, base, sampling, form, reference })
+        Ok(Model::Stack { layers, base, sampling, form, reference, diffuse: None })
     }
 
     fn torrance_sparrow(&mut self, f: &Fields) -> Result<Model, ParamError> {

@@ -75,6 +75,7 @@ use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
+pub use crate::models::adding::StackDiffuse;
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3, Vec4};
@@ -172,7 +173,7 @@ pub struct Tables {
 /// weight (1 − F) · G1(wt) with |cos θt| (weight 0 where the direction does
 /// not leave on its side); None where the normal faces away.
 #[inline]
-fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32, f32, f32, f32)> {
+pub(crate) fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32, f32, f32, f32)> {
     let (m, _) = interface.sample_visible(wi, u);
     let c = wi.dot(m);
     if c <= 0.0 {
@@ -766,6 +767,21 @@ pub struct Stack<'a, B: Bsdf + AlbedoEstimate> {
     pub base: &'a B,
     pub sampling: Sampling,
     pub form: Form,
+    /// How the light that meets a diffuse base is evaluated.
+    pub diffuse: Diffuse<'a>,
+}
+
+/// How a stack evaluates the light that meets its base.
+#[derive(Clone, Copy, Debug)]
+pub enum Diffuse<'a> {
+    /// Layer by layer, in the stack's closed form.
+    Closed,
+    /// From the tables of the coats added together over a Lambert base
+    /// ([`StackDiffuse`], the physical form of several coats): this level
+    /// adds the base's term, the levels below evaluate the coats alone.
+    Tabulated(&'a StackDiffuse),
+    /// The base contributes no value (only its pdf): the coats alone.
+    Off,
 }
 
 /// Context for the part of the stack below its first layer: component
@@ -783,7 +799,23 @@ fn inner_context(ctx: &Context) -> Context {
 impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
     #[inline]
     fn below(&self) -> Stack<'a, B> {
-        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form }
+        let diffuse = match self.diffuse {
+            Diffuse::Closed => Diffuse::Closed,
+            _ => Diffuse::Off,
+        };
+        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form, diffuse }
+    }
+
+    /// The tabulated base term of a query (zero unless this level holds
+    /// the tables and the query enables the base's lobe).
+    #[inline]
+    fn tabulated(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        match self.diffuse {
+            Diffuse::Tabulated(t) if ctx.is_enabled(flags::DIFFUSE_REFLECTION, self.layers.len() as u32) => {
+                t.eval(self.base.albedo_estimate(), wi, wo)
+            }
+            _ => Vec4::ZERO,
+        }
     }
 
     /// Whether any lobe below the first layer is enabled in `ctx`.
@@ -937,12 +969,16 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
 
     fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
         let Some(l) = self.layers.first() else {
-            return self.base.eval(ctx, wi, wo);
+            return match self.diffuse {
+                Diffuse::Off => Vec4::ZERO,
+                _ => self.base.eval(ctx, wi, wo),
+            };
         };
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec4::ZERO;
         }
-        let value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
+        let mut value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
+        value += self.tabulated(ctx, wi, wo);
         let inner = inner_context(ctx);
         if inner.component == u32::MAX - 1 {
             return value;
@@ -984,7 +1020,10 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
 
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if self.layers.is_empty() {
-            return self.base.eval_pdf(ctx, wi, wo);
+            return match self.diffuse {
+                Diffuse::Off => (Vec4::ZERO, self.base.pdf(ctx, wi, wo)),
+                _ => self.base.eval_pdf(ctx, wi, wo),
+            };
         }
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return (Vec4::ZERO, 0.0);
@@ -994,7 +1033,11 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
 
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
         let Some(l) = self.layers.first() else {
-            return self.base.sample(ctx, wi, u1, u2);
+            let s = self.base.sample(ctx, wi, u1, u2)?;
+            return match self.diffuse {
+                Diffuse::Off => Some(Sample { weight: Vec4::ZERO, ..s }),
+                _ => Some(s),
+            };
         };
         if wi.z <= 0.0 {
             return None;
@@ -1085,6 +1128,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         let l = &self.layers[0];
         let (mut value, spec_pdf) =
             if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval_pdf(wi, wo) } else { (Vec4::ZERO, 0.0) };
+        value += self.tabulated(ctx, wi, wo);
         let mut pdf = if p > 0.0 { p * spec_pdf } else { 0.0 };
         let inner = inner_context(ctx);
         // eval stops at the first layer's lobe when only it is selected; the

@@ -1,6 +1,7 @@
 //! One file per reflectance model, each opening with its formula, source and
 //! measured status.
 
+pub mod adding;
 pub mod coat_lambert;
 pub mod coating;
 pub mod external;

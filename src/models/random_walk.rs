@@ -90,7 +90,7 @@ use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::{reflect, refract};
 use crate::fresnel;
 use crate::microfacet::Distribution;
-use crate::models::coating::{AlbedoEstimate, Form, Interface, Layer, Sampling, Stack, MAX_LAYERS};
+use crate::models::coating::{AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, MAX_LAYERS};
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
 
@@ -142,7 +142,13 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
 
     /// The closed form (corrected) on the same layers, base and sampling.
     pub fn stack(&self) -> Stack<'a, B> {
-        Stack { layers: self.used_layers(), base: self.base, sampling: self.sampling, form: Form::Lossless }
+        Stack {
+            layers: self.used_layers(),
+            base: self.base,
+            sampling: self.sampling,
+            form: Form::Lossless,
+            diffuse: Diffuse::Closed,
+        }
     }
 
     /// Component flags of the layers (index i: interface i's reflection lobe,
