@@ -25,13 +25,12 @@
 //! f32 code flushes to zero (Beckmann's exp(−tan²θ/α²), absorption
 //! exp(−σa d / cos θ)) is not a divergence; such flushes are counted apart.
 //!
-//! The reference of the coating (a smooth coat over Lambert, the corrected
-//! form) is the model as lamina defines it: its transmittance is the 64-node
-//! table linearly interpolated, with F_int from the same 4096-point
-//! quadrature of that table and the same 8-point mean round-trip absorption,
-//! here evaluated in f64 with the exact Fresnel at the nodes. What the table
-//! itself costs against the exact Fresnel is discretisation, not precision,
-//! and is not measured here.
+//! The reference of the coating (a smooth coat over Lambert, the physical
+//! form) is the model as lamina defines it: its absorbed transmittance is
+//! the 64-node table linearly interpolated, its internal reflectance the same
+//! split midpoint rule, here evaluated in f64 with the exact Fresnel. What the
+//! table itself costs against the exact Fresnel is discretisation, not
+//! precision, and is not measured here.
 
 use crate::bsdf::Context;
 use crate::material::{ColorMode, Material, Query};
@@ -239,56 +238,43 @@ fn theta_phi(w: [f64; 3]) -> (f64, f64) {
     (w[2].clamp(-1.0, 1.0).acos(), w[1].atan2(w[0]))
 }
 
-/// The smooth coat's transmittance table, F_int and T lookup, in f64: 64
-/// nodes at cos θ = max(i/63, 1e-4) of 1 − F, linear interpolation, F_int =
-/// 1 − (2/η²) · mean of T(μ) μ over 4096 midpoints (lamina's definition).
-struct CoatTable {
-    t: [f64; 64],
-    f_int: f64,
-}
-
-impl CoatTable {
-    fn new(eta: f64) -> Self {
-        let mut t = [0.0; 64];
-        for (i, v) in t.iter_mut().enumerate() {
-            let mu = (i as f64 / 63.0).max(1e-4);
-            *v = 1.0 - dielectric64(mu, eta);
-        }
-        let mut s = Self { t, f_int: 0.0 };
-        const N: usize = 4096;
-        let hemi: f64 = (0..N).map(|k| (k as f64 + 0.5) / N as f64).map(|mu| s.lookup(mu) * mu).sum();
-        s.f_int = (1.0 - 2.0 * hemi / N as f64 / (eta * eta)).clamp(0.0, 1.0);
-        s
-    }
-    fn lookup(&self, mu: f64) -> f64 {
-        let x = mu.clamp(0.0, 1.0) * 63.0;
-        let i = (x as usize).min(62);
-        let f = x - i as f64;
-        self.t[i] * (1.0 - f) + self.t[i + 1] * f
-    }
-}
-
-/// f·cos θo of a smooth coat (relative IOR η, σa·d) over Lambert ρ, the
-/// corrected form: ρ/π · cos θo / η² · T(θi) T(θo) · exp(−σa d (1/cos θi' +
-/// 1/cos θo')) / (1 − ρ F_int ā), θ' the refracted angles and ā the mean
-/// diffuse round-trip absorption (2 ∫ e^(−σa d/μ) μ dμ)² by 8-point midpoint.
+/// f·cos θo of a smooth coat (relative IOR η, σa·d = τ) over Lambert ρ, the
+/// physical form: ρ/π · cos θo / η² · T_τ(θi) T_τ(θo) / (1 − ρ r̄_τ), T_τ the
+/// 64-node table of (1 − F(μ)) e^(−τ / cos θt) linearly interpolated, r̄_τ =
+/// 2 ∫ μ F_in(μ) e^(−2τ/μ) dμ from inside by the midpoint rule on 2048
+/// points either side of the critical cosine.
 pub fn smooth_coat_lambert64(rho: f64, eta: f64, sigma_d: f64, wi: [f64; 3], wo: [f64; 3]) -> f64 {
-    let tab = CoatTable::new(eta);
-    let inside = |c: f64| (1.0 - (1.0 - c * c) / (eta * eta)).sqrt();
     let (ci, co) = (wi[2], wo[2]);
     if (1.0 - ci * ci).max(1.0 - co * co) >= eta * eta {
         return 0.0; // η < 1: totally reflected, nothing reaches the base
     }
-    let a = if sigma_d == 0.0 { 1.0 } else { (-sigma_d * (1.0 / inside(ci) + 1.0 / inside(co))).exp() };
-    let a_mean = if sigma_d == 0.0 {
-        1.0
-    } else {
-        let one_way: f64 =
-            (0..8).map(|k| (k as f64 + 0.5) / 8.0).map(|mu| (-sigma_d / mu).exp() * mu).sum::<f64>() * (2.0 / 8.0);
-        one_way * one_way
+    let mut t = [0.0; 64];
+    for (i, v) in t.iter_mut().enumerate() {
+        let mu = (i as f64 / 63.0).max(1e-4);
+        let s2 = (1.0 - mu * mu) / (eta * eta);
+        *v = if s2 >= 1.0 { 0.0 } else { (1.0 - dielectric64(mu, eta)) * (-sigma_d / (1.0 - s2).sqrt()).exp() };
+    }
+    let lookup = |mu: f64| {
+        let x = mu.clamp(0.0, 1.0) * 63.0;
+        let i = (x as usize).min(62);
+        let f = x - i as f64;
+        t[i] * (1.0 - f) + t[i + 1] * f
     };
-    let series = 1.0 / (1.0 - rho * tab.f_int * a_mean).max(1e-3);
-    rho / PI * co / (eta * eta) * tab.lookup(ci) * tab.lookup(co) * a * series
+    let mu_c = if eta > 1.0 { (1.0 - 1.0 / (eta * eta)).sqrt() } else { 0.0 };
+    const N: usize = 2048;
+    let mut r_bar = 0.0;
+    for (lo, hi) in [(0.0, mu_c), (mu_c, 1.0)] {
+        if hi <= lo {
+            continue;
+        }
+        let h = (hi - lo) / N as f64;
+        for k in 0..N {
+            let mu = lo + (k as f64 + 0.5) * h;
+            r_bar += 2.0 * mu * dielectric64(mu, 1.0 / eta) * (-2.0 * sigma_d / mu).exp() * h;
+        }
+    }
+    let series = 1.0 / (1.0 - rho * r_bar.clamp(0.0, 1.0)).max(1e-3);
+    rho / PI * co / (eta * eta) * lookup(ci) * lookup(co) * series
 }
 
 /// Oren–Nayar f·cos θo, qualitative (A + B max(0, cos φ) sin α tan β) or full

@@ -273,9 +273,9 @@ fn coating_section(out: &Path, exr: &Path, failures: &mut usize) -> Result<Strin
     let mut html = String::from(
         "<h2>Layered materials</h2><p><code>roughcoating</code> over <code>lambert</code> beside Mitsuba's \
          <code>roughplastic</code> (nonlinear, same alpha, IOR 1.5 and reflectance), scalar_rgb, 64 spp. \
-         The two share the specular lobe; the diffuse term differs by one factor, because lamina returns the light \
-         a rough interface masks to the base (F<sub>int</sub> from the transmittance by reciprocity) where Mitsuba \
-         drops it (see tests/coating_plugin.rs). <em>mean difference</em>: relative difference of the image means; \
+         The two share the specular lobe; both diffuse terms lose the light a single-scattering rough interface \
+         masks, as the geometric slab does (<code>lamina slab</code>): lamina's default (physical) form takes the \
+         internal reflectance from the interface's inside lobe (tests/coating_plugin.rs). <em>mean difference</em>: relative difference of the image means; \
          <em>local vs global</em>: the two sampling modes of lamina rendered with independent seeds, noise ratio and \
          bias z as above (they must agree statistically).</p><table><tr><th>distribution, alpha, view</th><th>lamina</th>\
          <th>roughplastic</th><th>|difference| ×10</th><th>mean difference</th><th>local vs global noise ratio</th>\

@@ -308,3 +308,58 @@ fn coat_over_lambert_kernel_equals_the_stack() {
         }
     }
 }
+
+/// Directional albedo by the material's own sampler: the mean sample weight
+/// over `n` samples of a fixed seed (unbiased for the closed form and the walk,
+/// which shares its sampler), RGB.
+fn sampled_albedo(mat: &Material, wi: Vec3, n: usize) -> Vec4 {
+    let ctx = Context::default();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let mut acc = Vec4::ZERO;
+    for _ in 0..n {
+        if let Some(s) = mat.sample(&ctx, &Query::RGB, wi, rng.random(), Vec2::new(rng.random(), rng.random())) {
+            acc += s.weight;
+        }
+    }
+    acc / n as f32
+}
+
+/// The physical form over Lambert against the random walk through the same
+/// stack (a second opinion beside the slab of tests/slab.rs): one coat (GGX
+/// 0.2, 0.5 and Beckmann 0.3, with and without absorption) and two coats
+/// (the bench's tinted stack, and a coat of lower index under a rough one),
+/// at 0°, 60° and 80°. Tolerance 1 % per channel: half the issue's 2 % target;
+/// the walk's albedo over 60000 samples of 4 walks has a standard error of
+/// about 0.15 %, the closed form's tables about 0.3 %. The lossless form
+/// misses by +10 % or more on the first two stacks (asserted, so the test
+/// tells the forms apart).
+#[test]
+fn physical_form_equals_the_walk_over_lambert() {
+    let stacks = [
+        r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5, "ext_ior": 1.0, "base": {"type": "lambert", "reflectance": 0.8}"#,
+        r#""distribution": "ggx", "alpha": 0.5, "int_ior": 1.5, "ext_ior": 1.0, "base": {"type": "lambert", "reflectance": 0.8}"#,
+        r#""alpha": 0.3, "int_ior": 1.5, "ext_ior": 1.0, "sigma_a": [0.2, 0.5, 1.5], "base": {"type": "lambert", "reflectance": [0.9, 0.6, 0.3]}"#,
+        r#""alpha": 0.05, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.7, "ext_ior": 1.5, "sigma_a": [1.2, 0.3, 0.1], "thickness": 0.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
+        r#""alpha": 0.3, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.3, "int_ior": 1.3, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
+    ];
+    for (k, st) in stacks.iter().enumerate() {
+        let physical = m(&format!(r#"{{"type": "roughcoating", {st}}}"#));
+        let lossless = m(&format!(r#"{{"type": "roughcoating", "form": "lossless", {st}}}"#));
+        let walk = m(&format!(r#"{{"type": "roughcoating", "mode": "reference", "nsamples": 4, {st}}}"#));
+        for deg in [0.0f32, 60.0, 80.0] {
+            let (p, w) = (sampled_albedo(&physical, dir(deg), 200_000), sampled_albedo(&walk, dir(deg), 60_000));
+            let rel = (p / w - Vec4::ONE).truncate();
+            println!(
+                "stack {k}, {deg}°: physical {:.4} walk {:.4} ({:+.2} %)",
+                p.truncate(),
+                w.truncate(),
+                100.0 * rel
+            );
+            assert!(rel.abs().max_element() < 0.01, "stack {k} at {deg}°: physical {p} vs walk {w}");
+            if k < 2 {
+                let l = sampled_albedo(&lossless, dir(deg), 50_000);
+                assert!(l.x > 1.1 * w.x, "stack {k} at {deg}°: lossless {l} vs walk {w}");
+            }
+        }
+    }
+}

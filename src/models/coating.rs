@@ -318,24 +318,21 @@ impl Absorbed {
             }
         }
         // r̄_τ = 2 ∫ μ exp(−τ/μ) r_τ(μ) dμ over the inside, where r_τ(μ) is
-        // the inside reflection (relative IOR 1/η) absorbed on the way down:
-        // cosines drawn ∝ 2μ (μ = √ξ), one visible normal each.
-        acc.iter_mut().for_each(|a| *a = 0.0);
-        let points = if smooth { 4096 } else { INTERNAL_POINTS };
-        for k in 0..points {
-            let [x, u1, u2] = rd::<3>(k, 0x5EED);
-            let mu = x.sqrt().max(1e-4);
-            let hit = if smooth {
-                let r = fresnel::dielectric(mu, 1.0 / eta).0;
-                Some((r, mu, 0.0, 1.0))
-            } else {
-                scatter(interface, 1.0 / eta, at_cos(mu), Vec2::new(u1, u2))
-            };
-            if let Some((rw, rz, _, _)) = hit {
-                add(&mut acc, rw, &|d| (-d / mu - d / rz).exp());
+        // the inside reflection (relative IOR 1/η) absorbed on the way down.
+        let r_bar = if smooth {
+            smooth_internal(eta, &tau)
+        } else {
+            // Cosines drawn ∝ 2μ (μ = √ξ), one visible normal each.
+            acc.iter_mut().for_each(|a| *a = 0.0);
+            for k in 0..INTERNAL_POINTS {
+                let [x, u1, u2] = rd::<3>(k, 0x5EED);
+                let mu = x.sqrt().max(1e-4);
+                if let Some((rw, rz, _, _)) = scatter(interface, 1.0 / eta, at_cos(mu), Vec2::new(u1, u2)) {
+                    add(&mut acc, rw, &|d| (-d / mu - d / rz).exp());
+                }
             }
-        }
-        let r_bar = acc.iter().map(|r| (r / points as f64).clamp(0.0, 1.0) as f32).collect();
+            acc.iter().map(|r| (r / INTERNAL_POINTS as f64).clamp(0.0, 1.0) as f32).collect()
+        };
         let t_bar = t.iter().map(|tt| (hemispherical(tt) / (eta * eta) as f64).clamp(0.0, 1.0) as f32).collect();
         Self { tau, t, r_bar, t_bar }
     }
@@ -407,6 +404,34 @@ impl Absorbed {
     pub fn t_bar(&self, tau: Spectrum) -> Spectrum {
         self.per_channel(tau, |k| self.t_bar[k])
     }
+}
+
+/// r̄_τ of a smooth interface, 2 ∫ μ F(μ) exp(−2τ/μ) dμ from inside
+/// (relative IOR 1/η), by the midpoint rule on 2048 points either side of
+/// the critical cosine, where total internal reflection begins (the step
+/// would cost a rule over [0, 1] its accuracy); in f64.
+fn smooth_internal(eta: f32, tau: &[f32]) -> Vec<f32> {
+    let eta = f64::from(eta);
+    let mu_c = if eta > 1.0 { (1.0 - 1.0 / (eta * eta)).sqrt() } else { 0.0 };
+    const N: usize = 2048;
+    tau.iter()
+        .map(|&t| {
+            let t = f64::from(t);
+            let mut sum = 0.0;
+            for (lo, hi) in [(0.0, mu_c), (mu_c, 1.0)] {
+                if hi <= lo {
+                    continue;
+                }
+                let h = (hi - lo) / N as f64;
+                for k in 0..N {
+                    let mu = lo + (k as f64 + 0.5) * h;
+                    let f = f64::from(fresnel::dielectric(mu as f32, (1.0 / eta) as f32).0);
+                    sum += mu * f * (-2.0 * t / mu).exp() * h;
+                }
+            }
+            (2.0 * sum).clamp(0.0, 1.0) as f32
+        })
+        .collect()
 }
 
 /// 2 ∫ T(μ) μ dμ of a table over cos θ.
