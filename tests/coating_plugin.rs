@@ -47,21 +47,16 @@ fn max_rel_diff(a: &MitsubaBsdf, b: &MitsubaBsdf, ctx: &Context) -> f32 {
 /// nonlinear = true: the same specular lobe (bit for bit for GGX; for
 /// Beckmann within the 0.35 % per G1 of the rational G1 Mitsuba uses where
 /// lamina's coats use the exact one) and a diffuse term
-/// ρ T(θi) T(θo) / (π η² (1 − ρ F_int)) with the same rough transmittance T.
-/// The models differ in F_int, the interface's reflectance seen from inside:
-/// Mitsuba takes the rough internal reflectance and so loses the light its
-/// single-scattering microfacets mask; lamina derives F_int from T by
-/// reciprocity, so that light returns to the base (and a smooth coat over a
-/// white base is exactly white). The difference is therefore one factor,
-/// (1 − ρ F_int^Mitsuba) / (1 − ρ F_int^lamina), the same for every pair of
-/// directions: asserted constant to 1.5 % over the grid, ≥ 1, and within
-/// 2 % of 1 where masking is negligible (Beckmann alpha 0.05; GGX's long
-/// tails mask 3 % already at 0.05; the residual 1.6 % is
-/// the quadrature of Mitsuba's F_int, a mean over 64 equally spaced cosines
-/// of a reflectance with a kink at the critical angle). Measured factors for
-/// ρ = 0.8 (`cargo test --release --test coating_plugin -- --nocapture`):
-/// Beckmann 1.016 / 1.05 / 1.23 and GGX 1.03 / 1.17 / 1.53 at alpha
-/// 0.05 / 0.2 / 0.5.
+/// ρ T(θi) T(θo) / (π η² (1 − ρ r̄)) in which both take the internal
+/// reflectance r̄ from the interface's inside reflection lobe, so both lose
+/// the light a single-scattering interface masks, as the geometric slab
+/// does (`lamina slab`). (lamina 0.1's lossless form returned it, 1.6 % to
+/// 53 % brighter.) What is left is quadrature: Mitsuba's r̄ is a mean over 64
+/// equally spaced cosines of a reflectance with a kink at the critical angle,
+/// its T a table of its own. Asserted: the ratio within [0.99, 1.02] over the
+/// direction grid and constant to 1.5 %. Measured for ρ = 0.8
+/// (`cargo test --release --test coating_plugin -- --nocapture`): 0.999 to
+/// 1.014 over Beckmann and GGX at alpha 0.05 / 0.2 / 0.5.
 #[test]
 fn coat_over_lambert_versus_roughplastic_nonlinear() {
     for dist in ["beckmann", "ggx"] {
@@ -96,10 +91,7 @@ fn coat_over_lambert_versus_roughplastic_nonlinear() {
                 }
                 eprintln!("{dist} alpha {alpha} {variant}: diffuse ratio lamina/roughplastic {lo:.4} .. {hi:.4}");
                 assert!(hi / lo < 1.015, "{dist} {alpha} {variant}: ratio varies {lo} .. {hi}");
-                assert!(lo >= 0.995, "{dist} {alpha} {variant}: lamina darker ({lo})");
-                if alpha == "0.05" && dist == "beckmann" {
-                    assert!(hi < 1.02, "{dist} {alpha} {variant}: ratio {hi} where the models coincide");
-                }
+                assert!(lo >= 0.99 && hi <= 1.02, "{dist} {alpha} {variant}: ratio {lo} .. {hi}");
             }
         }
     }

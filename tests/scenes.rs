@@ -108,9 +108,8 @@ for variant in ["scalar_rgb", "scalar_spectral"]:
 /// to the same image (same statistics as the built-in comparisons: bias
 /// within 4 standard errors, noise ratio ≤ 1.25), and the image beside
 /// roughplastic(nonlinear) differs in its mean by less than 4 %: the
-/// diffuse term is brighter by the factor of tests/coating_plugin.rs (1.6 %
-/// to 53 % on the diffuse term alone, diluted by the specular lobe, the
-/// floor and the sky; measured +2.5 % at GGX 0.5).
+/// diffuse terms agree to the factor of tests/coating_plugin.rs (0.999 to
+/// 1.014, both forms losing the masked light).
 #[test]
 fn coating_scenes() {
     use lamina::report::{mean_ratio, COATING_COMPARISONS};
