@@ -997,15 +997,19 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
     (s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite()).then_some(s)
 }
 
-/// The physical form of several coats over a Lambert base: add the coats'
-/// transfer matrices once ([`StackDiffuse`]), where every coat's roughness
+/// The physical form of several coats (or of one coat of η < 1) over a
+/// Lambert base: add the coats' transfer matrices once ([`StackDiffuse`]), where every coat's roughness
 /// and absorption are constants (a texture or a spectrum that varies with
 /// the wavelength keeps the layer-by-layer closed form).
 fn add_coats(model: &mut Model) {
     let Model::Stack { layers, base, form: Form::Physical, reference: None, diffuse, .. } = model else {
         return;
     };
-    if layers.len() < 2 || !matches!(**base, Model::Lambert { .. }) {
+    // One coat of η > 1 has its own exact tables (`Absorbed`, the kernel of
+    // coat_lambert.rs); one of η < 1 needs these too, because its base's
+    // light leaves outside the refraction cone of the macro-normal.
+    let one_dense_coat = layers.len() == 1 && layers[0].eta >= 1.0;
+    if one_dense_coat || !matches!(**base, Model::Lambert { .. }) {
         return;
     }
     let mut bound = Vec::with_capacity(layers.len());
@@ -1030,7 +1034,10 @@ fn add_coats(model: &mut Model) {
             },
         });
     }
-    *diffuse = Some(Arc::new(StackDiffuse::new(&bound)));
+    *diffuse = Some(Arc::new(match bound.as_slice() {
+        [one] => StackDiffuse::one_coat(one),
+        all => StackDiffuse::new(all),
+    }));
 }
 
 /// A parsed stack, borrowed for binding.

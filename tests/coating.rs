@@ -328,7 +328,9 @@ fn sampled_albedo(mat: &Material, wi: Vec3, n: usize) -> Vec4 {
 /// stack (a second opinion beside the slab of tests/slab.rs): one coat (GGX
 /// 0.2, 0.5 and Beckmann 0.3, with and without absorption) and two coats
 /// (the bench's tinted stack, and a coat of lower index under a rough one),
-/// at 0°, 60° and 80°. Tolerance 1 % per channel: half the issue's 2 % target;
+/// and one coat of lower index than the medium above (η 0.8, whose base's
+/// light leaves outside the macro-normal's refraction cone), at 0°, 60° and
+/// 80°. Tolerance 1 % per channel: half the issue's 2 % target;
 /// the walk's albedo over 60000 samples of 4 walks has a standard error of
 /// about 0.15 %, the closed form's tables about 0.3 %. The lossless form
 /// misses by +10 % or more on the first two stacks (asserted, so the test
@@ -341,6 +343,7 @@ fn physical_form_equals_the_walk_over_lambert() {
         r#""alpha": 0.3, "int_ior": 1.5, "ext_ior": 1.0, "sigma_a": [0.2, 0.5, 1.5], "base": {"type": "lambert", "reflectance": [0.9, 0.6, 0.3]}"#,
         r#""alpha": 0.05, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.7, "ext_ior": 1.5, "sigma_a": [1.2, 0.3, 0.1], "thickness": 0.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
         r#""alpha": 0.3, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.3, "int_ior": 1.3, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
+        r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.2, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 0.8}"#,
     ];
     for (k, st) in stacks.iter().enumerate() {
         let physical = m(&format!(r#"{{"type": "roughcoating", {st}}}"#));

@@ -12,7 +12,7 @@
 //! that the coats return to it, and η the ratio of the IOR just above the
 //! base to the IOR outside (the exit radiance of a uniformly lit base is
 //! T(θo)/η² by reciprocity). For one coat these are [`Absorbed`]'s T_τ and
-//! r̄_τ; for several, the coats' interreflections shape the light in angle,
+//! r̄_τ (and [`StackDiffuse::one_coat`] reads them); for several, the coats' interreflections shape the light in angle,
 //! and that is what this module computes.
 //!
 //! Each coat (its interface and the absorbing layer below it) becomes four
@@ -28,6 +28,8 @@
 //! table's cosines. What remains is the cells' resolution: light keeps its
 //! cell's cosine between interfaces.
 
+#[cfg(doc)]
+use crate::models::coating::Absorbed;
 use crate::models::coating::{Interface, Layer, TABLE_RES};
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
@@ -231,6 +233,22 @@ impl StackDiffuse {
         }));
         let eta: f32 = layers.iter().filter(|l| l.tables.is_some()).map(|l| l.eta).product();
         Self { t, r_bar, eta2: eta * eta }
+    }
+
+    /// One coat's tables read from its own exact ones ([`Absorbed`]) at
+    /// each channel's optical depth.
+    pub fn one_coat(l: &Layer) -> Self {
+        let Some(t) = l.tables else {
+            return Self::new(std::slice::from_ref(l));
+        };
+        let mut out = Self { t: [[0.0; TABLE_RES]; 4], r_bar: t.r_bar(l.sigma_d), eta2: l.eta * l.eta };
+        for i in 0..TABLE_RES {
+            let v = t.t_abs(i as f32 / (TABLE_RES - 1) as f32, l.sigma_d);
+            for c in 0..4 {
+                out.t[c][i] = v[c];
+            }
+        }
+        out
     }
 
     /// T(μ) per channel.

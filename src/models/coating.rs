@@ -251,6 +251,11 @@ fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
 /// microsurface (r̄ of a GGX 0.2 interface 3.5 % above Mitsuba's
 /// `roughdielectric`); these converge to it (tests below).
 const QMC_POINTS: usize = 256;
+/// Points per entry where the light from outside meets total reflection at
+/// the macro-normal (η < 1): the rough interface's transmittance beyond the
+/// critical cosine falls steeply, and 256 points leave 1.5 % of noise there
+/// against the walk (tests/coating.rs, η 0.8 at 60°), 2048 points 0.5 %.
+const QMC_POINTS_TIR: usize = 2048;
 const INTERNAL_POINTS: usize = 16384;
 
 /// The interface of a layer together with the layer's absorption, exact
@@ -305,13 +310,14 @@ impl Absorbed {
                 strata(interface, eta, mu, |_, _, tw, tz| add(&mut acc, tw, &|d| (-d / tz).exp()))
             } else {
                 let wi = at_cos(mu);
-                for k in 0..QMC_POINTS {
+                let points = if eta < 1.0 { QMC_POINTS_TIR } else { QMC_POINTS };
+                for k in 0..points {
                     let [u1, u2] = rd::<2>(k, i as u32);
                     if let Some((_, _, tw, tz)) = scatter(interface, eta, wi, Vec2::new(u1, u2)) {
                         add(&mut acc, tw, &|d| (-d / tz).exp());
                     }
                 }
-                QMC_POINTS as f32
+                points as f32
             };
             for (k, a) in acc.iter().enumerate() {
                 t[k][i] = (*a / count as f64) as f32;
@@ -855,15 +861,15 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
 
     /// Whether the lobe below the first layer is proposed by the cosine
     /// distribution outside the coat instead of by sampling the layer below
-    /// and refracting out: for the innermost real interface (η > 1) over a
-    /// purely diffuse base, with every component enabled (the proposal is
+    /// and refracting out: for the innermost real interface (η > 1, or any
+    /// η where the base's term is tabulated) over a purely diffuse base, with every component enabled (the proposal is
     /// labelled as the base's first component).
     #[inline]
     fn diffuse_exit(&self, ctx: &Context) -> bool {
         let l = &self.layers[0];
         self.layers.len() == 1
             && !l.matched()
-            && l.eta > 1.0
+            && (l.eta > 1.0 || matches!(self.diffuse, Diffuse::Tabulated(_)))
             && ctx.component == u32::MAX
             && self.base.flags() & flags::ALL_LOBES == flags::DIFFUSE_REFLECTION
             && self.base.diffuse_fraction() >= 1.0
