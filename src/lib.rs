@@ -31,6 +31,7 @@ pub mod plot;
 pub mod precision;
 pub mod render;
 pub mod report;
+pub mod slab;
 pub mod spectrum;
 pub mod stability;
 pub mod warp;

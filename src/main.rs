@@ -1,4 +1,4 @@
-//! The `lamina` command: check, report, models, stability, bench.
+//! The `lamina` command: check, report, models, stability, bench, slab.
 
 use clap::{Parser, Subcommand};
 use lamina::harness::{self, MitsubaSubject, Options};
@@ -97,6 +97,55 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// The physical reference of layered materials (issue #12): each stack
+    /// built from Mitsuba's own geometry (rough dielectric rectangles over a
+    /// base rectangle, absorbing media between them) and measured with a
+    /// radiancemeter (directional albedo, lobe values in small environment
+    /// caps), beside the lamina material in its closed forms, the random walk
+    /// and roughplastic; relative differences with standard errors from
+    /// independent seeds, and the default form's verdict against the issue's
+    /// targets. See docs/slab.md.
+    ///
+    /// Exit status: 0 every row of the default form within target, 1 a miss,
+    /// 2 bad input or a failed render.
+    Slab {
+        /// Built-in stacks (ids, comma-separated; default all; --list shows them).
+        #[arg(long, value_delimiter = ',')]
+        stacks: Vec<String>,
+        /// A stack of your own as lamina JSON (or a path to a file holding it); repeatable.
+        #[arg(long)]
+        material: Vec<String>,
+        /// Samples per pixel per render (each render has 2 pixels).
+        #[arg(long, default_value_t = 16384)]
+        spp: u32,
+        /// Samples per pixel of the walk's renders (default spp / 4).
+        #[arg(long)]
+        walk_spp: Option<u32>,
+        /// Walks per evaluation of the walk (mode = "reference").
+        #[arg(long, default_value_t = 16)]
+        nsamples: u32,
+        /// Independent seeds.
+        #[arg(long, default_value_t = 4)]
+        seeds: u32,
+        /// Views (zenith angles of wo, degrees), comma-separated; default each stack's own (0, 45, 70).
+        #[arg(long, value_delimiter = ',')]
+        views: Vec<f32>,
+        /// Half-angle of the lobe caps, degrees.
+        #[arg(long, default_value_t = 10.0)]
+        cap: f32,
+        /// Measures: albedo, lobe-mirror, lobe-off (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "albedo,lobe-mirror,lobe-off")]
+        measures: Vec<String>,
+        /// Renderers beside the slab: physical, lossless, published, walk, roughplastic.
+        #[arg(long, value_delimiter = ',', default_value = "physical,lossless,published,walk,roughplastic")]
+        renderers: Vec<String>,
+        /// Write every number here (JSON).
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// List the built-in stacks and exit.
+        #[arg(long)]
+        list: bool,
+    },
 }
 
 fn main() {
@@ -116,6 +165,34 @@ fn main() {
         Command::Stability { queries, seed, precision_only } => stability(queries, seed, precision_only),
         Command::Bench { plot, stacks, n_ref, rounds, parts, quick } => {
             bench(&plot, &stacks, n_ref, rounds, &parts, quick)
+        }
+        Command::Slab {
+            stacks,
+            material,
+            spp,
+            walk_spp,
+            nsamples,
+            seeds,
+            views,
+            cap,
+            measures,
+            renderers,
+            json,
+            list,
+        } => {
+            let o = lamina::slab::Options {
+                spp,
+                walk_spp,
+                nsamples,
+                seeds,
+                views: (!views.is_empty()).then_some(views),
+                cap_deg: cap,
+                measures,
+                renderers,
+                progress: true,
+                ..Default::default()
+            };
+            slab(&stacks, &material, &o, json, list)
         }
         Command::Check { bsdf, variant, wi, samples, seed, json, images, expect_reciprocal } => {
             check(&bsdf, &variant, wi, samples, seed, json, images, expect_reciprocal)
@@ -276,5 +353,61 @@ fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, part
             eprintln!("lamina bench: {e}");
             1
         }
+    }
+}
+
+fn slab(ids: &[String], materials: &[String], o: &lamina::slab::Options, json: Option<PathBuf>, list: bool) -> i32 {
+    use lamina::slab;
+    if list {
+        for s in slab::builtin() {
+            println!("{:<28} {}", s.id, s.title);
+        }
+        return 0;
+    }
+    let mut stacks = if ids.is_empty() && !materials.is_empty() { Vec::new() } else {
+        match slab::select(ids) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("lamina slab: {e}");
+                return 2;
+            }
+        }
+    };
+    for (k, m) in materials.iter().enumerate() {
+        let text = if m.trim_start().starts_with('{') {
+            m.clone()
+        } else {
+            match std::fs::read_to_string(m) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("lamina slab: {m}: {e}");
+                    return 2;
+                }
+            }
+        };
+        let id = if materials.len() == 1 { "custom".to_string() } else { format!("custom{}", k + 1) };
+        stacks.push(slab::StackSpec::new(&id, m, &text));
+    }
+    let t = std::time::Instant::now();
+    let rows = match slab::measure(&stacks, o) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("lamina slab: {e}");
+            return 2;
+        }
+    };
+    print!("{}", slab::table(&rows));
+    println!("({:.0} s)", t.elapsed().as_secs_f64());
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(&slab::to_json(&rows, o)).unwrap();
+        if let Err(e) = std::fs::write(&path, text) {
+            eprintln!("lamina slab: {}: {e}", path.display());
+            return 2;
+        }
+    }
+    if rows.iter().all(|r| r.verdict() != Some(false)) {
+        0
+    } else {
+        1
     }
 }
