@@ -4,7 +4,7 @@
 # argv[1]: a JSON job written by slab.rs; the results go to job["out"].
 # Every scene is one or more rectangles with normal +y (a rectangle's normal
 # is +z in its own frame; rotate([1, 0, 0], -90) turns it to +y), scaled by
-# 1e3, and a batch of identical radiancemeters a little above the surface
+# job["extent"], and a batch of identical radiancemeters a little above the surface
 # along wo, looking along -wo. Emitters: a constant environment of radiance 1
 # (directional albedo) or a lat-long envmap black except a cap of radiance 1
 # (lobe values). Progress lines go to stderr.
@@ -23,10 +23,13 @@ def say(msg):
     print(msg, file=sys.stderr, flush=True)
 
 
+EXTENT = 1e6  # set from the job
+
+
 def rectangle(y, bsdf, **media):
     d = {
         "type": "rectangle",
-        "to_world": T().translate([0.0, y, 0.0]) @ T().rotate([1, 0, 0], -90) @ T().scale(1e3),
+        "to_world": T().translate([0.0, y, 0.0]) @ T().rotate([1, 0, 0], -90) @ T().scale(EXTENT),
         "bsdf": bsdf,
     }
     d.update(media)
@@ -107,7 +110,7 @@ def cap_bitmap(centre, half_deg, width, sub=4):
 
 
 def slab_shapes(slab):
-    """The stack as rectangles 0.001 apart, top interface at y = 0; an
+    """The stack as rectangles slab["gap"] apart, top interface at y = 0; an
     absorbing medium below interface k is its interior and the exterior of
     the next rectangle down."""
     shapes = []
@@ -140,20 +143,59 @@ def scene(shapes, emitter, theta_deg, job, integrator):
     return mi.load_dict(d)
 
 
+def finite(x):
+    """JSON has no NaN or Inf: those become null (NaN on the Rust side)."""
+    return x if math.isfinite(x) else None
+
+
 def render_values(sc, spp, seeds, pixels):
     """One RGB triple per (seed, pixel): independent replicates."""
     out = []
     for seed in seeds:
-        v = list(mi.render(sc, spp=spp, seed=seed).array)
+        v = [finite(float(x)) for x in mi.render(sc, spp=spp, seed=seed).array]
         for p in range(pixels):
             out.append([v[3 * p], v[3 * p + 1], v[3 * p + 2]])
     return out
 
 
+def grey_channel(slab, c):
+    """The slab with every medium's sigma_t reduced to its channel c (grey)."""
+    layers = []
+    for layer in slab["layers"]:
+        layer = dict(layer)
+        m = layer.get("medium")
+        if m and isinstance(m["sigma_t"], dict):
+            m = dict(m)
+            m["sigma_t"] = float(m["sigma_t"]["value"][c])
+            layer["medium"] = m
+        layers.append(layer)
+    out = dict(slab)
+    out["layers"] = layers
+    return out
+
+
+def render_slab(slab, em, view, job, integ):
+    """The slab's replicates. A chromatic medium is rendered once per
+    channel with that channel's sigma_t as a grey medium: volpath's
+    spectral MIS for a chromatic medium of albedo 0 weights a path whose
+    distance was sampled in a dense channel by its transmittance in a thin
+    one, and its outliers made the standard error ten times larger."""
+    chromatic = any(l.get("medium") and isinstance(l["medium"]["sigma_t"], dict) for l in slab["layers"])
+    if not chromatic:
+        sc = scene(slab_shapes(slab), em, view, job, integ)
+        return render_values(sc, slab["spp"], job["seeds"], job["pixels"])
+    per = []
+    for c in range(3):
+        sc = scene(slab_shapes(grey_channel(slab, c)), em, view, job, integ)
+        per.append(render_values(sc, slab["spp"], job["seeds"], job["pixels"]))
+    return [[per[c][k][c] for c in range(3)] for k in range(len(per[0]))]
+
+
 def main():
-    global T
+    global T, EXTENT
     with open(sys.argv[1]) as f:
         job = json.load(f)
+    EXTENT = job["extent"]
     mi.set_variant("scalar_rgb")
     T = mi.ScalarTransform4f
     mi.file_resolver().append(job["plugins"])
@@ -182,13 +224,16 @@ def main():
             for view in st["views"]:
                 for measure in job["measures"]:
                     em = emitter(view, measure)
-                    sc = scene(slab_shapes(slab), em, view, job, integ)
-                    vals = render_values(sc, job["spp"], job["seeds"], job["pixels"])
-                    res["cells"].append({"view": view, "measure": measure, "renderer": "slab", "values": vals})
+                    t = time.time()
+                    vals = render_slab(slab, em, view, job, integ)
+                    res["cells"].append({"view": view, "measure": measure, "renderer": "slab", "values": vals,
+                                         "seconds": time.time() - t})
                     for r in st["renderers"]:
+                        t = time.time()
                         sc = scene([rectangle(0.0, r["bsdf"])], em, view, job, "path")
                         vals = render_values(sc, r["spp"], job["seeds"], job["pixels"])
-                        res["cells"].append({"view": view, "measure": measure, "renderer": r["name"], "values": vals})
+                        res["cells"].append({"view": view, "measure": measure, "renderer": r["name"], "values": vals,
+                                             "seconds": time.time() - t})
         except Exception as e:  # reported per stack, the run goes on
             res["error"] = "%s: %s" % (type(e).__name__, e)
         results.append(res)

@@ -2,8 +2,8 @@
 //!
 //! A stack given as lamina's JSON material (`roughcoating` / `coating` over a
 //! `lambert`, `torrancesparrow` or `smoothconductor` base, any depth) is built
-//! from Mitsuba's own geometry: one rectangle (scaled 1e3, normal +y) per
-//! interface, [`GAP`] apart, the top one carrying `roughdielectric` (or
+//! from Mitsuba's own geometry: one rectangle (scaled [`EXTENT`], normal +y)
+//! per interface, [`GAP`] apart, the top one carrying `roughdielectric` (or
 //! `dielectric` when α = 0) with the coat's IORs, distribution and α, an
 //! absorbing `homogeneous` medium (albedo 0) between interfaces where the
 //! coat absorbs (σt · scale = τ / gap, τ = σa · thickness the optical depth
@@ -43,8 +43,17 @@ use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-/// Distance between neighbouring interfaces of the slab.
-pub const GAP: f64 = 0.001;
+/// Distance between neighbouring interfaces of the slab. Not 0.001: Mitsuba
+/// (float32) starts every continued ray (1 + max|p|) · 8.9e-5 off the
+/// surface along its normal, so each crossing of a layer 0.001 thick sees
+/// 9 % less of it, and an absorbing layer of optical depth 0.5 over a white
+/// Lambert rendered 11 % too bright (measured; at gap 1 it agrees with the
+/// closed form to 0.02 %, tests/slab.rs). Scaling the whole slab changes
+/// nothing else: the material is laterally uniform under distant light.
+pub const GAP: f64 = 1.0;
+/// Scale of the rectangles (half-width): [`GAP`] × 1e6, so that no path
+/// walks off the edge.
+pub const EXTENT: f64 = 1e6;
 /// Identical radiancemeters per render (independent pixels).
 pub const PIXELS: u32 = 2;
 /// The measures, in table order.
@@ -106,7 +115,7 @@ pub fn builtin() -> Vec<StackSpec> {
         add(&format!("beckmann{a}-lambert0.8"), &format!("Beckmann {a} coat, η 1.5, over Lambert 0.8"), coat("beckmann", a, 1.5, w8()));
     }
     for eta in [1.3, 2.0] {
-        add(&format!("ggx0.3-eta{eta}-lambert0.8"), &format!("GGX 0.3 coat, η {eta}, over Lambert 0.8"), coat("ggx", 0.3, eta, w8()));
+        add(&format!("ggx0.3-eta{eta:.1}-lambert0.8"), &format!("GGX 0.3 coat, η {eta}, over Lambert 0.8"), coat("ggx", 0.3, eta, w8()));
     }
     add(
         "ggx0.3-lambert-coloured",
@@ -178,6 +187,12 @@ pub struct Options {
     /// Samples per pixel of the walk's renders (default spp / 4: each
     /// evaluation runs `nsamples` walks).
     pub walk_spp: Option<u32>,
+    /// The slab of an absorbing stack renders this many times spp (volpath
+    /// estimates the medium's transmittance by whether a path survives it,
+    /// noisier than the closed forms' weights; a chromatic medium is rendered
+    /// once per channel as a grey one, src/slab.py, which already keeps its
+    /// standard error near the others').
+    pub absorbing_factor: u32,
     /// Walks per evaluation of the walk (`nsamples`).
     pub nsamples: u32,
     /// Independent seeds per render.
@@ -207,6 +222,7 @@ impl Default for Options {
         Self {
             spp: 16384,
             walk_spp: None,
+            absorbing_factor: 1,
             nsamples: 16,
             seeds: 4,
             views: None,
@@ -229,6 +245,11 @@ pub struct Stat {
     pub n: usize,
     /// Mean per channel.
     pub rgb: [f64; 3],
+    /// Wall time of the renders (scene loading included).
+    pub seconds: f64,
+    /// Replicates left out because a value was NaN or Inf (the slab only;
+    /// see [`Stat::of_finite`]).
+    pub dropped: usize,
 }
 
 impl Stat {
@@ -236,7 +257,7 @@ impl Stat {
     pub fn of(values: &[[f64; 3]]) -> Self {
         let n = values.len();
         let x: Vec<f64> = values.iter().map(|v| (v[0] + v[1] + v[2]) / 3.0).collect();
-        let mean = x.iter().sum::<f64>() / n.max(1) as f64;
+        let mean = if n == 0 { f64::NAN } else { x.iter().sum::<f64>() / n as f64 };
         let var = if n > 1 { x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64 } else { f64::NAN };
         let mut rgb = [0.0; 3];
         for v in values {
@@ -244,7 +265,18 @@ impl Stat {
                 rgb[c] += v[c] / n.max(1) as f64;
             }
         }
-        Self { mean, se: (var / n as f64).sqrt(), n, rgb }
+        Self { mean, se: (var / n as f64).sqrt(), n, rgb, seconds: 0.0, dropped: 0 }
+    }
+
+    /// [`Stat::of`] the replicates whose three values are finite. Mitsuba's
+    /// volpath returns a rare NaN sample in some absorbing slabs (seen: the
+    /// tinted two-layer stack at 70° under a cap, 3 of 96 pixels of 16384
+    /// samples); one NaN sample spoils its whole pixel, and leaving such a
+    /// replicate out keeps the mean unbiased (the other samples do not depend
+    /// on it). The count is reported.
+    pub fn of_finite(values: &[[f64; 3]]) -> Self {
+        let ok: Vec<[f64; 3]> = values.iter().filter(|v| v.iter().all(|x| x.is_finite())).cloned().collect();
+        Self { dropped: values.len() - ok.len(), ..Self::of(&ok) }
     }
 }
 
@@ -283,7 +315,7 @@ impl Row {
     /// The default closed form's verdict: Some(true) within the target,
     /// Some(false) a miss, None not measured or the slab is 0 here.
     pub fn verdict(&self) -> Option<bool> {
-        self.diff("physical").filter(|d| d.rel.is_finite()).map(|d| !d.miss)
+        self.diff("physical").filter(|d| d.rel.is_finite() || d.miss).map(|d| !d.miss)
     }
 }
 
@@ -702,6 +734,7 @@ pub fn measure(stacks: &[StackSpec], o: &Options) -> Result<Vec<Row>, String> {
         "seeds": (0..o.seeds).map(seed).collect::<Vec<_>>(),
         "pixels": PIXELS,
         "lift": 0.01,
+        "extent": EXTENT,
         "max_depth": 256,
         "rr_depth": 64,
         "cap_deg": o.cap_deg,
@@ -714,6 +747,7 @@ pub fn measure(stacks: &[StackSpec], o: &Options) -> Result<Vec<Row>, String> {
             "slab": {
                 "gap": GAP,
                 "volpath": p.slab.volpath,
+                "spp": if p.slab.volpath { o.spp * o.absorbing_factor } else { o.spp },
                 "layers": p.slab.layers.iter().map(|(b, m)| json!({"bsdf": b, "medium": m})).collect::<Vec<_>>(),
                 "base": p.slab.base,
             },
@@ -772,7 +806,11 @@ fn rows(prepared: &[Prepared], res: &Value) -> Result<Vec<Row>, String> {
             let view = c["view"].as_f64().unwrap_or(f64::NAN) as f32;
             let measure = c["measure"].as_str().unwrap_or("").to_string();
             let renderer = c["renderer"].as_str().unwrap_or("");
-            let stat = Stat::of(&values(c));
+            let v = values(c);
+            // Only the slab's own NaN replicates are left out: a NaN from
+            // lamina is a defect and shows as NaN.
+            let stat = if renderer == "slab" { Stat::of_finite(&v) } else { Stat::of(&v) };
+            let stat = Stat { seconds: c["seconds"].as_f64().unwrap_or(0.0), ..stat };
             if renderer == "slab" {
                 out.extend(current.take());
                 let target = target(p.slab.base_kind, &measure);
@@ -789,13 +827,16 @@ fn rows(prepared: &[Prepared], res: &Value) -> Result<Vec<Row>, String> {
             }
             let row = current.as_mut().ok_or("results: a renderer before its slab")?;
             let s = row.slab;
-            let (rel, se) = if s.mean > 0.0 {
+            let (rel, se) = if stat.mean.is_nan() {
+                // The renderer returned NaN or Inf: a miss, shown as NaN.
+                (f64::NAN, f64::NAN)
+            } else if s.mean > 0.0 {
                 let q = stat.mean / s.mean;
                 (q - 1.0, (stat.se.powi(2) + (q * s.se).powi(2)).sqrt() / s.mean)
             } else {
                 (f64::NAN, f64::NAN)
             };
-            let miss = rel.is_finite() && rel.abs() - 2.0 * se > row.target;
+            let miss = stat.mean.is_nan() || (rel.is_finite() && rel.abs() - 2.0 * se > row.target);
             row.diffs.push(Diff { renderer: renderer.to_string(), stat, rel, se, miss });
         }
         out.extend(current.take());
@@ -812,6 +853,7 @@ fn rows(prepared: &[Prepared], res: &Value) -> Result<Vec<Row>, String> {
 fn pct(d: Option<&Diff>) -> String {
     match d {
         None => "—".into(),
+        Some(d) if d.stat.mean.is_nan() => "NaN!".into(),
         Some(d) if !d.rel.is_finite() => "n/a".into(),
         Some(d) => format!("{:+.1}±{:.1}{}", 100.0 * d.rel, 100.0 * d.se, if d.miss { "!" } else { "" }),
     }
@@ -848,6 +890,23 @@ pub fn table(rows: &[Row]) -> String {
             v
         );
     }
+    let mut times = vec![("slab".to_string(), rows.iter().map(|r| r.slab.seconds).sum::<f64>())];
+    for name in RENDERERS {
+        let t: f64 = rows.iter().filter_map(|r| r.diff(name)).map(|d| d.stat.seconds).sum();
+        if t > 0.0 {
+            times.push((name.to_string(), t));
+        }
+    }
+    let times: Vec<_> = times.iter().map(|(n, t)| format!("{n} {t:.0} s")).collect();
+    let _ = writeln!(s, "render time: {}", times.join(", "));
+    let dropped: Vec<_> = rows
+        .iter()
+        .filter(|r| r.slab.dropped > 0)
+        .map(|r| format!("{} {} {} ({} of {})", r.stack, r.view, r.measure, r.slab.dropped, r.slab.dropped + r.slab.n))
+        .collect();
+    if !dropped.is_empty() {
+        let _ = writeln!(s, "slab replicates left out for a NaN sample: {}", dropped.join(", "));
+    }
     let judged: Vec<_> = rows.iter().filter_map(|r| r.verdict()).collect();
     let _ = writeln!(
         s,
@@ -859,7 +918,7 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 fn stat_json(s: &Stat) -> Value {
-    json!({"mean": s.mean, "se": s.se, "n": s.n, "rgb": s.rgb})
+    json!({"mean": s.mean, "se": s.se, "n": s.n, "rgb": s.rgb, "seconds": s.seconds, "dropped": s.dropped})
 }
 
 /// Every number of a run.
@@ -867,8 +926,8 @@ pub fn to_json(rows: &[Row], o: &Options) -> Value {
     json!({
         "options": {
             "spp": o.spp, "walk_spp": o.walk_spp.unwrap_or((o.spp / 4).max(1)), "nsamples": o.nsamples,
-            "seeds": o.seeds, "pixels": PIXELS, "cap_deg": o.cap_deg, "offset_deg": o.offset_deg,
-            "env_width": o.env_width, "gap": GAP, "max_depth": 256, "rr_depth": 64,
+            "seeds": o.seeds, "pixels": PIXELS, "absorbing_factor": o.absorbing_factor, "cap_deg": o.cap_deg, "offset_deg": o.offset_deg,
+            "env_width": o.env_width, "gap": GAP, "extent": EXTENT, "max_depth": 256, "rr_depth": 64,
         },
         "rows": rows.iter().map(|r| json!({
             "stack": r.stack, "view": r.view, "measure": r.measure, "base": r.base, "target": r.target,
