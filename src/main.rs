@@ -115,8 +115,8 @@ enum Command {
         /// A stack of your own as lamina JSON (or a path to a file holding it); repeatable.
         #[arg(long)]
         material: Vec<String>,
-        /// Samples per pixel per render (each render has 2 pixels).
-        #[arg(long, default_value_t = 16384)]
+        /// Samples per pixel per render (each render has 8 pixels, independent replicates).
+        #[arg(long, default_value_t = 4096)]
         spp: u32,
         /// Samples per pixel of the walk's renders (default spp / 4).
         #[arg(long)]

@@ -18,7 +18,7 @@
 //!
 //! Measured by a radiancemeter a little above the surface along wo looking
 //! along −wo (a batch of [`PIXELS`] identical meters, one pixel each, so the
-//! two cores share a render and every pixel is an independent replicate):
+//! cores share a render and every pixel is an independent replicate):
 //! - `albedo`: under a constant environment of radiance 1, the directional
 //!   albedo at wo;
 //! - `lobe-mirror`, `lobe-off`: under an environment black but for a cap of
@@ -54,8 +54,11 @@ pub const GAP: f64 = 1.0;
 /// Scale of the rectangles (half-width): [`GAP`] × 1e6, so that no path
 /// walks off the edge.
 pub const EXTENT: f64 = 1e6;
-/// Identical radiancemeters per render (independent pixels).
-pub const PIXELS: u32 = 2;
+/// Identical radiancemeters per render (independent pixels): more
+/// replicates at the same cost give a steadier standard error (with 8
+/// replicates, a near-smooth coat's off-cap value once came out 3.6 % high
+/// at 1.2 % se; 32 times the samples put it back within 1 se).
+pub const PIXELS: u32 = 8;
 /// The measures, in table order.
 pub const MEASURES: &[&str] = &["albedo", "lobe-mirror", "lobe-off"];
 /// The lamina renderers, in table order, beside the slab.
@@ -220,7 +223,7 @@ pub const DEFAULT_VIEWS: &[f32] = &[0.0, 45.0, 70.0];
 impl Default for Options {
     fn default() -> Self {
         Self {
-            spp: 16384,
+            spp: 4096,
             walk_spp: None,
             absorbing_factor: 1,
             nsamples: 16,

@@ -58,7 +58,7 @@ fn slab_geometry_matches_closed_forms() {
         r#"{"type": "coating", "int_ior": 1.0, "ext_ior": 1.0, "sigma_a": 2.0, "thickness": 0.25,
             "base": {"type": "lambert", "reflectance": 1.0}}"#,
     );
-    let o = Options { views: Some(vec![0.0, 60.0]), ..opts(2048, &["physical"], &["albedo", "lobe-mirror", "lobe-off"]) };
+    let o = Options { views: Some(vec![0.0, 60.0]), ..opts(8192, &["physical"], &["albedo", "lobe-mirror", "lobe-off"]) };
     let rows = slab::measure(&[mirror, absorber], &o).unwrap();
     show(&rows);
     for r in rows.iter().filter(|r| r.stack == "mirror") {
@@ -85,7 +85,7 @@ fn slab_geometry_matches_closed_forms() {
 /// error.
 #[test]
 fn slab_agrees_with_roughplastic() {
-    let o = opts(16384, &["roughplastic"], &["albedo"]);
+    let o = opts(4096, &["roughplastic"], &["albedo"]);
     let rows = slab::measure(&stacks(&["ggx0.2-lambert0.8", "ggx0.5-lambert0.8"]), &o).unwrap();
     show(&rows);
     assert_eq!(rows.len(), 6);
@@ -123,7 +123,7 @@ fn walk_agrees_with_the_slab() {
         "coated-conductor",
         "rough-over-rough",
     ];
-    let o = Options { views: Some(vec![0.0, 60.0]), walk_spp: Some(1024), nsamples: 8, ..opts(4096, &["walk", "published"], slab::MEASURES) };
+    let o = Options { views: Some(vec![0.0, 60.0]), walk_spp: Some(512), nsamples: 8, ..opts(2048, &["walk", "published"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&ids), &o).unwrap();
     show(&rows);
     let tol = |r: &Row, se: f64| 4.0 * se + if r.measure == "albedo" { 0.01 } else { 0.02 };
@@ -180,7 +180,7 @@ fn check_targets(rows: &[Row]) {
     assert!(misses.is_empty(), "the default closed form misses the issue's targets:\n{}", misses.join("\n"));
     for r in rows {
         let d = r.diff("physical").unwrap();
-        assert!(d.se < r.target / 2.0, "{} {} {}: se {} too large to judge", r.stack, r.view, r.measure, d.se);
+        assert!(d.se < r.target / 4.0, "{} {} {}: se {} too large to judge", r.stack, r.view, r.measure, d.se);
     }
 }
 
