@@ -364,7 +364,9 @@ fn slab(ids: &[String], materials: &[String], o: &lamina::slab::Options, json: O
         }
         return 0;
     }
-    let mut stacks = if ids.is_empty() && !materials.is_empty() { Vec::new() } else {
+    let mut stacks = if ids.is_empty() && !materials.is_empty() {
+        Vec::new()
+    } else {
         match slab::select(ids) {
             Ok(s) => s,
             Err(e) => {

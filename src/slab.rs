@@ -115,10 +115,18 @@ pub fn builtin() -> Vec<StackSpec> {
     add("ggx0.5-lambert0.9", "GGX 0.5 coat, η 1.5, over Lambert 0.9", coat("ggx", 0.5, 1.5, lambert(json!(0.9))));
     add("ggx0.6-lambert0.8", "GGX 0.6 coat, η 1.5, over Lambert 0.8", coat("ggx", 0.6, 1.5, w8()));
     for a in [0.05, 0.3, 0.6] {
-        add(&format!("beckmann{a}-lambert0.8"), &format!("Beckmann {a} coat, η 1.5, over Lambert 0.8"), coat("beckmann", a, 1.5, w8()));
+        add(
+            &format!("beckmann{a}-lambert0.8"),
+            &format!("Beckmann {a} coat, η 1.5, over Lambert 0.8"),
+            coat("beckmann", a, 1.5, w8()),
+        );
     }
     for eta in [1.3, 2.0] {
-        add(&format!("ggx0.3-eta{eta:.1}-lambert0.8"), &format!("GGX 0.3 coat, η {eta}, over Lambert 0.8"), coat("ggx", 0.3, eta, w8()));
+        add(
+            &format!("ggx0.3-eta{eta:.1}-lambert0.8"),
+            &format!("GGX 0.3 coat, η {eta}, over Lambert 0.8"),
+            coat("ggx", 0.3, eta, w8()),
+        );
     }
     add(
         "ggx0.3-lambert-coloured",
@@ -126,7 +134,11 @@ pub fn builtin() -> Vec<StackSpec> {
         coat("ggx", 0.3, 1.5, lambert(json!([0.9, 0.5, 0.1]))),
     );
     for r in [0.2, 0.9] {
-        add(&format!("ggx0.3-lambert{r}"), &format!("GGX 0.3 coat, η 1.5, over Lambert {r}"), coat("ggx", 0.3, 1.5, lambert(json!(r))));
+        add(
+            &format!("ggx0.3-lambert{r}"),
+            &format!("GGX 0.3 coat, η 1.5, over Lambert {r}"),
+            coat("ggx", 0.3, 1.5, lambert(json!(r))),
+        );
     }
     add(
         "smooth-lambert0.8",
@@ -139,7 +151,11 @@ pub fn builtin() -> Vec<StackSpec> {
     add("ggx0.2-absorbing-lambert0.8", "GGX 0.2 coat, η 1.5, σa·d (0.6, 0.15, 0.05), over Lambert 0.8", absorbing);
     let mut inner = coat("ggx", 0.3, 1.7, lambert(json!(0.5)));
     inner["ext_ior"] = json!(1.5);
-    add("two-layer-lambert0.5", "GGX 0.1 coat (1.5) over a GGX 0.3 coat (1.7) over Lambert 0.5", coat("ggx", 0.1, 1.5, inner));
+    add(
+        "two-layer-lambert0.5",
+        "GGX 0.1 coat (1.5) over a GGX 0.3 coat (1.7) over Lambert 0.5",
+        coat("ggx", 0.1, 1.5, inner),
+    );
     for (m, name) in [("Au", "gold"), ("Cu", "copper"), ("Ag", "silver"), ("Al", "aluminium")] {
         add(
             &format!("ggx0.1-{name}0.3"),
@@ -368,7 +384,10 @@ fn spectrum(v: &Value, path: &str) -> Result<[f64; 3], String> {
             return Ok([xs[0], xs[1], xs[2]]);
         }
     }
-    err(path, format!("expected a number >= 0 or [r, g, b] (textures and spectra are not supported by the slab), got {v}"))
+    err(
+        path,
+        format!("expected a number >= 0 or [r, g, b] (textures and spectra are not supported by the slab), got {v}"),
+    )
 }
 
 /// A spectrum as a load_dict value.
@@ -416,7 +435,10 @@ fn ior(o: &Map<String, Value>, key: &str, default: &str, path: &str) -> Result<(
 fn check_fields(o: &Map<String, Value>, allowed: &[&str], path: &str, ty: &str) -> Result<(), String> {
     for k in o.keys() {
         if k != "type" && !allowed.contains(&k.as_str()) {
-            return err(path, format!("field '{k}' of {ty} is not expressible by the slab (it knows: {})", allowed.join(", ")));
+            return err(
+                path,
+                format!("field '{k}' of {ty} is not expressible by the slab (it knows: {})", allowed.join(", ")),
+            );
         }
     }
     Ok(())
@@ -472,7 +494,10 @@ pub fn slab_of(stack: &Value) -> Result<Slab, String> {
         }
         if let Some(s) = o.get("specular_reflectance") {
             if spectrum(s, &format!("{path}.specular_reflectance"))? != [1.0; 3] {
-                return err(&path, "specular_reflectance other than 1 is not expressible by the slab (a physical interface)");
+                return err(
+                    &path,
+                    "specular_reflectance other than 1 is not expressible by the slab (a physical interface)",
+                );
             }
         }
         let alpha = if ty == "coating" {
@@ -543,7 +568,18 @@ fn base_of(o: &Map<String, Value>, ty: &str, path: &str) -> Result<(Value, &'sta
         "torrancesparrow" => {
             check_fields(
                 o,
-                &["distribution", "alpha", "alpha_u", "alpha_v", "masking", "sample_visible", "eta", "k", "material", "specular_reflectance"],
+                &[
+                    "distribution",
+                    "alpha",
+                    "alpha_u",
+                    "alpha_v",
+                    "masking",
+                    "sample_visible",
+                    "eta",
+                    "k",
+                    "material",
+                    "specular_reflectance",
+                ],
                 path,
                 ty,
             )?;
@@ -579,7 +615,9 @@ fn base_of(o: &Map<String, Value>, ty: &str, path: &str) -> Result<(Value, &'sta
         "" => err(path, "missing 'type'"),
         other => err(
             path,
-            format!("base type {other:?} is not expressible by the slab (bases: lambert, torrancesparrow, smoothconductor)"),
+            format!(
+                "base type {other:?} is not expressible by the slab (bases: lambert, torrancesparrow, smoothconductor)"
+            ),
         ),
     }
 }
@@ -721,7 +759,9 @@ pub fn measure(stacks: &[StackSpec], o: &Options) -> Result<Vec<Row>, String> {
     let prepared = stacks.iter().map(|s| prepare(s, o)).collect::<Result<Vec<_>, _>>()?;
     let plugins = match &o.plugin_dir {
         Some(d) => d.clone(),
-        None => crate::host::plugin_dir().ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?,
+        None => {
+            crate::host::plugin_dir().ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?
+        }
     };
     let dir = std::env::temp_dir().join(format!(
         "lamina-slab-{}-{}",
@@ -797,11 +837,7 @@ fn rows(prepared: &[Prepared], res: &Value) -> Result<Vec<Row>, String> {
         let values = |c: &Value| -> Vec<[f64; 3]> {
             c["values"]
                 .as_array()
-                .map(|a| {
-                    a.iter()
-                        .map(|t| [0, 1, 2].map(|i| t[i].as_f64().unwrap_or(f64::NAN)))
-                        .collect()
-                })
+                .map(|a| a.iter().map(|t| [0, 1, 2].map(|i| t[i].as_f64().unwrap_or(f64::NAN))).collect())
                 .unwrap_or_default()
         };
         let mut current: Option<Row> = None;
@@ -869,7 +905,16 @@ pub fn table(rows: &[Row]) -> String {
     let _ = writeln!(
         s,
         "{:<28} {:>4} {:<11} {:>17} {:>12} {:>12} {:>12} {:>12} {:>12} {:>6}  verdict",
-        "stack", "view", "measure", "slab ± se", "physical %", "lossless %", "published %", "walk %", "roughplas. %", "target"
+        "stack",
+        "view",
+        "measure",
+        "slab ± se",
+        "physical %",
+        "lossless %",
+        "published %",
+        "walk %",
+        "roughplas. %",
+        "target"
     );
     for r in rows {
         let v = match r.verdict() {
@@ -996,10 +1041,19 @@ mod tests {
     fn inexpressible_stacks_are_errors_naming_the_problem() {
         let bad = [
             (r#"{"type": "roughcoating", "base": {"type": "phong"}}"#, "phong"),
-            (r#"{"type": "roughcoating", "int_ior": 1.5, "base": {"type": "roughcoating", "int_ior": 1.7, "base": {"type": "lambert"}}}"#, "ext_ior"),
+            (
+                r#"{"type": "roughcoating", "int_ior": 1.5, "base": {"type": "roughcoating", "int_ior": 1.7, "base": {"type": "lambert"}}}"#,
+                "ext_ior",
+            ),
             (r#"{"type": "roughcoating", "alpha": {"slot": 0}, "base": {"type": "lambert"}}"#, "textured alpha"),
-            (r#"{"type": "roughcoating", "base": {"type": "torrancesparrow", "distribution": "gaussian"}}"#, "gaussian"),
-            (r#"{"type": "roughcoating", "base": {"type": "lambert", "reflectance": {"wavelengths": [400], "values": [1]}}}"#, "reflectance"),
+            (
+                r#"{"type": "roughcoating", "base": {"type": "torrancesparrow", "distribution": "gaussian"}}"#,
+                "gaussian",
+            ),
+            (
+                r#"{"type": "roughcoating", "base": {"type": "lambert", "reflectance": {"wavelengths": [400], "values": [1]}}}"#,
+                "reflectance",
+            ),
             (r#"{"type": "roughcoating"}"#, "base"),
         ];
         for (j, needle) in bad {

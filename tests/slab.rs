@@ -58,7 +58,8 @@ fn slab_geometry_matches_closed_forms() {
         r#"{"type": "coating", "int_ior": 1.0, "ext_ior": 1.0, "sigma_a": 2.0, "thickness": 0.25,
             "base": {"type": "lambert", "reflectance": 1.0}}"#,
     );
-    let o = Options { views: Some(vec![0.0, 60.0]), ..opts(8192, &["physical"], &["albedo", "lobe-mirror", "lobe-off"]) };
+    let o =
+        Options { views: Some(vec![0.0, 60.0]), ..opts(8192, &["physical"], &["albedo", "lobe-mirror", "lobe-off"]) };
     let rows = slab::measure(&[mirror, absorber], &o).unwrap();
     show(&rows);
     for r in rows.iter().filter(|r| r.stack == "mirror") {
@@ -73,7 +74,13 @@ fn slab_geometry_matches_closed_forms() {
         let mu = (r.view as f64).to_radians().cos();
         let expect = (-tau / mu).exp() * two_e3(tau);
         let d = r.slab.mean / expect - 1.0;
-        eprintln!("absorber at {}: slab {:.5} ± {:.5}, closed form {expect:.5}, d {:+.2} %", r.view, r.slab.mean, r.slab.se, 100.0 * d);
+        eprintln!(
+            "absorber at {}: slab {:.5} ± {:.5}, closed form {expect:.5}, d {:+.2} %",
+            r.view,
+            r.slab.mean,
+            r.slab.se,
+            100.0 * d
+        );
         assert!(d.abs() < 4.0 * r.slab.se / expect + 0.003, "absorber at {}: d {d}", r.view);
     }
 }
@@ -92,7 +99,14 @@ fn slab_agrees_with_roughplastic() {
     for r in &rows {
         let d = r.diff("roughplastic").expect("roughplastic applies to one rough coat over Lambert");
         assert!(d.se < 0.004, "{} {}: se {} too large to test", r.stack, r.view, d.se);
-        assert!(d.rel.abs() - 2.0 * d.se < 0.015, "{} {}: roughplastic {:+.2} % ± {:.2} %", r.stack, r.view, 100.0 * d.rel, 100.0 * d.se);
+        assert!(
+            d.rel.abs() - 2.0 * d.se < 0.015,
+            "{} {}: roughplastic {:+.2} % ± {:.2} %",
+            r.stack,
+            r.view,
+            100.0 * d.rel,
+            100.0 * d.se
+        );
     }
 }
 
@@ -123,7 +137,12 @@ fn walk_agrees_with_the_slab() {
         "coated-conductor",
         "rough-over-rough",
     ];
-    let o = Options { views: Some(vec![0.0, 60.0]), walk_spp: Some(512), nsamples: 8, ..opts(2048, &["walk", "published"], slab::MEASURES) };
+    let o = Options {
+        views: Some(vec![0.0, 60.0]),
+        walk_spp: Some(512),
+        nsamples: 8,
+        ..opts(2048, &["walk", "published"], slab::MEASURES)
+    };
     let rows = slab::measure(&stacks(&ids), &o).unwrap();
     show(&rows);
     let tol = |r: &Row, se: f64| 4.0 * se + if r.measure == "albedo" { 0.01 } else { 0.02 };
@@ -131,7 +150,14 @@ fn walk_agrees_with_the_slab() {
     for r in &rows {
         let d = r.diff("walk").unwrap();
         if d.rel.is_finite() && d.rel.abs() >= tol(r, d.se) {
-            bad.push(format!("{} {} {}: walk {:+.2} % ± {:.2} %", r.stack, r.view, r.measure, 100.0 * d.rel, 100.0 * d.se));
+            bad.push(format!(
+                "{} {} {}: walk {:+.2} % ± {:.2} %",
+                r.stack,
+                r.view,
+                r.measure,
+                100.0 * d.rel,
+                100.0 * d.se
+            ));
         }
     }
     assert!(bad.is_empty(), "the walk differs from the slab:\n{}", bad.join("\n"));
@@ -174,7 +200,15 @@ fn check_targets(rows: &[Row]) {
         .filter(|r| r.verdict() == Some(false))
         .map(|r| {
             let d = r.diff("physical").unwrap();
-            format!("{} {} {}: {:+.2} % ± {:.2} % (target {} %)", r.stack, r.view, r.measure, 100.0 * d.rel, 100.0 * d.se, 100.0 * r.target)
+            format!(
+                "{} {} {}: {:+.2} % ± {:.2} % (target {} %)",
+                r.stack,
+                r.view,
+                r.measure,
+                100.0 * d.rel,
+                100.0 * d.se,
+                100.0 * r.target
+            )
         })
         .collect();
     assert!(misses.is_empty(), "the default closed form misses the issue's targets:\n{}", misses.join("\n"));
