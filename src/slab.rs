@@ -486,8 +486,9 @@ pub fn slab_of(stack: &Value) -> Result<Slab, String> {
                 return err(
                     &path,
                     format!(
-                        "ext_ior {ext_n} differs from the outer coat's int_ior {outer}: the slab has one medium between \
-                         the two interfaces (give ext_ior = {outer})"
+                        "ext_ior {} differs from the outer coat's int_ior {}: the slab has one medium between \
+                         the two interfaces (give ext_ior = {})",
+                        ext_n as f32, outer as f32, outer as f32
                     ),
                 );
             }
@@ -753,7 +754,7 @@ pub fn measure(stacks: &[StackSpec], o: &Options) -> Result<Vec<Row>, String> {
     if let Some(m) = o.measures.iter().find(|m| !MEASURES.contains(&m.as_str())) {
         return Err(format!("unknown measure {m:?} (measures: {})", MEASURES.join(", ")));
     }
-    if !(o.cap_deg > 0.0 && o.cap_deg < 45.0) || !(o.offset_deg > 0.0 && o.offset_deg < 90.0) {
+    if !(o.cap_deg > 0.0 && o.cap_deg < 45.0 && o.offset_deg > 0.0 && o.offset_deg < 90.0) {
         return Err("need 0 < cap_deg < 45 and 0 < offset_deg < 90".into());
     }
     let prepared = stacks.iter().map(|s| prepare(s, o)).collect::<Result<Vec<_>, _>>()?;
