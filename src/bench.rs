@@ -1268,6 +1268,56 @@ pub struct Parts {
     pub ladder: bool,
     pub effects: bool,
     pub mitsuba: bool,
+    /// The ladder's closed forms and the walk against the geometric slab
+    /// (`lamina slab`) on the same stacks and incident angles.
+    pub slab: bool,
+}
+
+/// The slab part: every closed-form rung and the walk (N = 16) measured
+/// against the slab built from Mitsuba's geometry, at the stacks' incident
+/// angles, in albedo and in the two caps (src/slab.rs). Returns the slab's
+/// table and a summary: per stack and rung the largest |d| in albedo and in
+/// lobe values, and how many rows miss the targets (a miss: |d| − 2
+/// se beyond the target).
+pub fn slab_part(stacks: &[BenchStack], spp: u32) -> Result<String, String> {
+    use crate::slab::{self, StackSpec};
+    let specs: Vec<StackSpec> = stacks
+        .iter()
+        .map(|s| StackSpec { views: Some(s.wi_deg.to_vec()), ..StackSpec::new(s.id, s.title, s.json) })
+        .collect();
+    let o = slab::Options { spp, progress: true, ..slab::Options::default() };
+    let rows = slab::measure(&specs, &o)?;
+    let mut out = slab::table(&rows);
+    let _ = writeln!(
+        out,
+        "\nagainst the slab (largest |d| over the stack's angles; misses: rows beyond the target by 2 se):"
+    );
+    let _ = writeln!(out, "{:<18} {:<11} {:>12} {:>12} {:>8}", "stack", "rung", "albedo |d|", "lobe |d|", "misses");
+    for s in stacks {
+        for renderer in ["published", "lossless", "physical", "walk"] {
+            let mine: Vec<_> =
+                rows.iter().filter(|r| r.stack == s.id).filter_map(|r| r.diff(renderer).map(|d| (r, d))).collect();
+            let worst = |albedo: bool| {
+                mine.iter()
+                    .filter(|(r, d)| (r.measure == "albedo") == albedo && d.rel.is_finite())
+                    .map(|(_, d)| d.rel.abs())
+                    .fold(0.0f64, f64::max)
+            };
+            let misses = mine.iter().filter(|(_, d)| d.miss).count();
+            let label = if renderer == "walk" { format!("walk N={}", o.nsamples) } else { renderer.to_string() };
+            let _ = writeln!(
+                out,
+                "{:<18} {:<11} {:>11.2}% {:>11.2}% {:>4} / {}",
+                s.id,
+                label,
+                100.0 * worst(true),
+                100.0 * worst(false),
+                misses,
+                mine.len()
+            );
+        }
+    }
+    Ok(out)
 }
 
 pub fn run(
@@ -1303,6 +1353,10 @@ pub fn run(
         say(&ladder_table(&ladders));
         write_plot(&ladders, plot)?;
         say(&format!("wrote {}\n\n", plot.display()));
+    }
+    if parts.slab {
+        say(&slab_part(stacks, 2048)?);
+        say("\n");
     }
     if parts.effects {
         let rows = effects(o);

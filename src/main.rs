@@ -90,8 +90,8 @@ enum Command {
         /// Interleaved timing rounds.
         #[arg(long, default_value_t = 9)]
         rounds: usize,
-        /// Parts to run: ladder, effects, mitsuba (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "ladder,effects,mitsuba")]
+        /// Parts to run: ladder, slab (the ladder against the geometric slab), effects, mitsuba (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "ladder,slab,effects,mitsuba")]
         parts: Vec<String>,
         /// A shorter run: reference N 2048, 5 timing rounds, 3 render repetitions, RGB only.
         #[arg(long)]
@@ -313,12 +313,12 @@ fn sweeps(queries: u64, seed: u64) -> bool {
 
 fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, parts: &[String], quick: bool) -> i32 {
     use lamina::bench::{self, MitsubaOptions, Options, Parts, STACKS};
-    if let Some(bad) = parts.iter().find(|p| !["ladder", "effects", "mitsuba"].contains(&p.as_str())) {
-        eprintln!("lamina bench: unknown part {bad:?} (parts: ladder, effects, mitsuba)");
+    if let Some(bad) = parts.iter().find(|p| !["ladder", "slab", "effects", "mitsuba"].contains(&p.as_str())) {
+        eprintln!("lamina bench: unknown part {bad:?} (parts: ladder, slab, effects, mitsuba)");
         return 2;
     }
     let has = |p: &str| parts.iter().any(|x| x == p);
-    let parts = Parts { ladder: has("ladder"), effects: has("effects"), mitsuba: has("mitsuba") };
+    let parts = Parts { ladder: has("ladder"), effects: has("effects"), mitsuba: has("mitsuba"), slab: has("slab") };
     let stacks: Vec<_> = if ids.is_empty() {
         STACKS.to_vec()
     } else {
