@@ -518,6 +518,9 @@ impl AlbedoEstimate for Leaf<'_> {
     fn albedo_estimate(&self) -> Spectrum {
         leaf!(self, b => b.albedo_estimate())
     }
+    fn glossy_lobe(&self) -> Option<crate::models::glossy_coat::GlossyLobe> {
+        leaf!(self, b => b.glossy_lobe())
+    }
 }
 
 /// A model bound to the values of one query: pure maths, static dispatch.

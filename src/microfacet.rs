@@ -39,6 +39,11 @@ pub trait Distribution: Copy + Send + Sync {
     /// cos θ of a normal sampled ∝ D cos θ, for the squared roughness
     /// `alpha2` in the sampled azimuth.
     fn sample_theta(alpha2: f32, u: f32) -> f32;
+    /// Some(true) for GGX, Some(false) for Beckmann, None for other
+    /// distributions: which family the physical coat form may widen.
+    fn family_ggx() -> Option<bool> {
+        None
+    }
 
     /// Smith masking of direction `v` by microfacets of normal `m`; zero when
     /// `v` sees the back of `m` relative to the macro-surface.
@@ -115,6 +120,9 @@ pub struct Beckmann {
 }
 
 impl Distribution for Beckmann {
+    fn family_ggx() -> Option<bool> {
+        Some(false)
+    }
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
         Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }
@@ -177,6 +185,9 @@ impl Distribution for Beckmann {
 pub struct BeckmannExact(Beckmann);
 
 impl Distribution for BeckmannExact {
+    fn family_ggx() -> Option<bool> {
+        Some(false)
+    }
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
         Self(Beckmann::new(alpha_u, alpha_v))
@@ -219,6 +230,9 @@ pub struct Ggx {
 }
 
 impl Distribution for Ggx {
+    fn family_ggx() -> Option<bool> {
+        Some(true)
+    }
     #[inline]
     fn new(alpha_u: f32, alpha_v: f32) -> Self {
         Self { au: alpha_u.max(MIN_ALPHA), av: alpha_v.max(MIN_ALPHA) }

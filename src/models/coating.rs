@@ -75,6 +75,7 @@ use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
+use crate::models::glossy_coat::{GlossyLobe, Widened};
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3, Vec4};
@@ -487,6 +488,12 @@ impl Layer<'_> {
 pub trait AlbedoEstimate {
     fn albedo_estimate(&self) -> Spectrum;
     fn diffuse_fraction(&self) -> f32;
+    /// The microfacet lobe of a base whose roughness lamina knows, which the
+    /// physical form widens under a rough coat (`glossy_coat.rs`); None for
+    /// any other base.
+    fn glossy_lobe(&self) -> Option<GlossyLobe> {
+        None
+    }
 }
 
 /// A stack of layers over a base, for one query.
@@ -521,8 +528,56 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         if inner.component == u32::MAX - 1 {
             return false;
         }
-        let lobes = self.below().flags() & flags::ALL_LOBES;
+        let lobes = self.below_flags() & flags::ALL_LOBES;
         inner.type_mask == u32::MAX || inner.type_mask & lobes != 0
+    }
+
+    /// The flags of the part below the first layer, as this stack sees it: a
+    /// delta base widened by a rough coat (physical form) is glossy.
+    #[inline]
+    fn below_flags(&self) -> u32 {
+        let f = self.below().flags();
+        match self.widened() {
+            Some(w) if w.lobe.alpha_u == 0.0 => (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION,
+            _ => f,
+        }
+    }
+
+    /// The base's lobe widened by the coat above it, in the physical form:
+    /// for the innermost layer over a base with a known microfacet lobe,
+    /// unless both the coat and the base are smooth (a delta lobe then).
+    #[inline]
+    pub(crate) fn widened(&self) -> Option<Widened> {
+        if self.form != Form::Physical || self.layers.len() != 1 {
+            return None;
+        }
+        let l = &self.layers[0];
+        if l.matched() {
+            return None;
+        }
+        let alpha = match l.interface {
+            Interface::Smooth => 0.0,
+            Interface::Beckmann(d) => d.alpha_u(),
+            Interface::Ggx(d) => d.alpha_u(),
+        };
+        let lobe = self.base.glossy_lobe()?;
+        if alpha == 0.0 && lobe.alpha_u == 0.0 {
+            return None;
+        }
+        Some(Widened::new(lobe, alpha, l.eta))
+    }
+
+    /// The first layer's factor on a widened base (`glossy_coat.rs`):
+    /// transmittances, absorption and the glossy internal-reflection series.
+    #[inline]
+    fn through_glossy(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
+        let l = &self.layers[0];
+        let t = l.tables.unwrap();
+        let rho = self.base.albedo_estimate();
+        let floor = Vec4::splat(1e-3);
+        let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
+        let series = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
+        l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z))
     }
 
     /// Whether the lobe below the first layer is proposed by the cosine
@@ -642,6 +697,11 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
 impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
     fn flags(&self) -> u32 {
         let mut f = self.base.flags();
+        if let Some(w) = self.widened() {
+            if w.lobe.alpha_u == 0.0 {
+                f = (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION;
+            }
+        }
         for l in self.layers {
             if !l.matched() {
                 f |= l.spec_flag() | flags::FRONT_SIDE;
@@ -656,6 +716,9 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         };
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec4::ZERO;
+        }
+        if self.widened().is_some() {
+            return self.eval_pdf_with(ctx, wi, wo, 1.0).0;
         }
         let value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
         let inner = inner_context(ctx);
@@ -684,6 +747,9 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
             return 0.0;
         }
         let p = self.p_spec(ctx, wi);
+        if self.widened().is_some() {
+            return self.eval_pdf_with(ctx, wi, wo, p).1;
+        }
         let mut pdf = if p > 0.0 { p * l.spec_pdf(wi, wo) } else { 0.0 };
         if p < 1.0 {
             if self.diffuse_exit(ctx) {
@@ -745,6 +811,14 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
                 return None;
             }
             return self.weighted(ctx, wi, wo, p, flags::DIFFUSE_REFLECTION, 1);
+        }
+        if let Some(w) = self.widened() {
+            let wi_in = l.inside(wi)?;
+            let wo = l.outside(w.sample(wi_in, wi.z, u2)?)?;
+            if wo.z <= 0.0 {
+                return None;
+            }
+            return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
         }
         let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
         let wi_in = l.inside(wi)?;
@@ -816,14 +890,25 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) else {
             return (value, pdf);
         };
+        let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
+        if let Some(w) = self.widened() {
+            let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
+            let (f_below, p_below) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
+            if pdf_below {
+                pdf += (1.0 - p) * p_below * jacobian;
+            }
+            if f_below != Vec4::ZERO {
+                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * jacobian;
+            }
+            return (value, pdf);
+        }
         let below = self.below();
         let (f_below, p_below) = match (eval_below, pdf_below) {
             (true, true) => below.eval_pdf(&inner, wi_in, wo_in),
             (true, false) => (below.eval(&inner, wi_in, wo_in), 0.0),
             _ => (Vec4::ZERO, below.pdf(&inner, wi_in, wo_in)),
         };
-        // The solid-angle Jacobian of the two refractions (see `eval`).
-        let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
+        // (jacobian: the solid-angle Jacobian of the two refractions, see `eval`.)
         if pdf_below {
             pdf += (1.0 - p) * p_below * jacobian;
         }

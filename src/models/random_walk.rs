@@ -140,9 +140,10 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
         &self.layers[..self.layers.len().min(MAX_LAYERS)]
     }
 
-    /// The closed form (corrected) on the same layers, base and sampling.
+    /// The closed form (the default, physical) on the same layers, base and
+    /// sampling: its pdf and sampler are the walk's.
     pub fn stack(&self) -> Stack<'a, B> {
-        Stack { layers: self.used_layers(), base: self.base, sampling: self.sampling, form: Form::Lossless }
+        Stack { layers: self.used_layers(), base: self.base, sampling: self.sampling, form: Form::Physical }
     }
 
     /// Component flags of the layers (index i: interface i's reflection lobe,

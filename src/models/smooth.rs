@@ -138,6 +138,16 @@ impl AlbedoEstimate for SmoothConductor {
     fn diffuse_fraction(&self) -> f32 {
         0.0
     }
+    /// A mirror: a microfacet lobe of roughness 0, which a rough coat widens.
+    fn glossy_lobe(&self) -> Option<crate::models::glossy_coat::GlossyLobe> {
+        Some(crate::models::glossy_coat::GlossyLobe {
+            ggx: true,
+            alpha_u: 0.0,
+            alpha_v: 0.0,
+            fresnel: crate::models::torrance_sparrow::FresnelTerm::Conductor { eta: self.eta, k: self.k },
+            specular: self.specular,
+        })
+    }
 }
 
 /// Smooth dielectric interface (Mitsuba's `dielectric`): Fresnel-weighted

@@ -206,6 +206,18 @@ impl<D: Distribution> crate::models::coating::AlbedoEstimate for TorranceSparrow
     fn diffuse_fraction(&self) -> f32 {
         0.0
     }
+    /// GGX or Beckmann with Smith masking (the widened lobe samples its own
+    /// visible normals, so `sample_visible` does not matter).
+    fn glossy_lobe(&self) -> Option<crate::models::glossy_coat::GlossyLobe> {
+        let ggx = D::family_ggx()?;
+        (self.masking == Masking::Smith).then_some(crate::models::glossy_coat::GlossyLobe {
+            ggx,
+            alpha_u: self.distribution.alpha_u(),
+            alpha_v: self.distribution.alpha_v(),
+            fresnel: self.fresnel,
+            specular: self.specular,
+        })
+    }
 }
 
 #[cfg(test)]
