@@ -116,9 +116,10 @@ fn main() {
         for &v in &views {
             let wi = dir(v);
             let mirror = Vec3::new(-wi.x, -wi.y, wi.z);
-            let ac = albedo(&closed, wi, 200_000, 7);
-            let aw1 = albedo(&w1, wi, 40_000, 11);
-            let aw2 = albedo(&w2, wi, 40_000, 13);
+            let skip = std::env::var("NOALB").is_ok();
+            let ac = if skip { Vec4::ONE } else { albedo(&closed, wi, 90_000, 7) };
+            let aw1 = if skip { Vec4::ONE } else { albedo(&w1, wi, 10_000, 11) };
+            let aw2 = if skip { Vec4::ONE } else { albedo(&w2, wi, 10_000, 13) };
             let aw = (aw1 + aw2) * 0.5;
             let cc = cap(&closed, wi, mirror, 5.0, 24);
             let cw1 = cap(&w1, wi, mirror, 5.0, 24);

@@ -1371,16 +1371,40 @@ impl Parser<'_> {
             _ => absorption_nodes(None),
         };
         // An index-matched interface does not exist: no tables, no lobe.
+        // A glossy base directly under this coat (the physical form widens
+        // it) needs the interface's inside tables too.
+        // Some((ggx, alpha)) when the roughness is a constant (isotropic:
+        // the geometric mean), for the compensation.
+        let (glossy_base, base_alpha) = match &base {
+            Model::SmoothConductor { .. } => (true, Some((true, 0.0))),
+            Model::TorranceSparrow {
+                distribution: d @ (MicrofacetKind::Beckmann | MicrofacetKind::Ggx),
+                masking: Masking::Smith,
+                alpha_u,
+                alpha_v,
+                ..
+            } => match (alpha_u, alpha_v) {
+                (FloatParam::Const(u), FloatParam::Const(v)) => {
+                    (true, Some((*d == MicrofacetKind::Ggx, (sane_nonneg(*u) * sane_nonneg(*v)).sqrt())))
+                }
+                _ => (true, None),
+            },
+            _ => (false, None),
+        };
         let tables = (eta != 1.0).then(|| match alpha {
-            FloatParam::Const(a) => LayerTables::Fixed(Arc::new(Tables::with_absorption(
-                match (smooth, ggx) {
+            FloatParam::Const(a) => {
+                let interface = match (smooth, ggx) {
                     (true, _) => Interface::Smooth,
                     (false, false) => Interface::Beckmann(BeckmannExact::new(a, a)),
                     (false, true) => Interface::Ggx(Ggx::new(a, a)),
-                },
-                eta,
-                &taus,
-            ))),
+                };
+                let t = Tables::with_absorption(interface, eta, &taus);
+                LayerTables::Fixed(Arc::new(match (glossy_base, base_alpha) {
+                    (true, Some((g, a))) if !smooth || a > 0.0 => t.with_glossy_base(interface, eta, g, a),
+                    (true, _) => t.with_glossy(interface, eta),
+                    _ => t,
+                }))
+            }
             FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta, &taus)),
         });
         let layer = LayerDesc { alpha, ggx, smooth, eta, sigma_a, thickness, specular, tables };

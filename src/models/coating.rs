@@ -75,7 +75,8 @@ use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
-use crate::models::glossy_coat::{GlossyLobe, Widened};
+use crate::models::glossy_coat::{GlossyLobe, Inner, Widened};
+use std::sync::Arc;
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3, Vec4};
@@ -166,6 +167,9 @@ pub struct Tables {
     /// The interface with its layer's absorption, at the optical depths the
     /// material needs (the physical form).
     pub absorbed: Absorbed,
+    /// The interface seen from inside, for a glossy base under it (built
+    /// only for such a layer, see [`Tables::with_glossy`]).
+    pub glossy: Option<Arc<Inner>>,
 }
 
 /// Stratified visible-normal quadrature of an interface of relative IOR
@@ -209,7 +213,7 @@ fn strata(interface: Interface, eta: f32, mu: f32, mut f: impl FnMut(f32, f32, f
 /// edge of total internal reflection on the microsurface (r̄ of a GGX 0.2
 /// interface 3.5 % high against Mitsuba's `roughdielectric`), where this
 /// rule converges to it (tests below).
-fn strata_qmc(
+pub(crate) fn strata_qmc(
     interface: Interface,
     eta: f32,
     mu: f32,
@@ -448,12 +452,28 @@ impl Tables {
         // table the evaluation uses makes a white base under a smooth coat
         // exactly white (tests/coating.rs).
         let f_int = (1.0 - hemispherical(&t_ext) / (eta * eta) as f64).clamp(0.0, 1.0) as f32;
-        Self { r_ext, t_ext, f_int, absorbed }
+        Self { r_ext, t_ext, f_int, absorbed, glossy: None }
+    }
+
+    /// These tables with the inside directional ones a glossy base under
+    /// the interface needs (`glossy_coat.rs`).
+    pub fn with_glossy(mut self, interface: Interface, eta: f32) -> Self {
+        self.glossy = Some(Arc::new(Inner::new(interface, eta)));
+        self
+    }
+
+    /// [`Tables::with_glossy`] and the compensation for a base lobe of
+    /// constant roughness `alpha` (GGX or Beckmann, 0: a mirror).
+    pub fn with_glossy_base(self, interface: Interface, eta: f32, ggx: bool, alpha: f32) -> Self {
+        let mut t = self.with_glossy(interface, eta);
+        let inner = Inner::new(interface, eta).with_compensation(interface, eta, &t, ggx, alpha);
+        t.glossy = Some(Arc::new(inner));
+        t
     }
 
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
-        self.absorbed.heap_bytes()
+        self.absorbed.heap_bytes() + self.glossy.as_ref().map_or(0, |_| std::mem::size_of::<Inner>())
     }
 
     #[inline]
@@ -526,6 +546,11 @@ pub struct TableRef<'a> {
 }
 
 impl<'a> TableRef<'a> {
+    /// The inside directional tables (of the lower table of a blend).
+    #[inline]
+    pub(crate) fn glossy(&self) -> Option<&'a Inner> {
+        self.lo.glossy.as_deref()
+    }
     pub fn fixed(t: &'a Tables) -> Self {
         Self { lo: t, hi: t, w: 0.0 }
     }
@@ -815,16 +840,16 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         if l.matched() {
             return None;
         }
-        let alpha = match l.interface {
-            Interface::Smooth => 0.0,
-            Interface::Beckmann(d) => d.alpha_u(),
-            Interface::Ggx(d) => d.alpha_u(),
+        let (alpha, ggx) = match l.interface {
+            Interface::Smooth => (0.0, true),
+            Interface::Beckmann(d) => (d.alpha_u(), false),
+            Interface::Ggx(d) => (d.alpha_u(), true),
         };
         let lobe = self.base.glossy_lobe()?;
         if alpha == 0.0 && lobe.alpha_u == 0.0 {
             return None;
         }
-        Some(Widened::new(lobe, alpha, l.eta))
+        Some(Widened::new(lobe, alpha, ggx, l.eta))
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`):
@@ -835,9 +860,20 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let t = l.tables.unwrap();
         let rho = self.base.albedo_estimate();
         let floor = Vec4::splat(1e-3);
-        let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
-        let series = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
-        l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z))
+        // Light enters at wi with T(μi) and leaves at wo with the inside
+        // transmittance T_in(μo'); the geometric mean of the two paths'
+        // factors keeps the stack reciprocal (exact at the mirror
+        // configuration). What the interface reflects back inside, R_in(μ'),
+        // returns to the base near the same angle: the glossy series.
+        let Some(g) = t.glossy() else {
+            let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
+            let series = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
+            return l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z));
+        };
+        let one_way = |w_in: Vec3| (Vec4::ONE - rho * g.r_in(w_in.z) * l.absorption(w_in, w_in)).max(floor);
+        let series = (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip();
+        let tr = (t.t(wi.z) * g.t_in(wi_in.z) * t.t(wo.z) * g.t_in(wo_in.z)).sqrt();
+        l.absorption(wi_in, wo_in) * series * tr
     }
 
     /// Whether the lobe below the first layer is proposed by the cosine
@@ -1087,6 +1123,15 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
             return self.weighted(ctx, wi, wo, p, flags::DIFFUSE_REFLECTION, 1);
         }
         if let Some(w) = self.widened() {
+            let q = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref()).map_or(0.0, |c| c.probability(wi.z));
+            let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
+            if u1 < q {
+                let wo = warp::square_to_cosine_hemisphere(u2);
+                if wo.z <= 0.0 {
+                    return None;
+                }
+                return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
+            }
             let wi_in = l.inside(wi)?;
             let wo = l.outside(w.sample(wi_in, wi.z, u2)?)?;
             if wo.z <= 0.0 {
@@ -1168,11 +1213,17 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         if let Some(w) = self.widened() {
             let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
             let (f_below, p_below) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
+            let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
+            let q = comp.map_or(0.0, |c| c.probability(wi.z));
             if pdf_below {
-                pdf += (1.0 - p) * p_below * jacobian;
+                pdf += (1.0 - p) * ((1.0 - q) * p_below * jacobian + q * warp::cosine_hemisphere_pdf(wo));
             }
             if f_below != Vec4::ZERO {
                 value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * jacobian;
+            }
+            if let (Some(c), true) = (comp, on) {
+                let f = w.lobe.fresnel_at(0.5) * w.lobe.specular;
+                value += c.colour(f) * l.mean_round_trip() * c.value(wi.z, wo.z);
             }
             return (value, pdf);
         }

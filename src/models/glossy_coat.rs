@@ -36,6 +36,7 @@
 //! out; `pdf` is that density (exact), the weight is eval / pdf.
 
 use crate::fresnel;
+use crate::models::coating::{strata_qmc, Interface, Tables, TABLE_RES};
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::torrance_sparrow::FresnelTerm;
 use crate::spectrum::Spectrum;
@@ -53,9 +54,29 @@ pub struct GlossyLobe {
     pub specular: Spectrum,
 }
 
+impl GlossyLobe {
+    /// The Fresnel factor at cos θ (no specular scale).
+    #[inline]
+    pub fn fresnel_at(&self, cos: f32) -> Spectrum {
+        match self.fresnel {
+            FresnelTerm::Conductor { eta, k } => fresnel::conductor(cos, eta, k),
+            FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(cos, eta).0),
+        }
+    }
+}
+
 /// The widening coefficient c (fitted to the walk).
 pub const WIDEN_GGX: f32 = 1.0;
-pub const WIDEN_BECKMANN: f32 = 1.0;
+pub const WIDEN_BECKMANN: f32 = 0.85;
+/// The exponent by which the lobes' scales add: 2 for Beckmann (Gaussian
+/// slopes: variances add), less for GGX's heavy tails (fitted).
+pub const P_GGX: f32 = 1.4;
+pub const P_BECKMANN: f32 = 2.0;
+/// k's growth with the view angle, k0 (k/k0)^q with k0 = k at normal
+/// incidence: the first-order k for Beckmann, half of it (in the
+/// logarithm) for GGX (fitted).
+pub const Q_GGX: f32 = 0.6;
+pub const Q_BECKMANN: f32 = 1.0;
 
 /// Entries of the albedo table over cos θ and over α.
 const A_MU: usize = 32;
@@ -121,34 +142,50 @@ impl AlbedoTable {
     }
 }
 
-/// The widening of one direction: c² α_c² k(μ)², with μ outside, μ' inside.
+/// The widening scale of one direction, c α_c k(μ), with μ outside, μ' inside.
 #[inline]
-pub fn widening(c_alpha2: f32, eta: f32, mu: f32, mu_in: f32) -> f32 {
+pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32) -> f32 {
     if mu_in <= 0.0 {
         return 0.0;
     }
+    let k0 = (1.0 - 1.0 / eta).abs() / 2.0;
     let k = (mu / eta - mu_in).abs() / (2.0 * mu_in);
-    c_alpha2 * k * k
+    let k = if q == 1.0 { k } else { k0 * (k / k0.max(1e-6)).powf(q) };
+    c_alpha * k
 }
 
 /// The base lobe under one coat, bound for a query.
 #[derive(Clone, Copy, Debug)]
 pub struct Widened {
     pub lobe: GlossyLobe,
-    /// c² α_c² of the coat.
-    pub c_alpha2: f32,
+    /// c α_c of the coat.
+    pub c_alpha: f32,
+    /// The exponent by which the scales add (2: variances).
+    pub p: f32,
+    /// How much of k's growth with the angle is kept (fitted).
+    pub q: f32,
     pub eta: f32,
 }
 
 impl Widened {
-    pub fn new(lobe: GlossyLobe, coat_alpha: f32, eta: f32) -> Self {
-        let c = if lobe.ggx { WIDEN_GGX } else { WIDEN_BECKMANN };
-        Self { lobe, c_alpha2: (c * coat_alpha).powi(2), eta }
+    pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32) -> Self {
+        let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
+        Self { lobe, c_alpha: c * coat_alpha, p, q, eta }
     }
 
+    /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis.
     #[inline]
-    fn alphas(&self, e: f32) -> (f32, f32) {
-        ((self.lobe.alpha_u * self.lobe.alpha_u + e).sqrt(), (self.lobe.alpha_v * self.lobe.alpha_v + e).sqrt())
+    fn alphas(&self, si: f32, so: f32) -> (f32, f32) {
+        let (au, av) = (self.lobe.alpha_u, self.lobe.alpha_v);
+        if self.p == 2.0 {
+            let e = si * si + so * so;
+            return ((au * au + e).sqrt(), (av * av + e).sqrt());
+        }
+        let p = self.p;
+        let e = si.powf(p) + so.powf(p);
+        let w = |a: f32| (a.powf(p) + e).powf(1.0 / p);
+        let u = w(au);
+        (u, if av == au { u } else { w(av) })
     }
 
     /// (f·cos inside at (wi_in, wo_in) with the symmetric widening, the
@@ -170,10 +207,10 @@ impl Widened {
         if wi_in.dot(h) <= 0.0 || wo_in.dot(h) <= 0.0 {
             return (Vec4::ZERO, 0.0);
         }
-        let ei = widening(self.c_alpha2, self.eta, mu_i, wi_in.z);
-        let eo = widening(self.c_alpha2, self.eta, mu_o, wo_in.z);
+        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z);
+        let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z);
         let pdf = if want_pdf {
-            let (su, sv) = self.alphas(2.0 * ei);
+            let (su, sv) = self.alphas(ei, ei);
             if self.lobe.ggx {
                 Ggx::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
             } else {
@@ -185,7 +222,7 @@ impl Widened {
         if !want_eval {
             return (Vec4::ZERO, pdf);
         }
-        let (au, av) = self.alphas(ei + eo);
+        let (au, av) = self.alphas(ei, eo);
         let dg = if self.lobe.ggx {
             let d = Ggx::new(au, av);
             d.d(h) * d.g(wi_in, wo_in, h)
@@ -215,11 +252,191 @@ impl Widened {
     /// outside cosine); None when it leaves below the surface.
     #[inline]
     pub fn sample(&self, wi_in: Vec3, mu_i: f32, u: Vec2) -> Option<Vec3> {
-        let ei = widening(self.c_alpha2, self.eta, mu_i, wi_in.z);
-        let (su, sv) = self.alphas(2.0 * ei);
+        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z);
+        let (su, sv) = self.alphas(ei, ei);
         let (m, _) =
             if self.lobe.ggx { Ggx::new(su, sv).sample_visible(wi_in, u) } else { BeckmannExact::new(su, sv).sample_visible(wi_in, u) };
         let w = crate::frame::reflect(wi_in, m);
         (w.z > 0.0 && w.is_finite()).then_some(w)
+    }
+}
+
+/// The interface seen from inside: directional transmittance and
+/// reflectance over cos θ inside, total internal reflection and the masking
+/// loss included (1024 R2 points per entry, as the physical form's other
+/// tables).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inner {
+    t_in: [f32; TABLE_RES],
+    r_in: [f32; TABLE_RES],
+    /// The light the direct lobe misses (see [`Compensation`]); None when
+    /// the base's roughness is not a constant.
+    pub comp: Option<Compensation>,
+}
+
+/// Entries of the compensation's albedo table over cos θ outside.
+const COMP_RES: usize = 32;
+
+/// What the direct lobe misses, in the manner of Kulla and Conty 2017: the
+/// light the base sends beyond the interface's escape cone is trapped, and
+/// returns after more bounces, spread. With E(μ) the directional albedo of
+/// the closed form over a white base (computed once per material), the
+/// missing light is given back by the reciprocal, separable lobe
+///
+///   f_c cos θo = κ F_ms (1 − E(μi)) (1 − E(μo)) cos θo / (π (1 − Ē)),
+///   F_ms = F̄² Ē / (1 − F̄ (1 − Ē)),
+///
+/// Ē = 2 ∫ E μ dμ, F̄ the base's Fresnel at cos 0.5, κ = κ0 t̄ / (t̄ + m)
+/// the fraction of it that leaves rather than being lost on the
+/// microsurface (t̄, r̄ the interface's diffuse transmittance and
+/// reflectance from inside, m = 1 − r̄ − t̄ what it masks; κ0 = 0.35 fitted
+/// to the walk on the stacks of `examples/glossy_probe.rs`). Over a white
+/// base, with κ ≤ 1, the albedo stays ≤ 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Compensation {
+    e: [f32; COMP_RES],
+    pub e_avg: f32,
+    /// 2 ∫ (1 − E) μ dμ (1 − Ē up to the table's interpolation).
+    pub d_avg: f32,
+    /// κ for this interface: κ0 t̄ / (t̄ + m), with t̄ the fraction of diffuse
+    /// light from inside that leaves and m the fraction the microsurface
+    /// masks (1 − r̄ − t̄): trapped light meets the interface many times.
+    pub kappa: f32,
+}
+
+
+/// κ (fitted to the walk).
+pub const KAPPA: f32 = 0.35;
+
+impl Compensation {
+    #[inline]
+    fn e(&self, mu: f32) -> f32 {
+        let x = mu.clamp(0.0, 1.0) * (COMP_RES - 1) as f32;
+        let i = (x as usize).min(COMP_RES - 2);
+        let t = x - i as f32;
+        self.e[i] * (1.0 - t) + self.e[i + 1] * t
+    }
+
+    /// (1 − E(μ)) clamped to [0, 1].
+    #[inline]
+    pub fn deficit(&self, mu: f32) -> f32 {
+        (1.0 - self.e(mu)).clamp(0.0, 1.0)
+    }
+
+    /// f_c cos θo without the colour κ F_ms.
+    #[inline]
+    pub fn value(&self, mu_i: f32, mu_o: f32) -> f32 {
+        self.deficit(mu_i) * self.deficit(mu_o) * mu_o / (std::f32::consts::PI * self.d_avg.max(1e-3))
+    }
+
+    /// κ F_ms for the base's Fresnel at cos 0.5.
+    #[inline]
+    pub fn colour(&self, f: Spectrum) -> Spectrum {
+        let e = self.e_avg;
+        f * f * (self.kappa * e) / (Vec4::ONE - f * (1.0 - e)).max(Vec4::splat(1e-3))
+    }
+
+    /// The probability of proposing the compensation lobe (by the cosine
+    /// distribution) once the base is chosen.
+    #[inline]
+    pub fn probability(&self, mu_i: f32) -> f32 {
+        (self.kappa * self.deficit(mu_i)).clamp(0.05, 0.5)
+    }
+}
+
+impl Inner {
+    pub fn new(interface: Interface, eta: f32) -> Self {
+        let (mut t_in, mut r_in) = ([0.0; TABLE_RES], [0.0; TABLE_RES]);
+        for i in 0..TABLE_RES {
+            let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-4);
+            let (mut r, mut t) = (0.0f64, 0.0f64);
+            let n = strata_qmc(interface, 1.0 / eta, mu, 1024, 7919 + i as u32, |rw, _, tw, _| {
+                r += rw as f64;
+                t += tw as f64;
+            });
+            r_in[i] = (r / n as f64) as f32;
+            t_in[i] = (t / n as f64) as f32;
+        }
+        Self { t_in, r_in, comp: None }
+    }
+
+    /// Add the compensation for a base lobe of constant roughness `alpha`
+    /// (GGX or Beckmann) under `interface`: E(μ) by sampling the stack's
+    /// closed form over a white base of that roughness (4096 points per
+    /// entry, the stack's own sampler).
+    pub fn with_compensation(mut self, interface: Interface, eta: f32, tables: &Tables, ggx: bool, alpha: f32) -> Self {
+        use crate::bsdf::{Bsdf, Context};
+        use crate::models::coating::{Form, Layer, Sampling, Stack, TableRef};
+        use crate::models::torrance_sparrow::{Masking, TorranceSparrow};
+        let mut t = tables.clone();
+        t.glossy = Some(std::sync::Arc::new(self.clone()));
+        let layer =
+            [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: Some(TableRef::fixed(&t)) }];
+        let white = FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE };
+        fn albedo<B: Bsdf + crate::models::coating::AlbedoEstimate>(s: &Stack<B>, mu: f32) -> f32 {
+            let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+            const N: usize = 4096;
+            const G: f64 = 1.220_744_084_605_759_5; // the R3 sequence (Roberts 2018)
+            let (a1, a2, a3) = (1.0 / G, 1.0 / (G * G), 1.0 / (G * G * G));
+            let mut acc = 0.0f64;
+            for k in 0..N {
+                let k = k as f64 + 0.5;
+                let u = Vec2::new(((a2 * k) % 1.0) as f32, ((a3 * k) % 1.0) as f32);
+                if let Some(x) = s.sample(&Context::default(), wi, ((a1 * k) % 1.0) as f32, u) {
+                    acc += x.weight.x as f64;
+                }
+            }
+            (acc / N as f64) as f32
+        }
+        let mut e = [0.0f32; COMP_RES];
+        for (i, v) in e.iter_mut().enumerate() {
+            let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
+            *v = if ggx {
+                let base = TorranceSparrow {
+                    distribution: Ggx::new(alpha, alpha),
+                    fresnel: white,
+                    masking: Masking::Smith,
+                    sample_visible: true,
+                    specular: Vec4::ONE,
+                };
+                albedo(&Stack { layers: &layer, base: &base, sampling: Sampling::Global, form: Form::Physical }, mu)
+            } else {
+                let base = TorranceSparrow {
+                    distribution: BeckmannExact::new(alpha, alpha),
+                    fresnel: white,
+                    masking: Masking::Smith,
+                    sample_visible: true,
+                    specular: Vec4::ONE,
+                };
+                albedo(&Stack { layers: &layer, base: &base, sampling: Sampling::Global, form: Form::Physical }, mu)
+            }
+            .clamp(0.0, 1.0);
+        }
+        const M: usize = 256;
+        let mut avg = 0.0f64;
+        let mut davg = 0.0f64;
+        let c = Compensation { e, e_avg: 0.0, d_avg: 0.0, kappa: 0.0 };
+        let (r_bar, t_bar) = (tables.absorbed.r_bar[0], tables.absorbed.t_bar[0]);
+        let masked = (1.0 - r_bar - t_bar).max(0.0);
+        for k in 0..M {
+            let mu = (k as f32 + 0.5) / M as f32;
+            avg += (c.e(mu) * mu) as f64;
+            davg += (c.deficit(mu) * mu) as f64;
+        }
+        self.comp = Some(Compensation {
+            e,
+            e_avg: (2.0 * avg / M as f64).clamp(0.0, 0.999) as f32,
+            d_avg: (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32,
+            kappa: KAPPA * t_bar / (t_bar + masked).max(1e-3),
+        });
+        self
+    }
+    #[inline]
+    pub fn t_in(&self, mu: f32) -> f32 {
+        Tables::lookup(&self.t_in, mu)
+    }
+    #[inline]
+    pub fn r_in(&self, mu: f32) -> f32 {
+        Tables::lookup(&self.r_in, mu)
     }
 }
