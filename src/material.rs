@@ -593,7 +593,12 @@ fn components_of(model: &Model) -> Vec<u32> {
             vec![flags::DIFFUSE_REFLECTION | flags::FRONT_SIDE, flags::GLOSSY_REFLECTION | flags::FRONT_SIDE | aniso]
         }
         Model::TorranceSparrow { alpha_u, alpha_v, .. } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
-        Model::Stack { layers, base, .. } => {
+        Model::Stack { layers, base, form, .. } => {
+            // The physical form widens a smooth conductor under a rough
+            // innermost coat into a glossy lobe (`glossy_coat.rs`).
+            let widened = *form == Form::Physical
+                && matches!(**base, Model::SmoothConductor { .. })
+                && layers.last().is_some_and(|l| l.tables.is_some() && !l.smooth);
             let mut c: Vec<u32> = layers
                 .iter()
                 .map(|l| match (&l.tables, l.smooth) {
@@ -605,6 +610,7 @@ fn components_of(model: &Model) -> Vec<u32> {
             // A stack reflects only: a base's transmission (a dielectric
             // base) leaves the stack and is not a lobe of it.
             c.extend(components_of(base).into_iter().map(|f| {
+                let f = if widened { (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION } else { f };
                 let r = (f & !(flags::BACK_SIDE | flags::TRANSMISSION)) | flags::FRONT_SIDE;
                 if f & flags::TRANSMISSION != 0 {
                     r & !flags::NON_SYMMETRIC

@@ -1219,7 +1219,8 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 pdf += (1.0 - p) * ((1.0 - q) * p_below * jacobian + q * warp::cosine_hemisphere_pdf(wo));
             }
             if f_below != Vec4::ZERO {
-                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * jacobian;
+                let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
+                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard);
             }
             if let (Some(c), true) = (comp, on) {
                 let f = w.lobe.fresnel_at(0.5) * w.lobe.specular;

@@ -323,6 +323,20 @@ impl Compensation {
         (1.0 - self.e(mu)).clamp(0.0, 1.0)
     }
 
+    /// The guard on the direct lobe, 1 / sqrt(max(1, E(μ))) per direction:
+    /// where the white-base closed form exceeds 1 (measured up to 2.7 % near
+    /// normal incidence under a Beckmann 0.3, η 1.3 coat) it is scaled back
+    /// to 1, reciprocally (the product over μi and μo).
+    #[inline]
+    pub fn guard(&self, mu: f32) -> f32 {
+        let e = self.e(mu);
+        if e > 1.0 {
+            e.sqrt().recip()
+        } else {
+            1.0
+        }
+    }
+
     /// f_c cos θo without the colour κ F_ms.
     #[inline]
     pub fn value(&self, mu_i: f32, mu_o: f32) -> f32 {
@@ -410,7 +424,7 @@ impl Inner {
                 };
                 albedo(&Stack { layers: &layer, base: &base, sampling: Sampling::Global, form: Form::Physical }, mu)
             }
-            .clamp(0.0, 1.0);
+            .clamp(0.0, 2.0);
         }
         const M: usize = 256;
         let mut avg = 0.0f64;
@@ -420,7 +434,7 @@ impl Inner {
         let masked = (1.0 - r_bar - t_bar).max(0.0);
         for k in 0..M {
             let mu = (k as f32 + 0.5) / M as f32;
-            avg += (c.e(mu) * mu) as f64;
+            avg += (c.e(mu).min(1.0) * mu) as f64;
             davg += (c.deficit(mu) * mu) as f64;
         }
         self.comp = Some(Compensation {
