@@ -11,29 +11,61 @@
 //! spreads the transmitted light on the way in and on the way out, and a
 //! smooth conductor under a rough coat is glossy, not a mirror.
 //!
-//! Here, in the spirit of Belcour 2018 (statistical operators: the variances
-//! of the lobes a path goes through add), the base is evaluated at (wi', wo')
+//! Here, in the spirit of Belcour 2018 (statistical operators: the lobes a
+//! path goes through add their spreads), the base is evaluated at (wi', wo')
 //! with a widened roughness
 //!
-//!   α_w² = α_b² + c² α_c² (k(μi)² + k(μo)²),   k(μ) = |μ/η − μ'| / (2 μ'),
+//!   α_w^p = α_b^p + s(μi)^p + s(μo)^p,   s(μ) = c α_c k0 (k(μ)/k0)^q,
+//!   k(μ) = |μ/η − μ'| / (2 μ'),  k0 = |1 − 1/η| / 2,
 //!
-//! where μ is the cosine outside and μ' = cos θ' inside. k is the first-order
-//! tilt of the base's half vector per unit slope of a coat microfacet: a facet
-//! of slope s deflects the refracted direction by (μ/η − μ') s in the tangent
-//! plane, and a deflection ε of one direction of a mirror pair moves their
-//! half vector by ε / (2μ'). The sum is symmetric in (wi, wo), so the stack
-//! stays reciprocal. c (below, `WIDEN`) was fitted to the random walk
-//! (`cargo run --release --example glossy_probe` prints the comparison).
+//! μ the cosine outside, μ' = cos θ' inside. k is the first-order tilt of the
+//! base's half vector per unit slope of a coat microfacet: a facet of slope s
+//! deflects the refracted direction by (μ/η − μ') s in the tangent plane, and
+//! a deflection ε of one direction of a mirror pair moves their half vector
+//! by ε / (2μ'). Beckmann coats: p = 2 (Gaussian slopes, variances add),
+//! c = 0.85, q = 1; GGX coats: p = 1.4 (heavy tails add more linearly),
+//! c = 1, q = 0.6. Fitted to the walk on the nine stacks of
+//! `examples/glossy_probe.rs` (`cargo run --release --example glossy_probe`
+//! prints the comparison). Symmetric in (wi, wo): reciprocal.
 //!
-//! Energy: the widened lobe is renormalised to the base's own directional
-//! albedo, N = sqrt(A(μi', α_b)/A(μi', α_w) · A(μo', α_b)/A(μo', α_w)) with
-//! A the single-scattering albedo of a mirror microfacet surface (tabulated
-//! once per process over (cos θ, α), GGX and Beckmann, only when a material
-//! needs it): spreading moves light, it does not absorb it.
+//! Energy:
+//! - the widened lobe is renormalised to the base's own directional albedo,
+//!   N = sqrt(A(μi', α_b)/A(μi', α_w) · A(μo', α_b)/A(μo', α_w)), A the
+//!   single-scattering albedo of a mirror microfacet surface (tabulated once
+//!   per process over (cos θ, α), GGX and Beckmann, on first use);
+//! - through the interface: T(μi) in, T_in(μo') out, the interface's
+//!   directional transmittance from inside (total internal reflection on
+//!   tilted facets and the masking loss kept; [`Inner`], per material, only
+//!   for a layer over such a base), as the geometric mean
+//!   sqrt(T(μi) T_in(μi') T(μo) T_in(μo')) (exact at the mirror
+//!   configuration, reciprocal); what the interface reflects back inside,
+//!   R_in(μ'), returns to the base near its angle: the series
+//!   1 / sqrt((1 − ρ R_in(μi') a)(1 − ρ R_in(μo') a));
+//! - the light the base sends beyond the escape cone is trapped and leaves
+//!   later, spread: a Kulla–Conty-style separable compensation
+//!   ([`Compensation`]) from the albedo E(μ) of this closed form over a white
+//!   base, computed once per material;
+//! - a guard 1/sqrt(max(1, E(μi)) max(1, E(μo))) on the direct lobe where
+//!   that white-base albedo exceeds 1.
 //!
 //! Sampling: the base is sampled inside with the roughness that depends on
-//! wi alone, α_s² = α_b² + 2 c² α_c² k(μi)² (visible normals), and refracted
-//! out; `pdf` is that density (exact), the weight is eval / pdf.
+//! wi alone (s(μo) := s(μi), visible normals) and refracted out, or, with
+//! probability clamp(κ (1 − E(μi)), 0.05, 0.5), by the cosine distribution
+//! outside (the compensation); `pdf` is that mixture's density (exact), the
+//! weight is eval / pdf.
+//!
+//! Opaque external (Mitsuba) bases, Gaussian or V-cavity `torrancesparrow`,
+//! a base under more than the innermost coat: the lossless form's
+//! refracted-direction evaluation (no widening), since their roughness is
+//! unknown here. A textured base roughness gets the widening and the inside
+//! tables but no compensation.
+//!
+//! Measured against the walk (16–32 walks per point, albedo from sample
+//! weights, lobe = mean f·cos over a 5° cap at the mirror), see the report
+//! of issue #12 for the table; known misses: grazing (80°) albedo of rough
+//! GGX coats +9 to +11 %, a Beckmann 0.4 / η 1.3 coat's lobe at 45–80°
+//! (−12 to −38 %), GGX 0.6 / η 2 over GGX 0.5 gold (albedo −13 %, lobe
+//! −20 %), and 1.3× the 1.5× cost budget over a coated conductor.
 
 use crate::fresnel;
 use crate::models::coating::{strata_qmc, Interface, Tables, TABLE_RES};
