@@ -1212,7 +1212,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
         if let Some(w) = self.widened() {
             let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
-            let (f_below, p_below) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
+            let (f_below, p_below, fresnel) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
             let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
             let q = comp.map_or(0.0, |c| c.probability(wi.z));
             if pdf_below {
@@ -1223,7 +1223,10 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard);
             }
             if let (Some(c), true) = (comp, on) {
-                let f = w.lobe.fresnel_at(0.5) * w.lobe.specular;
+                // The trapped light's colour: the base's Fresnel at the
+                // half vector (symmetric in wi, wo), at cos 0.5 where the
+                // lobe was not evaluated.
+                let f = if fresnel != Vec4::ZERO { fresnel } else { w.lobe.fresnel_at(0.5) * w.lobe.specular };
                 value += c.colour(f) * l.mean_round_trip() * c.value(wi.z, wo.z);
             }
             return (value, pdf);

@@ -23,8 +23,8 @@
 //! deflects the refracted direction by (μ/η − μ') s in the tangent plane, and
 //! a deflection ε of one direction of a mirror pair moves their half vector
 //! by ε / (2μ'). Beckmann coats: p = 2 (Gaussian slopes, variances add),
-//! c = 0.85, q = 1; GGX coats: p = 1.4 (heavy tails add more linearly),
-//! c = 1, q = 0.6. Fitted to the walk on the nine stacks of
+//! c = 0.85, q = 1; GGX coats: p = 1.5 (heavy tails add more linearly),
+//! c = 1.03, q = 0.5 (p and q chosen so that no powf is needed). Fitted to the walk on the nine stacks of
 //! `examples/glossy_probe.rs` (`cargo run --release --example glossy_probe`
 //! prints the comparison). Symmetric in (wi, wo): reciprocal.
 //!
@@ -98,16 +98,16 @@ impl GlossyLobe {
 }
 
 /// The widening coefficient c (fitted to the walk).
-pub const WIDEN_GGX: f32 = 1.0;
+pub const WIDEN_GGX: f32 = 1.03;
 pub const WIDEN_BECKMANN: f32 = 0.85;
 /// The exponent by which the lobes' scales add: 2 for Beckmann (Gaussian
 /// slopes: variances add), less for GGX's heavy tails (fitted).
-pub const P_GGX: f32 = 1.4;
+pub const P_GGX: f32 = 1.5;
 pub const P_BECKMANN: f32 = 2.0;
 /// k's growth with the view angle, k0 (k/k0)^q with k0 = k at normal
 /// incidence: the first-order k for Beckmann, half of it (in the
 /// logarithm) for GGX (fitted).
-pub const Q_GGX: f32 = 0.6;
+pub const Q_GGX: f32 = 0.5;
 pub const Q_BECKMANN: f32 = 1.0;
 
 /// Entries of the albedo table over cos θ and over α.
@@ -161,6 +161,23 @@ pub fn albedo_table(ggx: bool) -> &'static AlbedoTable {
 }
 
 impl AlbedoTable {
+    /// A(μ1, α) · A(μ2, α), the α weights computed once.
+    #[inline]
+    pub fn at2(&self, mu1: f32, mu2: f32, alpha: f32) -> f32 {
+        let y = (alpha.max(0.0) / A_ALPHA_MAX).sqrt().min(1.0) * (A_ALPHA - 1) as f32;
+        let j = (y as usize).min(A_ALPHA - 2);
+        let t = y - j as f32;
+        let row = |mu: f32| {
+            let x = mu.clamp(0.0, 1.0) * (A_MU - 1) as f32;
+            let i = (x as usize).min(A_MU - 2);
+            let s = x - i as f32;
+            let r0 = self.a[i][j] * (1.0 - t) + self.a[i][j + 1] * t;
+            let r1 = self.a[i + 1][j] * (1.0 - t) + self.a[i + 1][j + 1] * t;
+            r0 * (1.0 - s) + r1 * s
+        };
+        row(mu1) * row(mu2)
+    }
+
     /// Bilinear lookup at (μ, α).
     #[inline]
     pub fn at(&self, mu: f32, alpha: f32) -> f32 {
@@ -182,7 +199,13 @@ pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32) -> f32 {
     }
     let k0 = (1.0 - 1.0 / eta).abs() / 2.0;
     let k = (mu / eta - mu_in).abs() / (2.0 * mu_in);
-    let k = if q == 1.0 { k } else { k0 * (k / k0.max(1e-6)).powf(q) };
+    let k = if q == 1.0 {
+        k
+    } else if q == 0.5 {
+        (k * k0).sqrt()
+    } else {
+        k0 * (k / k0.max(1e-6)).powf(q)
+    };
     c_alpha * k
 }
 
@@ -213,15 +236,37 @@ impl Widened {
             let e = si * si + so * so;
             return ((au * au + e).sqrt(), (av * av + e).sqrt());
         }
-        let p = self.p;
-        let e = si.powf(p) + so.powf(p);
-        let w = |a: f32| (a.powf(p) + e).powf(1.0 / p);
+        let e = self.pow_p(si) + self.pow_p(so);
+        let w = |a: f32| self.root_p(self.pow_p(a) + e);
         let u = w(au);
         (u, if av == au { u } else { w(av) })
     }
 
+    /// x^p (p = 1.5 without powf).
+    #[inline]
+    fn pow_p(&self, x: f32) -> f32 {
+        if self.p == 1.5 {
+            x * x.sqrt()
+        } else {
+            x.powf(self.p)
+        }
+    }
+
+    /// v^(1/p) (p = 1.5: a cube root squared).
+    #[inline]
+    fn root_p(&self, v: f32) -> f32 {
+        if self.p == 1.5 {
+            let c = v.cbrt();
+            c * c
+        } else {
+            v.powf(1.0 / self.p)
+        }
+    }
+
     /// (f·cos inside at (wi_in, wo_in) with the symmetric widening, the
-    /// sampling density of wo_in from wi_in); μi, μo the outside cosines.
+    /// sampling density of wo_in from wi_in, the Fresnel factor times the
+    /// specular scale at the half vector, zero where not computed); μi, μo
+    /// the outside cosines.
     #[inline]
     pub fn eval_pdf(
         &self,
@@ -231,13 +276,13 @@ impl Widened {
         mu_o: f32,
         want_eval: bool,
         want_pdf: bool,
-    ) -> (Spectrum, f32) {
+    ) -> (Spectrum, f32, Spectrum) {
         if wi_in.z <= 0.0 || wo_in.z <= 0.0 {
-            return (Vec4::ZERO, 0.0);
+            return (Vec4::ZERO, 0.0, Vec4::ZERO);
         }
         let h = (wi_in + wo_in).normalize();
         if wi_in.dot(h) <= 0.0 || wo_in.dot(h) <= 0.0 {
-            return (Vec4::ZERO, 0.0);
+            return (Vec4::ZERO, 0.0, Vec4::ZERO);
         }
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z);
         let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z);
@@ -252,7 +297,7 @@ impl Widened {
             0.0
         };
         if !want_eval {
-            return (Vec4::ZERO, pdf);
+            return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
         let (au, av) = self.alphas(ei, eo);
         let dg = if self.lobe.ggx {
@@ -263,21 +308,24 @@ impl Widened {
             d.d(h) * d.g(wi_in, wo_in, h)
         } / (4.0 * wi_in.z);
         if dg == 0.0 {
-            return (Vec4::ZERO, pdf);
+            return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
         // Renormalise to the base's own albedo at each end (geometric mean:
         // reciprocal).
         let table = albedo_table(self.lobe.ggx);
-        let a0 = (self.lobe.alpha_u * self.lobe.alpha_v).sqrt();
-        let aw = (au * av).sqrt();
-        let n = ((table.at(wi_in.z, a0) * table.at(wo_in.z, a0))
-            / (table.at(wi_in.z, aw) * table.at(wo_in.z, aw)).max(1e-6))
-        .sqrt();
+        let a0 = if self.lobe.alpha_u == self.lobe.alpha_v {
+            self.lobe.alpha_u
+        } else {
+            (self.lobe.alpha_u * self.lobe.alpha_v).sqrt()
+        };
+        let aw = if au == av { au } else { (au * av).sqrt() };
+        let n = ((table.at2(wi_in.z, wo_in.z, a0)) / table.at2(wi_in.z, wo_in.z, aw).max(1e-6)).sqrt();
         let f = match self.lobe.fresnel {
             FresnelTerm::Conductor { eta, k } => fresnel::conductor(wi_in.dot(h), eta, k),
             FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(wi_in.dot(h), eta).0),
         };
-        (f * self.lobe.specular * (dg * n), pdf)
+        let fs = f * self.lobe.specular;
+        (fs * (dg * n), pdf, fs)
     }
 
     /// A direction inside drawn from the sampling density at wi_in (μi the
