@@ -15,7 +15,7 @@
 //! path goes through add their spreads), the base is evaluated at (wi', wo')
 //! with a widened roughness
 //!
-//!   α_w^p = α_b^p + s(μi)^p + s(μo)^p,   s(μ) = c α_c k0 (k(μ)/k0)^q,
+//!   α_w^p = α_b^p + s(μi)^p + s(μo)^p,   s(μ) = c α_c (k0 + q (k(μ) − k0)),
 //!   k(μ) = |μ/η − μ'| / (2 μ'),  k0 = |1 − 1/η| / 2,
 //!
 //! μ the cosine outside, μ' = cos θ' inside. k is the first-order tilt of the
@@ -23,8 +23,9 @@
 //! deflects the refracted direction by (μ/η − μ') s in the tangent plane, and
 //! a deflection ε of one direction of a mirror pair moves their half vector
 //! by ε / (2μ'). Beckmann coats: p = 2 (Gaussian slopes, variances add),
-//! c = 0.85, q = 1; GGX coats: p = 1.5 (heavy tails add more linearly),
-//! c = 1.03, q = 0.5 (p and q chosen so that no powf is needed). Fitted to the walk on the nine stacks of
+//! c = 0.85, q = 0.85; GGX coats: p = 4/3 (heavy tails add more linearly;
+//! x^p = x ∛x, v^(1/p) = √v ∜v, no powf), c = 0.97, q = 0.6. Fitted by hand
+//! to the lobe values of the walk on the nine stacks of
 //! `examples/glossy_probe.rs` (`cargo run --release --example glossy_probe`
 //! prints the comparison). Symmetric in (wi, wo): reciprocal.
 //!
@@ -98,17 +99,16 @@ impl GlossyLobe {
 }
 
 /// The widening coefficient c (fitted to the walk).
-pub const WIDEN_GGX: f32 = 1.03;
+pub const WIDEN_GGX: f32 = 0.97;
 pub const WIDEN_BECKMANN: f32 = 0.85;
 /// The exponent by which the lobes' scales add: 2 for Beckmann (Gaussian
 /// slopes: variances add), less for GGX's heavy tails (fitted).
-pub const P_GGX: f32 = 1.5;
+pub const P_GGX: f32 = 4.0 / 3.0;
 pub const P_BECKMANN: f32 = 2.0;
-/// k's growth with the view angle, k0 (k/k0)^q with k0 = k at normal
-/// incidence: the first-order k for Beckmann, half of it (in the
-/// logarithm) for GGX (fitted).
-pub const Q_GGX: f32 = 0.5;
-pub const Q_BECKMANN: f32 = 1.0;
+/// How much of k's growth with the view angle is kept, k0 + q (k − k0)
+/// with k0 = k at normal incidence (fitted).
+pub const Q_GGX: f32 = 0.6;
+pub const Q_BECKMANN: f32 = 0.85;
 
 /// Entries of the albedo table over cos θ and over α.
 const A_MU: usize = 32;
@@ -199,13 +199,7 @@ pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32) -> f32 {
     }
     let k0 = (1.0 - 1.0 / eta).abs() / 2.0;
     let k = (mu / eta - mu_in).abs() / (2.0 * mu_in);
-    let k = if q == 1.0 {
-        k
-    } else if q == 0.5 {
-        (k * k0).sqrt()
-    } else {
-        k0 * (k / k0.max(1e-6)).powf(q)
-    };
+    let k = k0 + q * (k - k0);
     c_alpha * k
 }
 
@@ -242,22 +236,22 @@ impl Widened {
         (u, if av == au { u } else { w(av) })
     }
 
-    /// x^p (p = 1.5 without powf).
+    /// x^p (p = 4/3: x ∛x, without powf).
     #[inline]
     fn pow_p(&self, x: f32) -> f32 {
-        if self.p == 1.5 {
-            x * x.sqrt()
+        if self.p == P_GGX {
+            x * x.cbrt()
         } else {
             x.powf(self.p)
         }
     }
 
-    /// v^(1/p) (p = 1.5: a cube root squared).
+    /// v^(1/p) (p = 4/3: √v ∜v).
     #[inline]
     fn root_p(&self, v: f32) -> f32 {
-        if self.p == 1.5 {
-            let c = v.cbrt();
-            c * c
+        if self.p == P_GGX {
+            let r = v.sqrt();
+            r * r.sqrt()
         } else {
             v.powf(1.0 / self.p)
         }
