@@ -1232,7 +1232,9 @@ mod tests {
         for rho in [0.8f32, 1.0] {
             let base = lam(rho);
             let rw = RandomWalk::new(&layers, &base, 24, 256, Sampling::Local);
-            let corrected = rw.stack();
+            // The walk's own pdf and sampler are the default (physical)
+            // form's; this test is about the lossless one.
+            let corrected = Stack { form: Form::Lossless, ..rw.stack() };
             let published = Stack { form: Form::Published, ..rw.stack() };
             let mut worst = 0.0f32;
             for deg in [0.0f32, 30.0, 60.0, 80.0] {
