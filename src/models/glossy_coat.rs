@@ -191,17 +191,56 @@ impl AlbedoTable {
     }
 }
 
-/// The widening scale of one direction, c α_c k(μ), with μ outside, μ' inside.
+/// The widening scale of one direction, c α_c k(μ) g(μ), with μ outside,
+/// μ' inside and `g` the correction row of the coat's roughness.
 #[inline]
-pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32) -> f32 {
+pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32, g: &[f32; CORR_MU]) -> f32 {
     if mu_in <= 0.0 {
         return 0.0;
     }
     let k0 = (1.0 - 1.0 / eta).abs() / 2.0;
     let k = (mu / eta - mu_in).abs() / (2.0 * mu_in);
     let k = k0 + q * (k - k0);
-    c_alpha * k
+    c_alpha * k * correction_at(g, mu)
 }
+
+/// Nodes of the widening correction over the coat's roughness.
+pub const CORR_ALPHA: [f32; 6] = [0.05, 0.1, 0.2, 0.3, 0.45, 0.6];
+/// Nodes over cos θ outside: 0.1 + 0.18 j.
+pub const CORR_MU: usize = 6;
+
+/// The cosine of node j of the correction.
+pub fn correction_mu(j: usize) -> f32 {
+    0.1 + 0.18 * j as f32
+}
+
+/// g at μ, linear between the nodes (clamped beyond).
+#[inline]
+fn correction_at(g: &[f32; CORR_MU], mu: f32) -> f32 {
+    let x = ((mu - 0.1) / 0.18).clamp(0.0, (CORR_MU - 1) as f32);
+    let j = (x as usize).min(CORR_MU - 2);
+    let t = x - j as f32;
+    g[j] * (1.0 - t) + g[j + 1] * t
+}
+
+/// The correction row of a coat of roughness `alpha` (linear between the
+/// roughness nodes, clamped beyond).
+pub fn correction_row(ggx: bool, alpha: f32) -> [f32; CORR_MU] {
+    let table = if ggx { &crate::models::glossy_fit::GGX } else { &crate::models::glossy_fit::BECKMANN };
+    let a = alpha.clamp(CORR_ALPHA[0], CORR_ALPHA[CORR_ALPHA.len() - 1]);
+    let i = CORR_ALPHA.partition_point(|&x| x <= a).clamp(1, CORR_ALPHA.len() - 1);
+    let t = ((a - CORR_ALPHA[i - 1]) / (CORR_ALPHA[i] - CORR_ALPHA[i - 1])).clamp(0.0, 1.0);
+    let scale = f32::from_bits(FIT_SCALE.load(std::sync::atomic::Ordering::Relaxed));
+    let mut row = [0.0; CORR_MU];
+    for (j, r) in row.iter_mut().enumerate() {
+        *r = (table[i - 1][j] * (1.0 - t) + table[i][j] * t) * scale;
+    }
+    row
+}
+
+/// A multiplier on the correction, 1 except while `lamina glossy-fit`
+/// (`examples/glossy_fit.rs`) searches the table's values.
+pub static FIT_SCALE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0x3f80_0000);
 
 /// The base lobe under one coat, bound for a query.
 #[derive(Clone, Copy, Debug)]
@@ -213,13 +252,15 @@ pub struct Widened {
     pub p: f32,
     /// How much of k's growth with the angle is kept (fitted).
     pub q: f32,
+    /// The fitted correction of the widening over cos θ for this coat.
+    pub g: [f32; CORR_MU],
     pub eta: f32,
 }
 
 impl Widened {
     pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32) -> Self {
         let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
-        Self { lobe, c_alpha: c * coat_alpha, p, q, eta }
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: correction_row(coat_ggx, coat_alpha), eta }
     }
 
     /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis.
@@ -278,8 +319,8 @@ impl Widened {
         if wi_in.dot(h) <= 0.0 || wo_in.dot(h) <= 0.0 {
             return (Vec4::ZERO, 0.0, Vec4::ZERO);
         }
-        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z);
-        let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z);
+        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
+        let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z, &self.g);
         let pdf = if want_pdf {
             let (su, sv) = self.alphas(ei, ei);
             if self.lobe.ggx {
@@ -326,7 +367,7 @@ impl Widened {
     /// outside cosine); None when it leaves below the surface.
     #[inline]
     pub fn sample(&self, wi_in: Vec3, mu_i: f32, u: Vec2) -> Option<Vec3> {
-        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z);
+        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
         let (su, sv) = self.alphas(ei, ei);
         let (m, _) =
             if self.lobe.ggx { Ggx::new(su, sv).sample_visible(wi_in, u) } else { BeckmannExact::new(su, sv).sample_visible(wi_in, u) };

@@ -5,6 +5,7 @@ pub mod coat_lambert;
 pub mod coating;
 pub mod external;
 pub mod glossy_coat;
+pub mod glossy_fit;
 pub mod lafortune;
 pub mod lambert;
 pub mod oren_nayar;
