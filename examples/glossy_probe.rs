@@ -97,6 +97,9 @@ fn main() {
     stacks.push(("beck0.2/1.8 over ggx0.3 Ag".into(), coat("beckmann", 0.2, 1.8, &ts("ggx", 0.3, 2))));
     stacks.push(("ggx0.3/1.5 over smooth Au".into(), coat("ggx", 0.3, 1.5, &sc(0))));
     stacks.push(("beck0.1/1.5 over smooth Al".into(), coat("beckmann", 0.1, 1.5, &sc(3))));
+    stacks.push(("beck0.5/1.5 over beck0.5 Cu".into(), coat("beckmann", 0.5, 1.5, &ts("beckmann", 0.5, 1))));
+    stacks.push(("ggx0.5/1.5 over smooth Au".into(), coat("ggx", 0.5, 1.5, &sc(0))));
+    stacks.push(("beck0.4/1.3 over smooth Al".into(), coat("beckmann", 0.4, 1.3, &sc(3))));
     let views = [0.0f32, 45.0, 70.0, 80.0];
     println!("form {form}, walks/point {walks}; rel. error of the closed form vs the walk (mean of RGB), [walk's own seed-to-seed diff]");
     for (name, json) in &stacks {
