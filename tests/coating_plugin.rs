@@ -123,16 +123,20 @@ fn lamina_and_mitsuba_bases_coat_alike() {
         let tol = 1e-5;
         let d = max_rel_diff(&a, &b, &Context::default());
         assert!(d < tol, "{variant}: lambert vs diffuse base differ by {d}");
+        // Glossy bases, in the lossless form: the physical form widens a
+        // lamina microfacet base under a rough coat (glossy_coat.rs), which
+        // it cannot do for an opaque Mitsuba base (evaluated at the refracted
+        // directions as in the lossless form).
         let a = load(
             variant,
-            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><bsdf type="torrancesparrow"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><string name="form" value="lossless"/><bsdf type="torrancesparrow"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
         );
         let b = load(
             variant,
-            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><bsdf type="roughconductor"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
+            r#"<bsdf type="roughcoating"><float name="alpha" value="0.1"/><string name="form" value="lossless"/><bsdf type="roughconductor"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf></bsdf>"#,
         );
-        // Glossy bases: the series uses the albedo estimate (lamina: Fresnel at
-        // cos 0.6; Mitsuba base: sampled at 45 degrees), a few percent apart.
+        // The series uses the albedo estimate (lamina: Fresnel at cos 0.6;
+        // Mitsuba base: sampled at 45 degrees), a few percent apart.
         let d = max_rel_diff(&a, &b, &Context::default());
         assert!(d < 0.05, "{variant}: torrancesparrow vs roughconductor base differ by {d}");
     }
