@@ -263,16 +263,21 @@ impl Widened {
         Self { lobe, c_alpha: c * coat_alpha, p, q, g: correction_row(coat_ggx, coat_alpha), eta }
     }
 
-    /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis.
+    /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis; for
+    /// GGX blended towards p = 2 by `grazing` (0 at normal incidence, 1 at
+    /// the horizon): a rough base adds less at oblique views (fitted).
     #[inline]
-    fn alphas(&self, si: f32, so: f32) -> (f32, f32) {
+    fn alphas(&self, si: f32, so: f32, grazing: f32) -> (f32, f32) {
         let (au, av) = (self.lobe.alpha_u, self.lobe.alpha_v);
+        let e2 = si * si + so * so;
         if self.p == 2.0 {
-            let e = si * si + so * so;
-            return ((au * au + e).sqrt(), (av * av + e).sqrt());
+            return ((au * au + e2).sqrt(), (av * av + e2).sqrt());
         }
         let e = self.pow_p(si) + self.pow_p(so);
-        let w = |a: f32| self.root_p(self.pow_p(a) + e);
+        let w = |a: f32| {
+            let lo = self.root_p(self.pow_p(a) + e);
+            lo + (((a * a + e2).sqrt()) - lo) * grazing
+        };
         let u = w(au);
         (u, if av == au { u } else { w(av) })
     }
@@ -322,7 +327,7 @@ impl Widened {
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
         let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z, &self.g);
         let pdf = if want_pdf {
-            let (su, sv) = self.alphas(ei, ei);
+            let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
             if self.lobe.ggx {
                 Ggx::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
             } else {
@@ -334,7 +339,7 @@ impl Widened {
         if !want_eval {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
-        let (au, av) = self.alphas(ei, eo);
+        let (au, av) = self.alphas(ei, eo, 1.0 - 0.5 * (mu_i + mu_o));
         let dg = if self.lobe.ggx {
             let d = Ggx::new(au, av);
             d.d(h) * d.g(wi_in, wo_in, h)
@@ -368,7 +373,7 @@ impl Widened {
     #[inline]
     pub fn sample(&self, wi_in: Vec3, mu_i: f32, u: Vec2) -> Option<Vec3> {
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
-        let (su, sv) = self.alphas(ei, ei);
+        let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
         let (m, _) =
             if self.lobe.ggx { Ggx::new(su, sv).sample_visible(wi_in, u) } else { BeckmannExact::new(su, sv).sample_visible(wi_in, u) };
         let w = crate::frame::reflect(wi_in, m);
