@@ -206,6 +206,8 @@ pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32, g: &[f32; C
 
 /// Nodes of the widening correction over the coat's roughness.
 pub const CORR_ALPHA: [f32; 6] = [0.05, 0.1, 0.2, 0.3, 0.45, 0.6];
+/// Nodes over the coat's relative IOR.
+pub const CORR_ETA: [f32; 3] = [1.3, 1.5, 2.0];
 /// Nodes over cos θ outside: 0.1 + 0.18 j.
 pub const CORR_MU: usize = 6;
 
@@ -225,15 +227,22 @@ fn correction_at(g: &[f32; CORR_MU], mu: f32) -> f32 {
 
 /// The correction row of a coat of roughness `alpha` (linear between the
 /// roughness nodes, clamped beyond).
-pub fn correction_row(ggx: bool, alpha: f32) -> [f32; CORR_MU] {
+pub fn correction_row(ggx: bool, alpha: f32, eta: f32) -> [f32; CORR_MU] {
     let table = if ggx { &crate::models::glossy_fit::GGX } else { &crate::models::glossy_fit::BECKMANN };
-    let a = alpha.clamp(CORR_ALPHA[0], CORR_ALPHA[CORR_ALPHA.len() - 1]);
-    let i = CORR_ALPHA.partition_point(|&x| x <= a).clamp(1, CORR_ALPHA.len() - 1);
-    let t = ((a - CORR_ALPHA[i - 1]) / (CORR_ALPHA[i] - CORR_ALPHA[i - 1])).clamp(0.0, 1.0);
+    let node = |xs: &[f32], x: f32| {
+        let x = x.clamp(xs[0], xs[xs.len() - 1]);
+        let i = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
+        (i, ((x - xs[i - 1]) / (xs[i] - xs[i - 1])).clamp(0.0, 1.0))
+    };
+    let (i, t) = node(&CORR_ALPHA, alpha);
+    // A coat of lower index than the medium above (η < 1) takes the row of 1/η.
+    let e = if eta.is_finite() && eta > 0.0 { eta.max(1.0 / eta) } else { 1.5 };
+    let (k, u) = node(&CORR_ETA, e);
     let scale = f32::from_bits(FIT_SCALE.load(std::sync::atomic::Ordering::Relaxed));
     let mut row = [0.0; CORR_MU];
     for (j, r) in row.iter_mut().enumerate() {
-        *r = (table[i - 1][j] * (1.0 - t) + table[i][j] * t) * scale;
+        let at = |k: usize| table[k][i - 1][j] * (1.0 - t) + table[k][i][j] * t;
+        *r = (at(k - 1) * (1.0 - u) + at(k) * u) * scale;
     }
     row
 }
@@ -260,7 +269,7 @@ pub struct Widened {
 impl Widened {
     pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32) -> Self {
         let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
-        Self { lobe, c_alpha: c * coat_alpha, p, q, g: correction_row(coat_ggx, coat_alpha), eta }
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: correction_row(coat_ggx, coat_alpha, eta), eta }
     }
 
     /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis; for
