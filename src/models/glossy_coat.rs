@@ -280,7 +280,15 @@ impl Widened {
         let (au, av) = (self.lobe.alpha_u, self.lobe.alpha_v);
         let e2 = si * si + so * so;
         if self.p == 2.0 {
-            return ((au * au + e2).sqrt(), (av * av + e2).sqrt());
+            // Beckmann: variances add at normal incidence, the larger scale
+            // alone towards grazing (a rough base adds less at oblique views).
+            let s = e2.sqrt();
+            let w = |a: f32| {
+                let lo = (a * a + e2).sqrt();
+                lo + (a.max(s) - lo) * grazing
+            };
+            let u = w(au);
+            return (u, if av == au { u } else { w(av) });
         }
         let e = self.pow_p(si) + self.pow_p(so);
         let w = |a: f32| {
