@@ -822,17 +822,16 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
     #[inline]
     fn below_flags(&self) -> u32 {
         let f = self.below().flags();
-        match self.widened() {
-            Some(w) if w.lobe.alpha_u == 0.0 => (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION,
+        match self.widened_parts() {
+            Some((lobe, ..)) if lobe.alpha_u == 0.0 => (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION,
             _ => f,
         }
     }
 
-    /// The base's lobe widened by the coat above it, in the physical form:
-    /// for the innermost layer over a base with a known microfacet lobe,
-    /// unless both the coat and the base are smooth (a delta lobe then).
+    /// What [`Stack::widened`] needs, without building it: the base's lobe,
+    /// the coat's roughness and whether it is GGX.
     #[inline]
-    pub(crate) fn widened(&self) -> Option<Widened> {
+    fn widened_parts(&self) -> Option<(GlossyLobe, f32, bool)> {
         if self.form != Form::Physical || self.layers.len() != 1 {
             return None;
         }
@@ -849,7 +848,20 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         if alpha == 0.0 && lobe.alpha_u == 0.0 {
             return None;
         }
-        Some(Widened::new(lobe, alpha, ggx, l.eta))
+        Some((lobe, alpha, ggx))
+    }
+
+    /// The base's lobe widened by the coat above it, in the physical form:
+    /// for the innermost layer over a base with a known microfacet lobe,
+    /// unless both the coat and the base are smooth (a delta lobe then).
+    #[inline]
+    pub(crate) fn widened(&self) -> Option<Widened> {
+        let (lobe, alpha, ggx) = self.widened_parts()?;
+        let l = &self.layers[0];
+        // The correction row is the layer's (built with its tables) unless
+        // the coat's roughness is textured.
+        let row = l.tables.and_then(|t| t.glossy()).and_then(|g| g.row);
+        Some(Widened::new(lobe, alpha, ggx, l.eta, row))
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`):
@@ -1007,8 +1019,8 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
 impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
     fn flags(&self) -> u32 {
         let mut f = self.base.flags();
-        if let Some(w) = self.widened() {
-            if w.lobe.alpha_u == 0.0 {
+        if let Some((lobe, ..)) = self.widened_parts() {
+            if lobe.alpha_u == 0.0 {
                 f = (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION;
             }
         }
@@ -1027,7 +1039,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec4::ZERO;
         }
-        if self.widened().is_some() {
+        if self.widened_parts().is_some() {
             return self.eval_pdf_with(ctx, wi, wo, 1.0).0;
         }
         let value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
@@ -1057,7 +1069,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
             return 0.0;
         }
         let p = self.p_spec(ctx, wi);
-        if self.widened().is_some() {
+        if self.widened_parts().is_some() {
             return self.eval_pdf_with(ctx, wi, wo, p).1;
         }
         let mut pdf = if p > 0.0 { p * l.spec_pdf(wi, wo) } else { 0.0 };

@@ -104,6 +104,9 @@ pub const WIDEN_BECKMANN: f32 = 0.85;
 /// The exponent by which the lobes' scales add: 2 for Beckmann (Gaussian
 /// slopes: variances add), less for GGX's heavy tails (fitted).
 pub const P_GGX: f32 = 4.0 / 3.0;
+/// The cross term that stands for P_GGX without powers: α_w² = α_b² + s_i²
+/// + s_o² + γ α_b sqrt(s_i² + s_o²).
+pub const CROSS_GGX: f32 = 0.83;
 pub const P_BECKMANN: f32 = 2.0;
 /// How much of k's growth with the view angle is kept, k0 + q (k − k0)
 /// with k0 = k at normal incidence (fitted).
@@ -238,11 +241,10 @@ pub fn correction_row(ggx: bool, alpha: f32, eta: f32) -> [f32; CORR_MU] {
     // A coat of lower index than the medium above (η < 1) takes the row of 1/η.
     let e = if eta.is_finite() && eta > 0.0 { eta.max(1.0 / eta) } else { 1.5 };
     let (k, u) = node(&CORR_ETA, e);
-    let scale = f32::from_bits(FIT_SCALE.load(std::sync::atomic::Ordering::Relaxed));
     let mut row = [0.0; CORR_MU];
     for (j, r) in row.iter_mut().enumerate() {
         let at = |k: usize| table[k][i - 1][j] * (1.0 - t) + table[k][i][j] * t;
-        *r = (at(k - 1) * (1.0 - u) + at(k) * u) * scale;
+        *r = at(k - 1) * (1.0 - u) + at(k) * u;
     }
     row
 }
@@ -267,9 +269,21 @@ pub struct Widened {
 }
 
 impl Widened {
-    pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32) -> Self {
+    /// `row`: the coat's correction row if precomputed (see [`Inner`]).
+    pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32, row: Option<[f32; CORR_MU]>) -> Self {
         let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
-        Self { lobe, c_alpha: c * coat_alpha, p, q, g: correction_row(coat_ggx, coat_alpha, eta), eta }
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(row.unwrap_or_else(|| correction_row(coat_ggx, coat_alpha, eta))), eta }
+    }
+
+    /// The row times [`FIT_SCALE`] (1 outside the fit).
+    #[inline]
+    fn scaled(row: [f32; CORR_MU]) -> [f32; CORR_MU] {
+        let scale = f32::from_bits(FIT_SCALE.load(std::sync::atomic::Ordering::Relaxed));
+        if scale == 1.0 {
+            row
+        } else {
+            row.map(|g| g * scale)
+        }
     }
 
     /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis; for
@@ -290,34 +304,14 @@ impl Widened {
             let u = w(au);
             return (u, if av == au { u } else { w(av) });
         }
-        let e = self.pow_p(si) + self.pow_p(so);
-        let w = |a: f32| {
-            let lo = self.root_p(self.pow_p(a) + e);
-            lo + (((a * a + e2).sqrt()) - lo) * grazing
-        };
+        // GGX: a cross term γ α_b s adds the heavy tails' more linear
+        // growth (γ 0.83 matches p = 4/3 at α_b = s), fading out towards
+        // grazing (p = 2 there), with two square roots.
+        let s = e2.sqrt();
+        let cross = CROSS_GGX * (1.0 - grazing) * s;
+        let w = |a: f32| (a * a + e2 + cross * a).sqrt();
         let u = w(au);
         (u, if av == au { u } else { w(av) })
-    }
-
-    /// x^p (p = 4/3: x ∛x, without powf).
-    #[inline]
-    fn pow_p(&self, x: f32) -> f32 {
-        if self.p == P_GGX {
-            x * x.cbrt()
-        } else {
-            x.powf(self.p)
-        }
-    }
-
-    /// v^(1/p) (p = 4/3: √v ∜v).
-    #[inline]
-    fn root_p(&self, v: f32) -> f32 {
-        if self.p == P_GGX {
-            let r = v.sqrt();
-            r * r.sqrt()
-        } else {
-            v.powf(1.0 / self.p)
-        }
     }
 
     /// (f·cos inside at (wi_in, wo_in) with the symmetric widening, the
@@ -409,6 +403,8 @@ pub struct Inner {
     /// The light the direct lobe misses (see [`Compensation`]); None when
     /// the base's roughness is not a constant.
     pub comp: Option<Compensation>,
+    /// The widening correction of this interface (None for a smooth one).
+    pub row: Option<[f32; CORR_MU]>,
 }
 
 /// Entries of the compensation's albedo table over cos θ outside.
@@ -508,7 +504,12 @@ impl Inner {
             r_in[i] = (r / n as f64) as f32;
             t_in[i] = (t / n as f64) as f32;
         }
-        Self { t_in, r_in, comp: None }
+        let row = match interface {
+            Interface::Smooth => None,
+            Interface::Beckmann(d) => Some(correction_row(false, d.alpha_u(), eta)),
+            Interface::Ggx(d) => Some(correction_row(true, d.alpha_u(), eta)),
+        };
+        Self { t_in, r_in, comp: None, row }
     }
 
     /// Add the compensation for a base lobe of constant roughness `alpha`
