@@ -83,6 +83,18 @@ fn stacks() -> Vec<(&'static str, String, String, &'static [f32])> {
             "GGX 0.3 / 1.5 over GGX 0.1 Cu",
             r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.5"#.into(),
             format!(r#"{{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.1, {CU}}}"#),
+            &[0.0, 45.0, 70.0],
+        ),
+        (
+            "GGX 0.2 / 1.5 over GGX 0.05 Ag",
+            r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5"#.into(),
+            format!(r#"{{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.05, {AG}}}"#),
+            &[0.0, 45.0, 70.0],
+        ),
+        (
+            "GGX 0.5 / 1.5 over smooth Au",
+            r#""distribution": "ggx", "alpha": 0.5, "int_ior": 1.5"#.into(),
+            format!(r#"{{"type": "smoothconductor", {AU}}}"#),
             &[0.0, 45.0],
         ),
         (
