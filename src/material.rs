@@ -522,6 +522,9 @@ impl AlbedoEstimate for Leaf<'_> {
     fn albedo_estimate(&self) -> Spectrum {
         leaf!(self, b => b.albedo_estimate())
     }
+    fn glossy_lobe(&self) -> Option<crate::models::glossy_coat::GlossyLobe> {
+        leaf!(self, b => b.glossy_lobe())
+    }
 }
 
 /// A model bound to the values of one query: pure maths, static dispatch.
@@ -601,7 +604,12 @@ fn components_of(model: &Model) -> Vec<u32> {
             vec![flags::DIFFUSE_REFLECTION | flags::FRONT_SIDE, flags::GLOSSY_REFLECTION | flags::FRONT_SIDE | aniso]
         }
         Model::TorranceSparrow { alpha_u, alpha_v, .. } => vec![TorranceSparrow::<Ggx>::flags(alpha_u != alpha_v)],
-        Model::Stack { layers, base, .. } => {
+        Model::Stack { layers, base, form, .. } => {
+            // The physical form widens a smooth conductor under a rough
+            // innermost coat into a glossy lobe (`glossy_coat.rs`).
+            let widened = *form == Form::Physical
+                && matches!(**base, Model::SmoothConductor { .. })
+                && layers.last().is_some_and(|l| l.tables.is_some() && !l.smooth);
             let mut c: Vec<u32> = layers
                 .iter()
                 .map(|l| match (&l.tables, l.smooth) {
@@ -613,6 +621,7 @@ fn components_of(model: &Model) -> Vec<u32> {
             // A stack reflects only: a base's transmission (a dielectric
             // base) leaves the stack and is not a lobe of it.
             c.extend(components_of(base).into_iter().map(|f| {
+                let f = if widened { (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION } else { f };
                 let r = (f & !(flags::BACK_SIDE | flags::TRANSMISSION)) | flags::FRONT_SIDE;
                 if f & flags::TRANSMISSION != 0 {
                     r & !flags::NON_SYMMETRIC
@@ -1435,16 +1444,40 @@ impl Parser<'_> {
             _ => absorption_nodes(None),
         };
         // An index-matched interface does not exist: no tables, no lobe.
+        // A glossy base directly under this coat (the physical form widens
+        // it) needs the interface's inside tables too.
+        // Some((ggx, alpha)) when the roughness is a constant (isotropic:
+        // the geometric mean), for the compensation.
+        let (glossy_base, base_alpha) = match &base {
+            Model::SmoothConductor { .. } => (true, Some((true, 0.0))),
+            Model::TorranceSparrow {
+                distribution: d @ (MicrofacetKind::Beckmann | MicrofacetKind::Ggx),
+                masking: Masking::Smith,
+                alpha_u,
+                alpha_v,
+                ..
+            } => match (alpha_u, alpha_v) {
+                (FloatParam::Const(u), FloatParam::Const(v)) => {
+                    (true, Some((*d == MicrofacetKind::Ggx, (sane_nonneg(*u) * sane_nonneg(*v)).sqrt())))
+                }
+                _ => (true, None),
+            },
+            _ => (false, None),
+        };
         let tables = (eta != 1.0).then(|| match alpha {
-            FloatParam::Const(a) => LayerTables::Fixed(Arc::new(Tables::with_absorption(
-                match (smooth, ggx) {
+            FloatParam::Const(a) => {
+                let interface = match (smooth, ggx) {
                     (true, _) => Interface::Smooth,
                     (false, false) => Interface::Beckmann(BeckmannExact::new(a, a)),
                     (false, true) => Interface::Ggx(Ggx::new(a, a)),
-                },
-                eta,
-                &taus,
-            ))),
+                };
+                let t = Tables::with_absorption(interface, eta, &taus);
+                LayerTables::Fixed(Arc::new(match (glossy_base, base_alpha) {
+                    (true, Some((g, a))) if !smooth || a > 0.0 => t.with_glossy_base(interface, eta, g, a),
+                    (true, _) => t.with_glossy(interface, eta),
+                    _ => t,
+                }))
+            }
             FloatParam::Slot(_) => LayerTables::ByAlpha(AlphaTables::new(ggx, eta, &taus)),
         });
         let layer = LayerDesc { alpha, ggx, smooth, eta, sigma_a, thickness, specular, tables };

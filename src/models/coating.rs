@@ -76,9 +76,11 @@ use crate::frame::reflect;
 use crate::fresnel;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 pub use crate::models::adding::StackDiffuse;
+use crate::models::glossy_coat::{GlossyLobe, Inner, Widened};
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3, Vec4};
+use std::sync::Arc;
 
 /// Deepest stack a material may have.
 pub const MAX_LAYERS: usize = 16;
@@ -166,6 +168,9 @@ pub struct Tables {
     /// The interface with its layer's absorption, at the optical depths the
     /// material needs (the physical form).
     pub absorbed: Absorbed,
+    /// The interface seen from inside, for a glossy base under it (built
+    /// only for such a layer, see [`Tables::with_glossy`]).
+    pub glossy: Option<Arc<Inner>>,
 }
 
 /// One visible normal drawn by `u` from `wi` on an interface of relative IOR
@@ -242,6 +247,53 @@ fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
         *o = ((h(seed.wrapping_mul(D as u32) + d as u32) + a * k as f64) % 1.0) as f32;
     }
     out
+}
+
+/// As [`strata`], over `n` points of the R2 low-discrepancy sequence
+/// (Roberts 2018) shifted by a rotation drawn from `seed`: the midpoints of
+/// 24² strata miss the tails of the visible-normal distribution and the
+/// edge of total internal reflection on the microsurface (r̄ of a GGX 0.2
+/// interface 3.5 % high against Mitsuba's `roughdielectric`), where this
+/// rule converges to it (tests below).
+pub(crate) fn strata_qmc(
+    interface: Interface,
+    eta: f32,
+    mu: f32,
+    n: usize,
+    seed: u32,
+    mut f: impl FnMut(f32, f32, f32, f32),
+) -> f32 {
+    if let Interface::Smooth = interface {
+        return strata(interface, eta, mu, f);
+    }
+    let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    const G: f64 = 1.324_717_957_244_746;
+    let (a1, a2) = (1.0 / G, 1.0 / (G * G));
+    // A rotation per table entry, so that the entries' errors do not align.
+    let h = |x: u32| {
+        let mut z = x.wrapping_mul(0x9E37_79B9) ^ 0x85EB_CA6B;
+        z = (z ^ (z >> 16)).wrapping_mul(0x7FEB_352D);
+        z = (z ^ (z >> 15)).wrapping_mul(0x846C_A68B);
+        f64::from(z ^ (z >> 16)) / 4_294_967_296.0
+    };
+    let (o1, o2) = (h(2 * seed), h(2 * seed + 1));
+    for k in 0..n {
+        let u = Vec2::new(((o1 + a1 * k as f64) % 1.0) as f32, ((o2 + a2 * k as f64) % 1.0) as f32);
+        let (m, _) = interface.sample_visible(wi, u);
+        let c = wi.dot(m);
+        if c <= 0.0 {
+            continue;
+        }
+        let fr = fresnel::dielectric(c, eta).0;
+        let wr = reflect(wi, m);
+        let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
+        let (tw, tz) = match crate::frame::refract(wi, m, eta) {
+            Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
+            _ => (0.0, 1.0),
+        };
+        f(rw, rz, tw, tz);
+    }
+    n as f32
 }
 
 /// Points per entry of the physical form's table over cos θ (R2), and in
@@ -490,12 +542,28 @@ impl Tables {
         // table the evaluation uses makes a white base under a smooth coat
         // exactly white (tests/coating.rs).
         let f_int = (1.0 - hemispherical(&t_ext) / (eta * eta) as f64).clamp(0.0, 1.0) as f32;
-        Self { r_ext, t_ext, f_int, absorbed }
+        Self { r_ext, t_ext, f_int, absorbed, glossy: None }
+    }
+
+    /// These tables with the inside directional ones a glossy base under
+    /// the interface needs (`glossy_coat.rs`).
+    pub fn with_glossy(mut self, interface: Interface, eta: f32) -> Self {
+        self.glossy = Some(Arc::new(Inner::new(interface, eta)));
+        self
+    }
+
+    /// [`Tables::with_glossy`] and the compensation for a base lobe of
+    /// constant roughness `alpha` (GGX or Beckmann, 0: a mirror).
+    pub fn with_glossy_base(self, interface: Interface, eta: f32, ggx: bool, alpha: f32) -> Self {
+        let mut t = self.with_glossy(interface, eta);
+        let inner = Inner::new(interface, eta).with_compensation(interface, eta, &t, ggx, alpha);
+        t.glossy = Some(Arc::new(inner));
+        t
     }
 
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
-        self.absorbed.heap_bytes()
+        self.absorbed.heap_bytes() + self.glossy.as_ref().map_or(0, |_| std::mem::size_of::<Inner>())
     }
 
     #[inline]
@@ -568,6 +636,11 @@ pub struct TableRef<'a> {
 }
 
 impl<'a> TableRef<'a> {
+    /// The inside directional tables (of the lower table of a blend).
+    #[inline]
+    pub(crate) fn glossy(&self) -> Option<&'a Inner> {
+        self.lo.glossy.as_deref()
+    }
     pub fn fixed(t: &'a Tables) -> Self {
         Self { lo: t, hi: t, w: 0.0 }
     }
@@ -790,6 +863,12 @@ impl Layer<'_> {
 pub trait AlbedoEstimate {
     fn albedo_estimate(&self) -> Spectrum;
     fn diffuse_fraction(&self) -> f32;
+    /// The microfacet lobe of a base whose roughness lamina knows, which the
+    /// physical form widens under a rough coat (`glossy_coat.rs`); None for
+    /// any other base.
+    fn glossy_lobe(&self) -> Option<GlossyLobe> {
+        None
+    }
 }
 
 /// A stack of layers over a base, for one query.
@@ -855,21 +934,92 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         if inner.component == u32::MAX - 1 {
             return false;
         }
-        let lobes = self.below().flags() & flags::ALL_LOBES;
+        let lobes = self.below_flags() & flags::ALL_LOBES;
         inner.type_mask == u32::MAX || inner.type_mask & lobes != 0
+    }
+
+    /// The flags of the part below the first layer, as this stack sees it: a
+    /// delta base widened by a rough coat (physical form) is glossy.
+    #[inline]
+    fn below_flags(&self) -> u32 {
+        let f = self.below().flags();
+        match self.widened_parts() {
+            Some((lobe, ..)) if lobe.alpha_u == 0.0 => (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION,
+            _ => f,
+        }
+    }
+
+    /// What [`Stack::widened`] needs, without building it: the base's lobe,
+    /// the coat's roughness and whether it is GGX.
+    #[inline]
+    fn widened_parts(&self) -> Option<(GlossyLobe, f32, bool)> {
+        if self.form != Form::Physical || self.layers.len() != 1 {
+            return None;
+        }
+        let l = &self.layers[0];
+        if l.matched() {
+            return None;
+        }
+        let (alpha, ggx) = match l.interface {
+            Interface::Smooth => (0.0, true),
+            Interface::Beckmann(d) => (d.alpha_u(), false),
+            Interface::Ggx(d) => (d.alpha_u(), true),
+        };
+        let lobe = self.base.glossy_lobe()?;
+        if alpha == 0.0 && lobe.alpha_u == 0.0 {
+            return None;
+        }
+        Some((lobe, alpha, ggx))
+    }
+
+    /// The base's lobe widened by the coat above it, in the physical form:
+    /// for the innermost layer over a base with a known microfacet lobe,
+    /// unless both the coat and the base are smooth (a delta lobe then).
+    #[inline]
+    pub(crate) fn widened(&self) -> Option<Widened> {
+        let (lobe, alpha, ggx) = self.widened_parts()?;
+        let l = &self.layers[0];
+        // The correction row is the layer's (built with its tables) unless
+        // the coat's roughness is textured.
+        let row = l.tables.and_then(|t| t.glossy()).and_then(|g| g.row);
+        Some(Widened::new(lobe, alpha, ggx, l.eta, row))
+    }
+
+    /// The first layer's factor on a widened base (`glossy_coat.rs`):
+    /// transmittances, absorption and the glossy internal-reflection series.
+    #[inline]
+    fn through_glossy(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
+        let l = &self.layers[0];
+        let t = l.tables.unwrap();
+        let rho = self.base.albedo_estimate();
+        let floor = Vec4::splat(1e-3);
+        // Light enters at wi with T(μi) and leaves at wo with the inside
+        // transmittance T_in(μo'); the geometric mean of the two paths'
+        // factors keeps the stack reciprocal (exact at the mirror
+        // configuration). What the interface reflects back inside, R_in(μ'),
+        // returns to the base near the same angle: the glossy series.
+        let Some(g) = t.glossy() else {
+            let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
+            let series = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
+            return l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z));
+        };
+        let one_way = |w_in: Vec3| (Vec4::ONE - rho * g.r_in(w_in.z) * l.absorption(w_in, w_in)).max(floor);
+        let series = (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip();
+        let tr = (t.t(wi.z) * g.t_in(wi_in.z) * t.t(wo.z) * g.t_in(wo_in.z)).sqrt();
+        l.absorption(wi_in, wo_in) * series * tr
     }
 
     /// Whether the lobe below the first layer is proposed by the cosine
     /// distribution outside the coat instead of by sampling the layer below
-    /// and refracting out: for the innermost real interface (η > 1, or any
-    /// η where the base's term is tabulated) over a purely diffuse base, with every component enabled (the proposal is
+    /// and refracting out: for the innermost real interface (η > 1) over a
+    /// purely diffuse base, with every component enabled (the proposal is
     /// labelled as the base's first component).
     #[inline]
     fn diffuse_exit(&self, ctx: &Context) -> bool {
         let l = &self.layers[0];
         self.layers.len() == 1
             && !l.matched()
-            && (l.eta > 1.0 || matches!(self.diffuse, Diffuse::Tabulated(_)))
+            && l.eta > 1.0
             && ctx.component == u32::MAX
             && self.base.flags() & flags::ALL_LOBES == flags::DIFFUSE_REFLECTION
             && self.base.diffuse_fraction() >= 1.0
@@ -990,6 +1140,11 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
 impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
     fn flags(&self) -> u32 {
         let mut f = self.base.flags();
+        if let Some((lobe, ..)) = self.widened_parts() {
+            if lobe.alpha_u == 0.0 {
+                f = (f & !flags::DELTA_REFLECTION) | flags::GLOSSY_REFLECTION;
+            }
+        }
         for l in self.layers {
             if !l.matched() {
                 f |= l.spec_flag() | flags::FRONT_SIDE;
@@ -1007,6 +1162,9 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         };
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec4::ZERO;
+        }
+        if self.widened_parts().is_some() {
+            return self.eval_pdf_with(ctx, wi, wo, 1.0).0;
         }
         let mut value = if ctx.is_enabled(l.spec_flag(), 0) { l.spec_eval(wi, wo) } else { Vec4::ZERO };
         value += self.tabulated(ctx, wi, wo);
@@ -1036,6 +1194,9 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
             return 0.0;
         }
         let p = self.p_spec(ctx, wi);
+        if self.widened_parts().is_some() {
+            return self.eval_pdf_with(ctx, wi, wo, p).1;
+        }
         let mut pdf = if p > 0.0 { p * l.spec_pdf(wi, wo) } else { 0.0 };
         if p < 1.0 {
             if self.diffuse_exit(ctx) {
@@ -1104,6 +1265,24 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
                 return None;
             }
             return self.weighted(ctx, wi, wo, p, flags::DIFFUSE_REFLECTION, 1);
+        }
+        if let Some(w) = self.widened() {
+            let q =
+                l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref()).map_or(0.0, |c| c.probability(wi.z));
+            let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
+            if u1 < q {
+                let wo = warp::square_to_cosine_hemisphere(u2);
+                if wo.z <= 0.0 {
+                    return None;
+                }
+                return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
+            }
+            let wi_in = l.inside(wi)?;
+            let wo = l.outside(w.sample(wi_in, wi.z, u2)?)?;
+            if wo.z <= 0.0 {
+                return None;
+            }
+            return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
         }
         let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
         let wi_in = l.inside(wi)?;
@@ -1176,14 +1355,35 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) else {
             return (value, pdf);
         };
+        let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
+        if let Some(w) = self.widened() {
+            let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
+            let (f_below, p_below, fresnel) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
+            let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
+            let q = comp.map_or(0.0, |c| c.probability(wi.z));
+            if pdf_below {
+                pdf += (1.0 - p) * ((1.0 - q) * p_below * jacobian + q * warp::cosine_hemisphere_pdf(wo));
+            }
+            if f_below != Vec4::ZERO {
+                let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
+                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard);
+            }
+            if let (Some(c), true) = (comp, on) {
+                // The trapped light's colour: the base's Fresnel at the
+                // half vector (symmetric in wi, wo), at cos 0.5 where the
+                // lobe was not evaluated.
+                let f = if fresnel != Vec4::ZERO { fresnel } else { w.lobe.fresnel_at(0.5) * w.lobe.specular };
+                value += c.colour(f) * l.mean_round_trip() * c.value(wi.z, wo.z);
+            }
+            return (value, pdf);
+        }
         let below = self.below();
         let (f_below, p_below) = match (eval_below, pdf_below) {
             (true, true) => below.eval_pdf(&inner, wi_in, wo_in),
             (true, false) => (below.eval(&inner, wi_in, wo_in), 0.0),
             _ => (Vec4::ZERO, below.pdf(&inner, wi_in, wo_in)),
         };
-        // The solid-angle Jacobian of the two refractions (see `eval`).
-        let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
+        // (jacobian: the solid-angle Jacobian of the two refractions, see `eval`.)
         if pdf_below {
             pdf += (1.0 - p) * p_below * jacobian;
         }

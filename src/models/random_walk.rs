@@ -140,13 +140,14 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
         &self.layers[..self.layers.len().min(MAX_LAYERS)]
     }
 
-    /// The closed form (corrected) on the same layers, base and sampling.
+    /// The closed form (the default, physical) on the same layers, base and
+    /// sampling: its pdf and sampler are the walk's.
     pub fn stack(&self) -> Stack<'a, B> {
         Stack {
             layers: self.used_layers(),
             base: self.base,
             sampling: self.sampling,
-            form: Form::Lossless,
+            form: Form::Physical,
             diffuse: Diffuse::Closed,
         }
     }
@@ -1237,7 +1238,9 @@ mod tests {
         for rho in [0.8f32, 1.0] {
             let base = lam(rho);
             let rw = RandomWalk::new(&layers, &base, 24, 256, Sampling::Local);
-            let corrected = rw.stack();
+            // The walk's own pdf and sampler are the default (physical)
+            // form's; this test is about the lossless one.
+            let corrected = Stack { form: Form::Lossless, ..rw.stack() };
             let published = Stack { form: Form::Published, ..rw.stack() };
             let mut worst = 0.0f32;
             for deg in [0.0f32, 30.0, 60.0, 80.0] {
