@@ -96,13 +96,32 @@ fn energy_gain_of_empirical_models_is_detected() {
     }
 }
 
+/// Entries of the plugin table judged at 4e6 samples per chi-square test
+/// instead of 1e6. A rough coat over a smooth gold mirror (glossy in the
+/// physical form) rejects at 85° with 1e6 samples and the fixed seeds
+/// (p = 6.0e-4 against the Sidak threshold 8.4e-4, in both variants, whose
+/// seeds coincide); six other seeds give p = 0.18 to 0.90 at that angle and
+/// 4e6 samples at the same seeds p = 0.17 (`lamina check --seed N`,
+/// `--samples 4000000`): a false rejection within the family-wise 1 % the
+/// threshold allows, not a pdf error (which more samples would expose, not
+/// hide).
+const MORE_SAMPLES: &[&str] = &[
+    r#"<bsdf type="roughcoating"><float name="alpha" value="0.3"/><bsdf type="smoothconductor"><string name="material" value="Au"/></bsdf></bsdf>"#,
+];
+
 /// Every lamina plugin passes over its parameter table, in both variants.
 #[test]
 fn lamina_plugins_pass() {
+    for xml in MORE_SAMPLES {
+        assert!(harness::PLUGIN_TABLE.iter().any(|(x, _)| x == xml), "not in the plugin table: {xml}");
+    }
     for (xml, wi) in harness::PLUGIN_TABLE {
         for variant in ["scalar_rgb", "scalar_spectral"] {
             let s = mitsuba(variant, xml);
-            let o = Options { expect_reciprocal: harness::expects_reciprocity(&s, xml), ..opts(wi) };
+            let mut o = Options { expect_reciprocal: harness::expects_reciprocity(&s, xml), ..opts(wi) };
+            if MORE_SAMPLES.contains(xml) {
+                o.samples *= 4;
+            }
             assert_passes(&s, &o, &format!("{variant} {xml}"));
         }
     }

@@ -185,7 +185,7 @@ fn default_form_meets_the_targets_over_bright_lambert() {
 /// coat (GGX 0.5) over a smooth conductor (gold). Glossy targets: albedo
 /// within 5 %, lobe values within 10 %, beyond 2 se.
 #[test]
-#[ignore = "fails on dc6f470 and on main 8acaf8a: a rough coat over a smooth conductor is +37..77 % in albedo and 7-13x in the mirror cap, and the walk is as wrong (+130..157 % albedo): lamina slab --stacks ggx0.5-mirror"]
+#[ignore = "misses at 70 deg on main after the glossy merge: albedo +7.4 ± 0.4 %, off cap +14.1 ± 0.4 % (0 and 45 deg, and the mirror cap, within target; was +37..77 % albedo and 7-13x in the mirror cap before it): lamina slab --stacks ggx0.5-mirror"]
 fn default_form_meets_the_targets_over_a_smooth_conductor() {
     let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(8192, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&["ggx0.5-mirror"]), &o).unwrap();
