@@ -2,7 +2,7 @@
 //! directions (proptest, 256 cases each): eval finite and ≥ 0, pdf finite and
 //! ≥ 0, reciprocity where the model is reciprocal (lambert, torrancesparrow
 //! with Smith masking: |f(wi,wo) − f(wo,wi)| ≤ 1e-3 relative, f32 rounding),
-//! and directional albedo ≤ 1 for the energy-conserving corrected coatings
+//! and directional albedo ≤ 1 for the energy-conserving coatings (the default, physical form)
 //! (estimated from 4000 importance samples: ≤ 1 + 5 standard errors).
 
 use glam::{Vec2, Vec3};
