@@ -371,8 +371,8 @@ impl Absorbed {
                 }
                 points as f32
             };
-            for (k, a) in acc.iter().enumerate() {
-                t[k][i] = (*a / count as f64) as f32;
+            for (row, a) in t.iter_mut().zip(&acc) {
+                row[i] = (*a / count as f64) as f32;
             }
         }
         // r̄_τ = 2 ∫ μ exp(−τ/μ) r_τ(μ) dμ over the inside, where r_τ(μ) is
