@@ -562,45 +562,28 @@ impl Inner {
             }
             (acc / N as f64) as f32
         }
+        /// E(μ) of the stack over a white base of distribution `d`.
+        fn over_white<D: crate::microfacet::Distribution>(layer: &[Layer], d: D, white: FresnelTerm, mu: f32) -> f32
+        where
+            TorranceSparrow<D>: Bsdf + crate::models::coating::AlbedoEstimate,
+        {
+            let base = TorranceSparrow {
+                distribution: d,
+                fresnel: white,
+                masking: Masking::Smith,
+                sample_visible: true,
+                specular: Vec4::ONE,
+            };
+            let diffuse = crate::models::coating::Diffuse::Closed;
+            albedo(&Stack { layers: layer, base: &base, sampling: Sampling::Global, form: Form::Physical, diffuse }, mu)
+        }
         let mut e = [0.0f32; COMP_RES];
         for (i, v) in e.iter_mut().enumerate() {
             let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
             *v = if ggx {
-                let base = TorranceSparrow {
-                    distribution: Ggx::new(alpha, alpha),
-                    fresnel: white,
-                    masking: Masking::Smith,
-                    sample_visible: true,
-                    specular: Vec4::ONE,
-                };
-                albedo(
-                    &Stack {
-                        layers: &layer,
-                        base: &base,
-                        sampling: Sampling::Global,
-                        form: Form::Physical,
-                        diffuse: crate::models::coating::Diffuse::Closed,
-                    },
-                    mu,
-                )
+                over_white(&layer, Ggx::new(alpha, alpha), white, mu)
             } else {
-                let base = TorranceSparrow {
-                    distribution: BeckmannExact::new(alpha, alpha),
-                    fresnel: white,
-                    masking: Masking::Smith,
-                    sample_visible: true,
-                    specular: Vec4::ONE,
-                };
-                albedo(
-                    &Stack {
-                        layers: &layer,
-                        base: &base,
-                        sampling: Sampling::Global,
-                        form: Form::Physical,
-                        diffuse: crate::models::coating::Diffuse::Closed,
-                    },
-                    mu,
-                )
+                over_white(&layer, BeckmannExact::new(alpha, alpha), white, mu)
             }
             .clamp(0.0, 2.0);
         }
