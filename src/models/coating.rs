@@ -646,7 +646,10 @@ impl<'a> TableRef<'a> {
     }
     /// `f` of the lower table, blended towards the upper one.
     #[inline]
-    fn blend(&self, f: impl Fn(&Tables) -> f32) -> f32 {
+    fn blend<T>(&self, f: impl Fn(&Tables) -> T) -> T
+    where
+        T: Copy + std::ops::Add<Output = T> + std::ops::Sub<Output = T> + std::ops::Mul<f32, Output = T>,
+    {
         let a = f(self.lo);
         if self.w == 0.0 {
             a
@@ -664,17 +667,12 @@ impl<'a> TableRef<'a> {
     }
     #[inline]
     pub fn f_int(&self) -> f32 {
-        self.lo.f_int + (self.hi.f_int - self.lo.f_int) * self.w
+        self.blend(|t| t.f_int)
     }
     /// `f` of the lower table's absorbed tables, blended towards the upper one.
     #[inline]
     fn blend4(&self, f: impl Fn(&Absorbed) -> Spectrum) -> Spectrum {
-        let a = f(&self.lo.absorbed);
-        if self.w == 0.0 {
-            a
-        } else {
-            a + (f(&self.hi.absorbed) - a) * self.w
-        }
+        self.blend(|t| f(&t.absorbed))
     }
     /// T_τ(μ) per channel (see [`Absorbed`]).
     #[inline]
