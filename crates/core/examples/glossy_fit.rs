@@ -1,0 +1,120 @@
+//! Regenerates `src/models/glossy_fit.rs`, the widening correction of the
+//! physical glossy coat form: for each coat (GGX, Beckmann; the roughness
+//! and IOR nodes) over a white mirror and each view node, the multiplier on
+//! the current correction that makes the closed form's lobe value (mean
+//! f·cos over a 5° cap at the mirror direction) equal the random walk's
+//! (576 cap points × 64 walks), by bisection in the logarithm.
+//! `cargo run --release --example glossy_fit > src/models/glossy_fit.rs`
+use glam::{Vec3, Vec4};
+use lamina_core::bsdf::Context;
+use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::models::glossy_coat::{correction_mu, correction_row, CORR_ALPHA, CORR_ETA, CORR_MU, FIT_SCALE};
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+
+fn cap(mat: &Material, wi: Vec3, deg: f32, k: usize) -> f32 {
+    let ctx = Context::default();
+    let c = Vec3::new(-wi.x, -wi.y, wi.z);
+    let t = if c.z < 0.99 { Vec3::Z.cross(c).normalize() } else { Vec3::X };
+    let b = c.cross(t);
+    let ca = deg.to_radians().cos();
+    let mut acc = Vec4::ZERO;
+    for i in 0..k {
+        for j in 0..k {
+            let z = 1.0 - (1.0 - ca) * (i as f32 + 0.5) / k as f32;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = std::f32::consts::TAU * (j as f32 + 0.5) / k as f32;
+            let w = (c * z + t * (r * phi.cos()) + b * (r * phi.sin())).normalize();
+            if w.z > 0.0 {
+                acc += mat.eval(&ctx, &Query::RGB, wi, w);
+            }
+        }
+    }
+    acc.x / (k * k) as f32
+}
+
+fn main() {
+    let json = |d: &str, a: f32, eta: f32, extra: &str| {
+        format!(
+            r#"{{"type": "roughcoating", "distribution": "{d}", "alpha": {a}, "int_ior": {eta}, "ext_ior": 1.0, {extra} "base": {{"type": "smoothconductor", "eta": 0, "k": 1}}}}"#
+        )
+    };
+    let mut out = String::new();
+    for (name, d, ggx) in [("GGX", "ggx", true), ("BECKMANN", "beckmann", false)] {
+        let points: Vec<(usize, usize, usize)> = (0..CORR_ETA.len())
+            .flat_map(|e| (0..CORR_ALPHA.len()).flat_map(move |i| (0..CORR_MU).map(move |j| (e, i, j))))
+            .collect();
+        let walk: Vec<f32> = points
+            .par_iter()
+            .map(|&(e, i, j)| {
+                let mu = correction_mu(j);
+                let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                let m = Material::from_json(
+                    &json(d, CORR_ALPHA[i], CORR_ETA[e], r#""mode": "reference", "nsamples": 64, "max_depth": 256,"#),
+                    ColorMode::Rgb,
+                )
+                .unwrap();
+                cap(&m, wi, 5.0, 24)
+            })
+            .collect();
+        let mut g = vec![vec![[0.0f32; CORR_MU]; CORR_ALPHA.len()]; CORR_ETA.len()];
+        for (&(e, i, j), &target) in points.iter().zip(&walk) {
+            let mu = correction_mu(j);
+            let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+            let closed = Material::from_json(&json(d, CORR_ALPHA[i], CORR_ETA[e], ""), ColorMode::Rgb).unwrap();
+            let (mut lo, mut hi) = (0.25f32.ln(), 4.0f32.ln());
+            for _ in 0..16 {
+                let mid = 0.5 * (lo + hi);
+                FIT_SCALE.store(mid.exp().to_bits(), Ordering::Relaxed);
+                // Wider (larger scale) is dimmer at the mirror.
+                if cap(&closed, wi, 5.0, 24) > target {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            FIT_SCALE.store(1f32.to_bits(), Ordering::Relaxed);
+            let current = correction_row(ggx, CORR_ALPHA[i], CORR_ETA[e])[j];
+            let m = 0.5 * (lo + hi);
+            // At a bound the cap does not see the width (a lobe narrower than
+            // the cap): no information; filled from the row's neighbours below.
+            g[e][i][j] = if (m - 0.25f32.ln()).abs() < 0.01 || (m - 4f32.ln()).abs() < 0.01 {
+                f32::NAN
+            } else {
+                current * m.exp()
+            };
+            eprintln!(
+                "{name} eta {} alpha {} cos {mu:.2}: walk {target:.4}, g {:.3}",
+                CORR_ETA[e], CORR_ALPHA[i], g[e][i][j]
+            );
+        }
+        for row in g.iter_mut().flatten() {
+            for j in 0..CORR_MU {
+                if row[j].is_nan() {
+                    let near = (1..CORR_MU).flat_map(|d| [j.checked_sub(d), Some(j + d)]).flatten();
+                    row[j] = near.filter(|&k| k < CORR_MU).map(|k| row[k]).find(|v| v.is_finite()).unwrap_or(1.0);
+                }
+            }
+        }
+        out += &format!(
+            "/// {} coats: [η {:?}][α_c {:?}][cos θ 0.1 + 0.18 j].\npub const {name}: [[[f32; {CORR_MU}]; {}]; {}] = [\n",
+            if ggx { "GGX" } else { "Beckmann" },
+            CORR_ETA,
+            CORR_ALPHA,
+            CORR_ALPHA.len(),
+            CORR_ETA.len()
+        );
+        for table in &g {
+            out += "    [\n";
+            for row in table {
+                out +=
+                    &format!("        [{}],\n", row.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", "));
+            }
+            out += "    ],\n";
+        }
+        out += "];\n";
+    }
+    print!(
+        "//! The widening correction of the physical glossy coat form\n//! (`glossy_coat.rs`), fitted to the random walk: g[IOR node][roughness node][cos node]\n//! multiplies the first-order widening so that the lobe value (mean f·cos\n//! over a 5° cap at the mirror direction) of a coat of that roughness and IOR\n//! over a white mirror equals the walk's (576 cap points × 64 walks). Regenerate with\n//! `cargo run --release --example glossy_fit > src/models/glossy_fit.rs`.\n\n{out}"
+    );
+}

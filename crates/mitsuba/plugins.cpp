@@ -1,0 +1,690 @@
+// The Mitsuba 3 shim: one adapter class that registers every lamina model as
+// a Mitsuba BSDF plugin and reaches the models only through the C ABI
+// (include/lamina.h).
+//
+// The adapter maps Mitsuba's conventions once: si.wi / bs.wo are already
+// lamina's wi / wo in the local shading frame, eval includes the cosine on
+// both sides, BSDFFlags bits are lamina's flag bits. Parameters that may be
+// textures are evaluated at the shading point and passed to lamina per call
+// as slots; constant scalars are baked into the material (and re-baked by
+// parameters_changed after mi.traverse edits).
+//
+// Supported variants: scalar_rgb and scalar_spectral. Every other variant is
+// registered with a constructor that throws a message naming the supported
+// ones, so a user sees why the plugin cannot load.
+
+#include "lamina.h"
+
+#include <mitsuba/core/properties.h>
+#include <mitsuba/core/string.h>
+#include <mitsuba/render/bsdf.h>
+#include <mitsuba/render/ior.h>
+#include <mitsuba/render/texture.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+NAMESPACE_BEGIN(mitsuba)
+
+namespace lamina_shim {
+
+/// How a Mitsuba property becomes a field of lamina's JSON description.
+enum class Kind {
+    Spectrum,          ///< texture (bounded), may vary per point: a slot unless constant
+    UnboundedSpectrum, ///< texture without the [0, 1] bound (eta, k, sigma_a)
+    Scalar,            ///< scalar texture: baked when constant, else a slot
+    Number,            ///< plain number
+    Bool,
+    Choice,            ///< string, lower-cased (option names)
+    Text,              ///< string, verbatim
+    Ior,               ///< number or Mitsuba's named IOR (lookup_ior)
+};
+
+struct Field {
+    const char *name;
+    Kind kind;
+};
+
+/// What the adapter reads beyond the plain fields.
+enum class Special { None, Conductor, Coating, SmoothCoating };
+
+/// One plugin: its name (also lamina's JSON `type`), its plain fields, and
+/// any special handling. Parameters that are absent are left out of the
+/// JSON, so lamina's documented defaults apply.
+struct ModelSpec {
+    const char *name;
+    std::vector<Field> fields;
+    Special special = Special::None;
+};
+
+inline const std::vector<ModelSpec> &models() {
+    using K = Kind;
+    const std::vector<Field> phong_fields = { { "diffuse_reflectance", K::Spectrum },
+                                              { "specular_reflectance", K::Spectrum },
+                                              { "exponent", K::Scalar },
+                                              { "normalized", K::Bool } };
+    static const std::vector<ModelSpec> table = {
+        { "lambert", { { "reflectance", K::Spectrum } } },
+        { "torrancesparrow",
+          { { "distribution", K::Choice }, { "masking", K::Choice }, { "sample_visible", K::Bool },
+            { "alpha", K::Scalar }, { "alpha_u", K::Scalar }, { "alpha_v", K::Scalar },
+            { "int_ior", K::Ior }, { "ext_ior", K::Ior }, { "specular_reflectance", K::Spectrum } },
+          Special::Conductor },
+        { "phong", phong_fields },
+        { "blinnphong", phong_fields },
+        { "ward",
+          { { "diffuse_reflectance", K::Spectrum }, { "specular_reflectance", K::Spectrum }, { "alpha", K::Scalar },
+            { "alpha_u", K::Scalar }, { "alpha_v", K::Scalar }, { "normalization", K::Choice } } },
+        { "lafortune",
+          { { "diffuse_reflectance", K::Spectrum }, { "specular_reflectance", K::Spectrum }, { "lobes", K::Text } } },
+        { "strauss",
+          { { "color", K::Spectrum }, { "smoothness", K::Scalar }, { "metalness", K::Scalar },
+            { "transparency", K::Scalar } } },
+        { "orennayar",
+          { { "reflectance", K::Spectrum }, { "alpha", K::Scalar }, { "sigma", K::Scalar }, { "form", K::Choice } } },
+        { "smoothconductor", { { "specular_reflectance", K::Spectrum } }, Special::Conductor },
+        { "smoothdielectric",
+          { { "int_ior", K::Ior }, { "ext_ior", K::Ior }, { "specular_reflectance", K::Spectrum },
+            { "specular_transmittance", K::Spectrum } } },
+        { "roughcoating",
+          { { "distribution", K::Choice }, { "alpha", K::Scalar }, { "thickness", K::Number },
+            { "sampling", K::Choice }, { "form", K::Choice }, { "mode", K::Choice }, { "nsamples", K::Number },
+            { "max_depth", K::Number }, { "sigma_a", K::UnboundedSpectrum }, { "specular_reflectance", K::Spectrum } },
+          Special::Coating },
+        { "coating",
+          { { "distribution", K::Choice }, { "thickness", K::Number }, { "sampling", K::Choice },
+            { "form", K::Choice }, { "mode", K::Choice }, { "nsamples", K::Number }, { "max_depth", K::Number },
+            { "sigma_a", K::UnboundedSpectrum },
+            { "specular_reflectance", K::Spectrum } },
+          Special::SmoothCoating },
+    };
+    return table;
+}
+
+inline const ModelSpec *find_model(std::string_view name) {
+    for (const ModelSpec &m : models())
+        if (name == m.name)
+            return &m;
+    return nullptr;
+}
+
+/// At most this many texture-valued parameters per material.
+constexpr size_t MaxSlots = 16;
+
+/// A finite number as JSON (callers check finiteness with the parameter's name).
+inline std::string json_number(double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.9g", v);
+    return buf;
+}
+
+inline std::string json_string(std::string_view s) {
+    std::string out = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') { out += '\\'; out += c; }
+        else if ((unsigned char) c < 0x20) { char b[8]; std::snprintf(b, sizeof(b), "\\u%04x", c); out += b; }
+        else out += c;
+    }
+    return out + "\"";
+}
+
+inline const char *supported_variants() { return "scalar_rgb, scalar_spectral"; }
+
+} // namespace lamina_shim
+
+template <typename Float, typename Spectrum>
+class LaminaBSDF final : public BSDF<Float, Spectrum> {
+public:
+    MI_IMPORT_BASE(BSDF, m_flags, m_components)
+    MI_IMPORT_TYPES(Texture)
+
+    LaminaBSDF(const Properties &props, const lamina_shim::ModelSpec &spec) : Base(props), m_type(spec.name) {
+        using lamina_shim::Special;
+        if (spec.special == Special::Coating || spec.special == Special::SmoothCoating)
+            read_nested(props);
+        else
+            reject_nested(props);
+        if (spec.special == Special::Conductor)
+            read_conductor(props);
+        read_fields(props, spec.fields);
+        if (spec.special == Special::Coating || spec.special == Special::SmoothCoating) {
+            // Mitsuba 0.6's defaults (bk7 under air), which are lamina's too,
+            // named explicitly so a scene reads the same in either.
+            for (auto [key, name] : { std::pair{ "int_ior", "bk7" }, std::pair{ "ext_ior", "air" } })
+                m_fixed += std::string(",\"") + key + "\":" + number(key, ior(props, key, name));
+        }
+        rebuild();
+    }
+
+    ~LaminaBSDF() override { lamina_material_destroy(m_material); }
+
+    void traverse(TraversalCallback *cb) override {
+        for (size_t i = 0; i < m_textures.size(); ++i)
+            cb->put(m_names[i], m_textures[i], ParamFlags::Differentiable);
+        if (m_nested)
+            cb->put("base", m_nested, ParamFlags::Differentiable);
+    }
+
+    void parameters_changed(const std::vector<std::string> &keys) override {
+        rebuild();
+        Base::parameters_changed(keys);
+    }
+
+    std::pair<BSDFSample3f, Spectrum> sample(const BSDFContext &ctx, const SurfaceInteraction3f &si,
+                                             Float sample1, const Point2f &sample2,
+                                             Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_bsdf_sample out;
+        if (lamina_sample(m_material, &c, vec(si.wi), sample1, sample2.x(), sample2.y(), &out) != LAMINA_OK)
+            return { dr::zeros<BSDFSample3f>(), 0.f };
+        return to_mitsuba(out);
+    }
+
+    Spectrum eval(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+                  Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_spectrum out;
+        if (lamina_eval(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+            return 0.f;
+        return spectrum(out);
+    }
+
+    Float pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
+              Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        float out = 0.f;
+        if (lamina_pdf(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+            return 0.f;
+        return out;
+    }
+
+    std::pair<Spectrum, Float> eval_pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si,
+                                        const Vector3f &wo, Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_spectrum v;
+        float p = 0.f;
+        if (lamina_eval_pdf(m_material, &c, vec(si.wi), vec(wo), &v, &p) != LAMINA_OK)
+            return { 0.f, 0.f };
+        return { spectrum(v), p };
+    }
+
+    /// eval_pdf and sample at one shading point (what Mitsuba's path
+    /// tracer calls per vertex): the textures evaluated once, one call into
+    /// lamina.
+    std::tuple<Spectrum, Float, BSDFSample3f, Spectrum> eval_pdf_sample(const BSDFContext &ctx,
+                                                                        const SurfaceInteraction3f &si,
+                                                                        const Vector3f &wo, Float sample1,
+                                                                        const Point2f &sample2,
+                                                                        Mask /* active */) const override {
+        float slots[4 * lamina_shim::MaxSlots];
+        lamina_context c = context(ctx, si, slots);
+        lamina_spectrum v;
+        float p = 0.f;
+        lamina_bsdf_sample out;
+        if (lamina_eval_pdf_sample(m_material, &c, vec(si.wi), vec(wo), sample1, sample2.x(), sample2.y(), &v, &p,
+                                   &out) != LAMINA_OK)
+            return { 0.f, 0.f, dr::zeros<BSDFSample3f>(), 0.f };
+        auto [bs, weight] = to_mitsuba(out);
+        return { spectrum(v), p, bs, weight };
+    }
+
+    std::string to_string() const override {
+        std::ostringstream oss;
+        oss << "lamina::" << m_type << "[" << std::endl << "  material = " << m_json;
+        for (size_t i = 0; i < m_textures.size(); ++i)
+            oss << "," << std::endl << "  " << m_names[i] << " = " << string::indent(m_textures[i]);
+        if (m_nested)
+            oss << "," << std::endl << "  base = " << string::indent(m_nested);
+        if (!m_warnings.empty())
+            oss << "," << std::endl << "  warnings = \"" << m_warnings << "\"";
+        oss << std::endl << "]";
+        return oss.str();
+    }
+
+    MI_DECLARE_CLASS(LaminaBSDF)
+
+private:
+    /// Register a texture-valued parameter.
+    void add_texture(const std::string &name, ref<Texture> tex, bool scalar) {
+        m_names.push_back(name);
+        m_textures.push_back(tex);
+        m_scalar.push_back(scalar);
+    }
+
+    /// Plain fields: present ones only, so lamina's defaults apply.
+    void read_fields(const Properties &props, const std::vector<lamina_shim::Field> &fields) {
+        using K = lamina_shim::Kind;
+        for (const lamina_shim::Field &f : fields) {
+            if (!props.has_property(f.name))
+                continue;
+            std::string key = std::string(",\"") + f.name + "\":";
+            switch (f.kind) {
+                case K::Spectrum: add_texture(f.name, props.get_texture<Texture>(f.name), false); break;
+                case K::UnboundedSpectrum: add_texture(f.name, props.get_unbounded_texture<Texture>(f.name), false); break;
+                case K::Scalar: add_texture(f.name, props.get_unbounded_texture<Texture>(f.name), true); break;
+                case K::Number:
+                    m_fixed += key + number(f.name, props.type(f.name) == Properties::Type::Integer
+                                                        ? (double) props.get<int64_t>(f.name)
+                                                        : props.get<double>(f.name));
+                    break;
+                case K::Bool: m_fixed += key + (props.get<bool>(f.name) ? "true" : "false"); break;
+                case K::Choice:
+                    m_fixed += key + lamina_shim::json_string(string::to_lower(props.get<std::string_view>(f.name)));
+                    break;
+                case K::Text: m_fixed += key + lamina_shim::json_string(props.get<std::string_view>(f.name)); break;
+                case K::Ior: m_fixed += key + number(f.name, ior(props, f.name, 1.f)); break;
+            }
+        }
+    }
+
+    /// A conductor's complex IOR: eta/k textures, or Mitsuba's named
+    /// conductors (data/ior/<name>.{eta,k}.spd), so spectral variants see the
+    /// per-wavelength data and RGB variants the same values as Mitsuba's
+    /// conductors. Left out when the model is given a dielectric IOR.
+    void read_conductor(const Properties &props) {
+        bool dielectric = props.has_property("int_ior") || props.has_property("ext_ior");
+        bool conductor = props.has_property("eta") || props.has_property("k") || props.has_property("material");
+        if (dielectric) {
+            if (conductor)
+                Throw("%s: give either a conductor ('eta'/'k' or 'material') or a dielectric ('int_ior'/'ext_ior'), "
+                      "not both", m_type);
+            return;
+        }
+        std::string_view material = props.get<std::string_view>("material", "none");
+        if (material == "none") {
+            add_texture("eta", props.get_unbounded_texture<Texture>("eta", 0.f), false);
+            add_texture("k", props.get_unbounded_texture<Texture>("k", 1.f), false);
+        } else {
+            if (props.has_property("eta") || props.has_property("k"))
+                Throw("%s: give either 'eta'/'k' or 'material', not both", m_type);
+            try {
+                auto [eta, k] = complex_ior_from_file<Spectrum, Texture>(material);
+                add_texture("eta", eta, false);
+                add_texture("k", k, false);
+            } catch (const std::exception &e) {
+                Throw("%s: parameter 'material': no conductor named \"%s\" (%s)", m_type, material, e.what());
+            }
+        }
+    }
+
+    /// The one nested BSDF of a coating.
+    void read_nested(const Properties &props) {
+        for (auto &prop : props.objects()) {
+            if (Base *bsdf = prop.try_get<Base>()) {
+                if (m_nested)
+                    Throw("%s: exactly one nested BSDF is allowed (found a second one)", m_type);
+                m_nested = bsdf;
+            }
+        }
+        if (!m_nested)
+            Throw("%s: a nested BSDF (the base to coat) is required", m_type);
+    }
+
+    /// Models other than the coatings take no nested BSDF (Mitsuba would
+    /// only report an unreferenced object "_arg_0").
+    void reject_nested(const Properties &props) const {
+        for (auto &prop : props.objects())
+            if (prop.try_get<Base>())
+                Throw("%s: takes no nested BSDF (only roughcoating and coating coat one)", m_type);
+    }
+
+    /// A number as JSON; a non-finite one is an error naming the parameter.
+    std::string number(const std::string &name, double v) const {
+        if (!std::isfinite(v))
+            Throw("%s: parameter '%s' must be a finite number (got %f)", m_type, name, v);
+        return lamina_shim::json_number(v);
+    }
+
+    /// Mitsuba's lookup_ior (a number or a named IOR; `def` a number or a
+    /// name), its error naming the parameter.
+    template <typename Default> float ior(const Properties &props, const char *name, Default def) const {
+        try {
+            return lookup_ior(props, name, def);
+        } catch (const std::exception &e) {
+            Throw("%s: parameter '%s': %s", m_type, name, e.what());
+        }
+    }
+
+    /// The JSON object of this plugin (and, for a coating, of its base),
+    /// registering textured parameters as slots and non-lamina bases as
+    /// externals in the lists of the outermost material.
+    std::string describe(std::vector<std::pair<const Texture *, bool>> &slots, std::vector<const Base *> &externals,
+                         std::vector<std::string> &warnings) const {
+        std::string json = "{\"type\":\"" + m_type + "\"" + m_fixed;
+        for (size_t i = 0; i < m_textures.size(); ++i) {
+            const Texture *tex = m_textures[i].get();
+            bool constant = !tex->is_spatially_varying();
+            if (m_scalar[i] && constant) {
+                json += ",\"" + m_names[i] + "\":" + number(m_names[i], tex->mean());
+                continue;
+            }
+            if (slots.size() >= lamina_shim::MaxSlots)
+                Throw("%s: too many textured parameters in one material (at most %zu)", m_type, lamina_shim::MaxSlots);
+            if (constant) {
+                // Validate constant spectra once (lamina clamps slot values).
+                double mean = tex->mean();
+                if (!std::isfinite(mean) || mean < 0.0)
+                    Throw("%s: parameter '%s' must be a finite number >= 0 (got %f)", m_type, m_names[i], mean);
+                if constexpr (!is_spectral_v<Spectrum>) {
+                    // RGB: bake the constant colour into the material (no
+                    // texture evaluation and no slot per query), where lamina
+                    // validates and warns about it like any other constant.
+                    UnpolarizedSpectrum v = tex->eval(dr::zeros<SurfaceInteraction3f>());
+                    json += ",\"" + m_names[i] + "\":[" + number(m_names[i], v[0]) + "," + number(m_names[i], v[1]) +
+                            "," + number(m_names[i], v[2]) + "]";
+                    continue;
+                } else {
+                    // Spectral: the spectrum stays a slot (evaluated per
+                    // wavelength), so its warning is raised here, with the
+                    // rule of lamina's parser (material.rs, `spectrum`).
+                    const std::string &n = m_names[i];
+                    bool albedo_like = string::ends_with(n, "reflectance") || string::ends_with(n, "transmittance") ||
+                                       n == "color";
+                    float max = 0.f;
+                    try { max = tex->max(); } catch (...) { }
+                    if (albedo_like && max > 1.f)
+                        warnings.push_back("'" + n + "' exceeds 1: the surface may reflect more light than it "
+                                           "receives (energy is not conserved)");
+                }
+            }
+            json += ",\"" + m_names[i] + "\":{\"slot\":" + std::to_string(slots.size()) + "}";
+            slots.emplace_back(tex, m_scalar[i]);
+        }
+        if (m_nested) {
+            if (auto *lamina = dynamic_cast<const LaminaBSDF *>(m_nested.get())) {
+                json += ",\"base\":" + lamina->describe(slots, externals, warnings);
+            } else {
+                json += ",\"base\":{\"type\":\"external\",\"index\":" + std::to_string(externals.size()) + "}";
+                externals.push_back(m_nested.get());
+            }
+        }
+        return json + "}";
+    }
+
+    /// Compose the JSON description and create the lamina material.
+    void rebuild() {
+        std::vector<std::pair<const Texture *, bool>> slots;
+        std::vector<const Base *> externals;
+        std::vector<std::string> warnings;
+        std::string json = describe(slots, externals, warnings);
+
+        m_ext_flags.assign(externals.size(), {});
+        std::vector<lamina_external_bsdf> table(externals.size());
+        for (size_t k = 0; k < externals.size(); ++k) {
+            const Base *b = externals[k];
+            for (size_t c = 0; c < b->component_count(); ++c)
+                m_ext_flags[k].push_back((uint32_t) b->flags(c));
+            lamina_external_bsdf &e = table[k];
+            e.user = b;
+            e.eval_pdf = &LaminaBSDF::external_eval_pdf;
+            e.sample = &LaminaBSDF::external_sample;
+            e.component_count = (uint32_t) m_ext_flags[k].size();
+            e.component_flags = m_ext_flags[k].data();
+            e.albedo = estimate_albedo(b);
+            uint32_t f = (uint32_t) b->flags();
+            bool diffuse = f & (uint32_t) BSDFFlags::Diffuse, glossy = f & (uint32_t) (BSDFFlags::Glossy | BSDFFlags::Delta);
+            e.diffuse_fraction = diffuse ? (glossy ? 0.5f : 1.f) : 0.f;
+            // A purely diffuse base knows its albedo at each point and
+            // wavelength (eval_diffuse_reflectance); others use the estimate.
+            e.albedo_at = (diffuse && !glossy) ? &LaminaBSDF::external_albedo : nullptr;
+        }
+
+        lamina_material *material = nullptr;
+        char err[512];
+        uint32_t mode = is_spectral_v<Spectrum> ? LAMINA_COLOR_SPECTRAL : LAMINA_COLOR_RGB;
+        if (lamina_material_create_with_externals(json.c_str(), mode, table.data(), table.size(), &material, err,
+                                                  sizeof(err)) != LAMINA_OK)
+            Throw("%s: %s", m_type, err);
+        lamina_material_destroy(m_material);
+        m_material = material;
+        m_json = json;
+        char buf[1024];
+        if (lamina_material_warnings(m_material, buf, sizeof(buf)) == LAMINA_OK && buf[0])
+            warnings.insert(warnings.begin(), buf);
+        m_warnings.clear();
+        for (const std::string &w : warnings)
+            m_warnings += (m_warnings.empty() ? "" : "; ") + w;
+        if (!m_warnings.empty())
+            Log(Warn, "%s: %s", m_type, m_warnings);
+        m_slots = std::move(slots);
+        m_externals.clear();
+        for (const Base *b : externals)
+            m_externals.emplace_back(const_cast<Base *>(b));
+
+        uint32_t flags = 0, count = 0;
+        lamina_material_flags(m_material, &flags);
+        lamina_material_component_count(m_material, &count);
+        m_flags = flags;
+        m_components.clear();
+        for (uint32_t i = 0; i < count; ++i) {
+            uint32_t f = 0;
+            lamina_material_component_flags(m_material, i, &f);
+            m_components.push_back(f);
+        }
+    }
+
+    /// Directional albedo of a nested Mitsuba BSDF at 45 degrees, per channel
+    /// in RGB (the channel mean in spectral, where the query's wavelengths
+    /// vary), from 256 stratified samples at the shading point uv = (0.5, 0.5).
+    static lamina_spectrum estimate_albedo(const Base *b) {
+        lamina_spectrum out{ { .5f, .5f, .5f, .5f } };
+        try {
+            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
+            si.n = Normal3f(0.f, 0.f, 1.f);
+            si.sh_frame = Frame3f(si.n);
+            si.uv = Point2f(.5f, .5f);
+            si.wi = Vector3f(0.70710678f, 0.f, 0.70710678f);
+            if constexpr (is_spectral_v<Spectrum>)
+                si.wavelengths = Wavelength(550.f);
+            BSDFContext ctx;
+            double acc[4] = { 0, 0, 0, 0 };
+            const int n = 16;
+            constexpr size_t C = dr::size_v<UnpolarizedSpectrum>;
+            for (int a = 0; a < n; ++a)
+                for (int c = 0; c < n; ++c) {
+                    auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
+                    UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                    for (size_t j = 0; j < C && j < 4; ++j)
+                        if (std::isfinite((float) u[j]))
+                            acc[j] += u[j];
+                }
+            double mean = 0.0;
+            for (size_t j = 0; j < C && j < 4; ++j)
+                mean += acc[j] / (n * n) / C;
+            for (size_t j = 0; j < 4; ++j) {
+                double v = is_spectral_v<Spectrum> ? mean : (j < C ? acc[j] / (n * n) : 0.0);
+                out.v[j] = (float) std::min(1.0, std::max(0.0, v));
+            }
+        } catch (...) {
+        }
+        return out;
+    }
+
+    /// Callbacks through which lamina evaluates a nested Mitsuba BSDF: the
+    /// query's user pointer is the coat's SurfaceInteraction3f, whose frame
+    /// the base shares; only wi is replaced (by the refracted direction).
+    /// The nested BSDF, the coat's shading point with wi replaced by the
+    /// refracted direction, and the context of a callback.
+    static std::tuple<const Base *, SurfaceInteraction3f, BSDFContext> nested_query(const void *user,
+                                                                                 const lamina_context *c,
+                                                                                 lamina_vec3 wi) {
+        SurfaceInteraction3f si = *static_cast<const SurfaceInteraction3f *>(c->user);
+        si.wi = Vector3f(wi.x, wi.y, wi.z);
+        BSDFContext ctx(c->mode == 1 ? TransportMode::Importance : TransportMode::Radiance, c->type_mask,
+                        c->component);
+        return { static_cast<const Base *>(user), si, ctx };
+    }
+
+    static lamina_status external_eval_pdf(const void *user, const lamina_context *c, lamina_vec3 wi,
+                                           lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
+        try {
+            auto [b, si, ctx] = nested_query(user, c, wi);
+            auto [v, p] = b->eval_pdf(ctx, si, Vector3f(wo.x, wo.y, wo.z));
+            UnpolarizedSpectrum u = unpolarized_spectrum(v);
+            for (size_t j = 0; j < 4; ++j)
+                value->v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            *pdf = p;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
+        }
+    }
+
+    static lamina_status external_albedo(const void *user, const lamina_context *c, lamina_spectrum *out) {
+        try {
+            const Base *b = static_cast<const Base *>(user);
+            const SurfaceInteraction3f &si = *static_cast<const SurfaceInteraction3f *>(c->user);
+            UnpolarizedSpectrum u = unpolarized_spectrum(b->eval_diffuse_reflectance(si));
+            for (size_t j = 0; j < 4; ++j)
+                out->v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
+        }
+    }
+
+    static lamina_status external_sample(const void *user, const lamina_context *c, lamina_vec3 wi, float u1,
+                                         float u2x, float u2y, lamina_bsdf_sample *out) {
+        try {
+            auto [b, si, ctx] = nested_query(user, c, wi);
+            auto [bs, w] = b->sample(ctx, si, u1, Point2f(u2x, u2y));
+            UnpolarizedSpectrum u = unpolarized_spectrum(w);
+            out->wo = lamina_vec3{ bs.wo.x(), bs.wo.y(), bs.wo.z() };
+            out->pdf = bs.pdf;
+            out->eta = bs.eta;
+            out->sampled_type = bs.sampled_type;
+            out->sampled_component = bs.sampled_component;
+            for (size_t j = 0; j < 4; ++j)
+                out->weight.v[j] = j < dr::size_v<UnpolarizedSpectrum> ? (float) u[j] : 0.f;
+            return LAMINA_OK;
+        } catch (...) {
+            return LAMINA_ERROR_PANIC;
+        }
+    }
+
+    /// A lamina sample as Mitsuba's (a zero record for pdf 0: no sample).
+    static std::pair<BSDFSample3f, Spectrum> to_mitsuba(const lamina_bsdf_sample &out) {
+        BSDFSample3f bs = dr::zeros<BSDFSample3f>();
+        if (out.pdf == 0.f)
+            return { bs, 0.f };
+        bs.wo = Vector3f(out.wo.x, out.wo.y, out.wo.z);
+        bs.pdf = out.pdf;
+        bs.eta = out.eta;
+        bs.sampled_type = out.sampled_type;
+        bs.sampled_component = out.sampled_component;
+        return { bs, spectrum(out.weight) };
+    }
+
+    lamina_context context(const BSDFContext &ctx, const SurfaceInteraction3f &si, float *slots) const {
+        lamina_context c;
+        c.mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
+        c.type_mask = ctx.type_mask;
+        c.component = ctx.component;
+        for (int i = 0; i < 4; ++i)
+            c.wavelengths[i] = 0.f;
+        if constexpr (is_spectral_v<Spectrum>) {
+            c.n_channels = (uint32_t) dr::size_v<Wavelength>;
+            for (size_t i = 0; i < dr::size_v<Wavelength>; ++i)
+                c.wavelengths[i] = si.wavelengths[i];
+        } else {
+            c.n_channels = 3;
+        }
+        for (size_t k = 0; k < m_slots.size(); ++k) {
+            float *s = slots + 4 * k;
+            s[0] = s[1] = s[2] = s[3] = 0.f;
+            if (m_slots[k].second) {
+                s[0] = m_slots[k].first->eval_1(si);
+            } else {
+                UnpolarizedSpectrum v = m_slots[k].first->eval(si);
+                for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum> && j < 4; ++j)
+                    s[j] = v[j];
+            }
+        }
+        c.slots = slots;
+        c.user = &si;
+        return c;
+    }
+
+    static lamina_vec3 vec(const Vector3f &v) { return lamina_vec3{ v.x(), v.y(), v.z() }; }
+
+    static Spectrum spectrum(const lamina_spectrum &s) {
+        UnpolarizedSpectrum r;
+        for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum>; ++j)
+            r[j] = s.v[j];
+        return r;
+    }
+
+    /// The lamina material (first: it is what every query reads).
+    lamina_material *m_material = nullptr;
+    std::string m_type, m_fixed, m_json, m_warnings;
+    std::vector<std::string> m_names;
+    std::vector<ref<Texture>> m_textures;
+    std::vector<bool> m_scalar;
+    /// The nested BSDF of a coating.
+    ref<Base> m_nested;
+    /// Textures of the whole (flattened) stack, in slot order, and whether scalar.
+    std::vector<std::pair<const Texture *, bool>> m_slots;
+    /// Non-lamina BSDFs reached through lamina's external callbacks, and
+    /// their component flags (lamina copies them; kept for clarity).
+    std::vector<ref<Base>> m_externals;
+    std::vector<std::vector<uint32_t>> m_ext_flags;
+
+    MI_TRAVERSE_CB(Base, m_textures, m_nested)
+};
+
+namespace lamina_shim {
+
+template <typename Float, typename Spectrum>
+ref<Object> create(void *, const Properties &props) {
+    const ModelSpec *spec = find_model(props.plugin_name());
+    if (!spec)
+        Throw("lamina: no plugin named '%s'", props.plugin_name());
+    return new LaminaBSDF<Float, Spectrum>(props, *spec);
+}
+
+inline ref<Object> unsupported(void *, const Properties &props) {
+    Throw("lamina plugin '%s' supports only the variants %s (not the one requested)",
+          props.plugin_name(), supported_variants());
+}
+
+inline void register_model(std::string_view name, PluginRegisterFn fn) {
+    using RGB = LaminaBSDF<float, Color<float, 3>>;
+    fn(name, "scalar_rgb", RGB::Type, create<float, Color<float, 3>>);
+    fn(name, "scalar_spectral", RGB::Type, create<float, mitsuba::Spectrum<float, 4>>);
+    for (const char *v : { "scalar_spectral_polarized", "llvm_ad_rgb", "llvm_ad_mono",
+                           "llvm_ad_mono_polarized", "llvm_ad_spectral", "llvm_ad_spectral_polarized",
+                           "cuda_ad_rgb", "cuda_ad_mono", "cuda_ad_mono_polarized", "cuda_ad_spectral",
+                           "cuda_ad_spectral_polarized" })
+        fn(name, v, RGB::Type, unsupported);
+}
+
+} // namespace lamina_shim
+
+NAMESPACE_END(mitsuba)
+
+/// Called from the Rust-exported `init_plugin` (src/lib.rs).
+extern "C" void lamina_mitsuba_init_plugin(const char *name, size_t len, void *register_fn) {
+    using namespace mitsuba;
+    using namespace mitsuba::lamina_shim;
+    std::string_view n(name, len);
+    auto fn = (PluginRegisterFn) register_fn;
+    try {
+        if (find_model(n)) {
+            register_model(n, fn);
+        } else {
+            std::string known;
+            for (const ModelSpec &m : models())
+                known += (known.empty() ? "" : ", ") + std::string(m.name);
+            std::fprintf(stderr, "lamina: no plugin named '%.*s' (known: %s)\n", (int) len, name, known.c_str());
+        }
+    } catch (const std::exception &e) {
+        std::fprintf(stderr, "lamina: registering '%.*s' failed: %s\n", (int) len, name, e.what());
+    }
+}

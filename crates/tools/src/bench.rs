@@ -1,0 +1,1392 @@
+//! `lamina bench`: what accuracy costs in time.
+//!
+//! Three measurements, each printed as a table:
+//!
+//! 1. **The accuracy ladder** of each stack of [`STACKS`]: the lecture's
+//!    closed form as published, lamina 0.1's lossless closed form, the
+//!    physical closed form (the default), and the random-walk
+//!    reference (`mode = "reference"`) at N = 1, 4, 16, 64, 256 walks per
+//!    evaluation. Each rung's error is measured against a converged reference
+//!    (the same random walk at N = `n_ref`, as two independent halves of
+//!    different seeds, computed on every core): the relative RMS of f·cos over
+//!    a fixed direction grid, and the directional-albedo error. Each rung's
+//!    cost is measured single-threaded, all rungs side by side in one run
+//!    (interleaved rounds, median over the rounds): ns per `eval` and per
+//!    `sample`, and the material's memory (bytes, tables included). The plot
+//!    (SVG) shows error against eval time, log-log, with each stack's Pareto
+//!    front.
+//! 2. **Effects**: what absorption, the internal-reflection (TIR) series, one
+//!    more layer, textured parameters and spectral mode add to the default
+//!    closed form, and that a stack without an effect costs what the simpler
+//!    stack costs (the specialisations).
+//! 3. **Cost inside Mitsuba**: render times of the bench scenes
+//!    (`scenes/bench_*.xml`, the material on every surface) with
+//!    `roughcoating` over `lambert` against `roughplastic` and
+//!    `torrancesparrow` against `roughconductor`, same variant, spp and seed,
+//!    alternating A/B; and error × time (mean squared error against a high-spp
+//!    reference times render time) of the local and global sampling modes
+//!    against roughplastic.
+//!
+//! Definitions (used by the tables, the README and tests/bench.rs):
+//! - direction grid: per incident angle θi of the stack (φi = 0), outgoing
+//!   directions at θo = (j + ½)·90°/nθ, φo = (k + ½)·180°/nφ (the other half
+//!   of the hemisphere is its mirror image for these isotropic stacks);
+//! - relative RMS: sqrt(Σ |v − r|² / Σ |r|²) over the grid and the RGB
+//!   channels, v the rung's f·cos, r the reference's;
+//! - directional albedo at θi: the mean of the sample weights f·cos/pdf of
+//!   fixed stratified random numbers through the closed form's sampler (which
+//!   every rung shares: reference mode keeps the closed form's pdf and
+//!   sampling), RGB mean; the albedo error is the largest |a − a_ref| / a_ref
+//!   over the stack's incident angles;
+//! - reference noise: the same two figures between the reference's two
+//!   halves, divided by 2 (the standard error of their mean).
+
+use lamina_core::bsdf::Context;
+use lamina_core::material::{ColorMode, Material, Query};
+use crate::render;
+use glam::{Vec2, Vec3, Vec4};
+use rayon::prelude::*;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// A stack of the benchmark and the incident angles it is measured at.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchStack {
+    pub id: &'static str,
+    pub title: &'static str,
+    /// JSON of the stack; the outermost coating's `form` and `mode` are set per rung.
+    pub json: &'static str,
+    /// Incident zenith angles of the direction grid, degrees.
+    pub wi_deg: &'static [f32],
+}
+
+const VIEWS: &[f32] = &[0.0, 30.0, 60.0, 80.0];
+const GRAZING: &[f32] = &[75.0, 80.0, 85.0, 88.0];
+
+const PLASTIC: &str = r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.5,
+    "base": {"type": "lambert", "reflectance": [0.2, 0.45, 0.8]}}"#;
+
+/// The documented set of stacks.
+pub const STACKS: &[BenchStack] = &[
+    BenchStack {
+        id: "plastic",
+        title: "plastic-like: GGX 0.2 coat, IOR 1.5, over Lambert (0.2, 0.45, 0.8)",
+        json: PLASTIC,
+        wi_deg: VIEWS,
+    },
+    BenchStack {
+        id: "coated-conductor",
+        title: "coated conductor: GGX 0.05 clear coat, IOR 1.5, over GGX 0.25 gold",
+        json: r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.05, "int_ior": 1.5,
+            "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.25,
+                     "eta": [0.143, 0.374, 1.442], "k": [3.983, 2.385, 1.603]}}"#,
+        wi_deg: VIEWS,
+    },
+    BenchStack {
+        id: "tinted-two-layer",
+        title: "tinted two-layer: Beckmann 0.05 clear coat (1.5) over a GGX 0.2 tinted coat (1.7, σa·d (0.6, 0.15, 0.05)) over Lambert 0.8",
+        json: r#"{"type": "roughcoating", "alpha": 0.05, "int_ior": 1.5,
+            "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.7, "ext_ior": 1.5,
+                     "sigma_a": [1.2, 0.3, 0.1], "thickness": 0.5,
+                     "base": {"type": "lambert", "reflectance": 0.8}}}"#,
+        wi_deg: VIEWS,
+    },
+    BenchStack {
+        id: "rough-over-rough",
+        title: "rough over rough: Beckmann 0.5 coat, IOR 1.5, over Beckmann 0.5 copper",
+        json: r#"{"type": "roughcoating", "alpha": 0.5, "int_ior": 1.5,
+            "base": {"type": "torrancesparrow", "alpha": 0.5,
+                     "eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}}"#,
+        wi_deg: VIEWS,
+    },
+    BenchStack {
+        id: "grazing",
+        title: "grazing-dominated view: the plastic-like stack seen at 75-88°",
+        json: PLASTIC,
+        wi_deg: GRAZING,
+    },
+];
+
+/// One rung of the accuracy ladder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rung {
+    /// The lecture's closed form as published.
+    Published,
+    /// lamina 0.1's corrected closed form (`form = "lossless"`).
+    Lossless,
+    /// The physical closed form (the default).
+    Physical,
+    /// The random walk with this many walks per evaluation.
+    Reference(u32),
+}
+
+impl Rung {
+    pub fn label(&self) -> String {
+        match self {
+            Rung::Published => "published".into(),
+            Rung::Lossless => "lossless".into(),
+            Rung::Physical => "physical".into(),
+            Rung::Reference(n) => format!("walk N={n}"),
+        }
+    }
+
+    fn short(&self) -> String {
+        match self {
+            Rung::Published => "pub".into(),
+            Rung::Lossless => "loss".into(),
+            Rung::Physical => "phys".into(),
+            Rung::Reference(n) => format!("{n}"),
+        }
+    }
+}
+
+/// The stack's material for one rung.
+pub fn rung_material(stack: &BenchStack, rung: Rung) -> Material {
+    let mut v: Value = serde_json::from_str(stack.json).expect("bench stack JSON");
+    let o = v.as_object_mut().expect("a stack is an object");
+    match rung {
+        Rung::Published => {
+            o.insert("form".into(), "published".into());
+        }
+        Rung::Lossless => {
+            o.insert("form".into(), "lossless".into());
+        }
+        Rung::Physical => {}
+        Rung::Reference(n) => {
+            o.insert("mode".into(), "reference".into());
+            o.insert("nsamples".into(), n.into());
+            o.insert("max_depth".into(), 64.into());
+        }
+    }
+    Material::from_value(&v, ColorMode::Rgb).unwrap_or_else(|e| panic!("bench stack {}: {e}", stack.id))
+}
+
+/// What a run measures and how long it may take.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Walks per evaluation of the rungs.
+    pub rungs: Vec<u32>,
+    /// Walks per evaluation of the converged reference (two halves of n_ref / 2).
+    pub n_ref: u32,
+    /// Outgoing directions per incident angle: n_theta × n_phi.
+    pub n_theta: usize,
+    pub n_phi: usize,
+    /// Sampled directions per incident angle for the directional albedo.
+    pub albedo_samples: usize,
+    /// Duration of one timing measurement, and the number of interleaved rounds.
+    pub time_per_measurement: Duration,
+    pub rounds: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            rungs: vec![1, 4, 16, 64, 256],
+            n_ref: 8192,
+            n_theta: 8,
+            n_phi: 12,
+            albedo_samples: 128,
+            time_per_measurement: Duration::from_millis(5),
+            rounds: 9,
+        }
+    }
+}
+
+/// The measured figures of one rung.
+#[derive(Clone, Debug)]
+pub struct RungResult {
+    pub rung: Rung,
+    /// Relative RMS of f·cos against the reference over the grid.
+    pub rms: f64,
+    /// Largest |a − a_ref| / a_ref over the incident angles (signed value of that angle).
+    pub albedo_error: f64,
+    pub ns_eval: f64,
+    pub ns_sample: f64,
+    /// size_of::<Material>() + heap bytes (tables, layers, base).
+    pub bytes: usize,
+}
+
+/// The ladder of one stack.
+#[derive(Clone, Debug)]
+pub struct Ladder {
+    pub stack: BenchStack,
+    pub rungs: Vec<RungResult>,
+    pub n_ref: u32,
+    /// The reference's own relative RMS noise and albedo noise.
+    pub ref_noise_rms: f64,
+    pub ref_noise_albedo: f64,
+    /// The reference's directional albedo per incident angle (RGB mean).
+    pub ref_albedo: Vec<f64>,
+    /// Wall time of the reference computation, seconds.
+    pub ref_seconds: f64,
+}
+
+impl Ladder {
+    pub fn rung(&self, r: Rung) -> Option<&RungResult> {
+        self.rungs.iter().find(|x| x.rung == r)
+    }
+}
+
+/// The fixed queries of a stack: grid pairs and sampling inputs.
+struct Queries {
+    pairs: Vec<(Vec3, Vec3)>,
+    /// (wi, u1, u2), `albedo_samples` per incident angle, grouped by angle.
+    samples: Vec<(Vec3, f32, Vec2)>,
+    n_wi: usize,
+}
+
+fn direction(theta_deg: f32, phi_deg: f32) -> Vec3 {
+    let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
+    Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+}
+
+/// Van der Corput radical inverse in base 2.
+fn radical_inverse(i: u32) -> f32 {
+    (i.reverse_bits() as f64 / 4_294_967_296.0) as f32
+}
+
+fn queries(stack: &BenchStack, o: &Options) -> Queries {
+    let mut pairs = Vec::new();
+    let mut samples = Vec::new();
+    for &ti in stack.wi_deg {
+        let wi = direction(ti, 0.0);
+        for j in 0..o.n_theta {
+            for k in 0..o.n_phi {
+                let t = (j as f32 + 0.5) * 90.0 / o.n_theta as f32;
+                let p = (k as f32 + 0.5) * 180.0 / o.n_phi as f32;
+                pairs.push((wi, direction(t, p)));
+            }
+        }
+        // Hammersley points for the direction, a golden-ratio sequence for the lobe choice.
+        let n = o.albedo_samples;
+        for i in 0..n {
+            let u2 = Vec2::new((i as f32 + 0.5) / n as f32, radical_inverse(i as u32));
+            let u1 = ((i as f64 * 0.618_033_988_749_895 + 0.5) % 1.0) as f32;
+            samples.push((wi, u1, u2));
+        }
+    }
+    Queries { pairs, samples, n_wi: stack.wi_deg.len() }
+}
+
+fn weight(m: &Material, q: &Query, (wi, u1, u2): (Vec3, f32, Vec2)) -> Vec4 {
+    m.sample(&Context::default(), q, wi, u1, u2).map_or(Vec4::ZERO, |s| s.weight)
+}
+
+fn rgb(v: Vec4) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+/// Values of a material over the queries: f·cos per pair, albedo per incident angle.
+struct Values {
+    f: Vec<Vec4>,
+    albedo: Vec<f64>,
+}
+
+fn values(m: &Material, qs: &Queries) -> Values {
+    let f: Vec<Vec4> = qs.pairs.par_iter().map(|&(wi, wo)| m.eval(&Context::default(), &Query::RGB, wi, wo)).collect();
+    let w: Vec<Vec4> = qs.samples.par_iter().map(|&s| weight(m, &Query::RGB, s)).collect();
+    let per = qs.samples.len() / qs.n_wi.max(1);
+    let albedo = w
+        .chunks(per.max(1))
+        .map(|c| c.iter().map(|v| rgb(*v).iter().sum::<f64>() / 3.0).sum::<f64>() / c.len() as f64)
+        .collect();
+    Values { f, albedo }
+}
+
+/// sqrt(Σ |a − b|² / Σ |r|²) over the RGB channels.
+fn relative_rms(a: &[Vec4], b: &[Vec4], r: &[Vec4]) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((a, b), r) in a.iter().zip(b).zip(r) {
+        for ((x, y), z) in rgb(*a).iter().zip(rgb(*b)).zip(rgb(*r)) {
+            num += (x - y) * (x - y);
+            den += z * z;
+        }
+    }
+    (num / den.max(1e-300)).sqrt()
+}
+
+/// The albedo error with the largest magnitude over the incident angles (signed).
+fn albedo_error(a: &[f64], r: &[f64]) -> f64 {
+    a.iter().zip(r).map(|(a, r)| (a - r) / r.max(1e-12)).fold(0.0, |m, e| if e.abs() > m.abs() { e } else { m })
+}
+
+/// Time `calls` calls of `call(0..calls)`: ns per call.
+fn time_calls(calls: usize, call: &mut dyn FnMut(usize)) -> f64 {
+    let t = Instant::now();
+    for i in 0..calls {
+        call(i);
+    }
+    t.elapsed().as_nanos() as f64 / calls as f64
+}
+
+/// One thing to time: a closure over the index of its query, and the number
+/// of its queries (calls cycle through them).
+pub struct Job<'a> {
+    pub call: Box<dyn FnMut(usize) + 'a>,
+    pub queries: usize,
+}
+
+/// ns per call of each job, measured single-threaded side by side: `rounds`
+/// rounds, each running every job once over whole passes through its
+/// queries (as many passes as take about `target`, at least one, so every
+/// query weighs the same in every rung), the order rotating from round to
+/// round. The figure is the fastest round: other processes on the machine
+/// only ever add time.
+pub fn time_side_by_side(jobs: &mut [Job], target: Duration, rounds: usize) -> Vec<f64> {
+    let calls: Vec<usize> = jobs
+        .iter_mut()
+        .map(|j| {
+            let n = j.queries.max(1);
+            let per_pass = time_calls(n, &mut j.call) * n as f64 * 1e-9;
+            let passes = (target.as_secs_f64() / per_pass.max(1e-9)).ceil().clamp(1.0, 1e6) as usize;
+            passes * n
+        })
+        .collect();
+    let mut samples = vec![Vec::new(); jobs.len()];
+    for r in 0..rounds.max(1) {
+        for k in 0..jobs.len() {
+            let i = (k + r) % jobs.len();
+            samples[i].push(time_calls(calls[i], &mut jobs[i].call));
+        }
+    }
+    samples.into_iter().map(|v| v.into_iter().fold(f64::INFINITY, f64::min)).collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// A fixed shuffle (consecutive queries differ, as in a renderer).
+fn shuffled<T: Copy>(v: &[T]) -> Vec<T> {
+    use rand::seq::SliceRandom;
+    use rand::SeedableRng;
+    let mut out = v.to_vec();
+    out.shuffle(&mut rand_pcg::Pcg64::seed_from_u64(7));
+    out
+}
+
+/// eval and sample jobs of a material over fixed queries.
+fn eval_job<'a>(m: &'a Material, q: &'a Query<'a>, pairs: &'a [(Vec3, Vec3)]) -> Job<'a> {
+    let ctx = Context::default();
+    Job {
+        call: Box::new(move |i| {
+            let (wi, wo) = pairs[i % pairs.len()];
+            black_box(m.eval(&ctx, q, black_box(wi), black_box(wo)));
+        }),
+        queries: pairs.len(),
+    }
+}
+
+fn sample_job<'a>(m: &'a Material, q: &'a Query<'a>, samples: &'a [(Vec3, f32, Vec2)]) -> Job<'a> {
+    let ctx = Context::default();
+    Job {
+        call: Box::new(move |i| {
+            let (wi, u1, u2) = samples[i % samples.len()];
+            black_box(m.sample(&ctx, q, black_box(wi), black_box(u1), black_box(u2)));
+        }),
+        queries: samples.len(),
+    }
+}
+
+/// Memory of a material: its size and what it owns on the heap.
+pub fn material_bytes(m: &Material) -> usize {
+    std::mem::size_of::<Material>() + m.heap_bytes()
+}
+
+/// Measure the ladder of one stack.
+pub fn ladder(stack: &BenchStack, o: &Options) -> Ladder {
+    let qs = queries(stack, o);
+    let t = Instant::now();
+    let half = (o.n_ref / 2).max(1);
+    let ref_a = values(&rung_material(stack, Rung::Reference(half)).with_walk_seed(1), &qs);
+    let ref_b = values(&rung_material(stack, Rung::Reference(half)).with_walk_seed(2), &qs);
+    let ref_seconds = t.elapsed().as_secs_f64();
+    let r_f: Vec<Vec4> = ref_a.f.iter().zip(&ref_b.f).map(|(a, b)| 0.5 * (*a + *b)).collect();
+    let r_albedo: Vec<f64> = ref_a.albedo.iter().zip(&ref_b.albedo).map(|(a, b)| 0.5 * (a + b)).collect();
+    let ref_noise_rms = 0.5 * relative_rms(&ref_a.f, &ref_b.f, &r_f);
+    let ref_noise_albedo = 0.5 * albedo_error(&ref_a.albedo, &ref_b.albedo).abs();
+
+    let mut rungs = vec![Rung::Published, Rung::Lossless, Rung::Physical];
+    rungs.extend(o.rungs.iter().map(|&n| Rung::Reference(n)));
+    let materials: Vec<Material> = rungs.iter().map(|&r| rung_material(stack, r)).collect();
+    let accuracy: Vec<(f64, f64)> = materials
+        .iter()
+        .map(|m| {
+            let v = values(m, &qs);
+            (relative_rms(&v.f, &r_f, &r_f), albedo_error(&v.albedo, &r_albedo))
+        })
+        .collect();
+
+    let pairs = shuffled(&qs.pairs);
+    let samples = shuffled(&qs.samples);
+    let q = Query::RGB;
+    let mut jobs: Vec<Job> = Vec::new();
+    for m in &materials {
+        jobs.push(eval_job(m, &q, &pairs));
+        jobs.push(sample_job(m, &q, &samples));
+    }
+    let ns = time_side_by_side(&mut jobs, o.time_per_measurement, o.rounds);
+    drop(jobs);
+    let rungs = rungs
+        .iter()
+        .zip(&materials)
+        .zip(accuracy)
+        .enumerate()
+        .map(|(i, ((&rung, m), (rms, albedo_error)))| RungResult {
+            rung,
+            rms,
+            albedo_error,
+            ns_eval: ns[2 * i],
+            ns_sample: ns[2 * i + 1],
+            bytes: material_bytes(m),
+        })
+        .collect();
+    Ladder { stack: *stack, rungs, n_ref: 2 * half, ref_noise_rms, ref_noise_albedo, ref_albedo: r_albedo, ref_seconds }
+}
+
+/// The ladder table (plain text, also pasted into the README).
+pub fn ladder_table(ladders: &[Ladder]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<18} {:<11} {:>9} {:>10} {:>10} {:>7} {:>11} {:>7} {:>7}",
+        "stack", "rung", "rel. RMS", "albedo", "ns/eval", "×phys", "ns/sample", "×phys", "bytes"
+    );
+    for l in ladders {
+        let corr = l.rung(Rung::Physical);
+        for r in &l.rungs {
+            let (ce, cs) = corr.map_or((f64::NAN, f64::NAN), |c| (c.ns_eval, c.ns_sample));
+            let _ = writeln!(
+                s,
+                "{:<18} {:<11} {:>9.4} {:>+9.2}% {:>10} {:>7} {:>11} {:>7} {:>7}",
+                l.stack.id,
+                r.rung.label(),
+                r.rms,
+                100.0 * r.albedo_error,
+                fmt_ns(r.ns_eval),
+                fmt_ratio(r.ns_eval / ce),
+                fmt_ns(r.ns_sample),
+                fmt_ratio(r.ns_sample / cs),
+                r.bytes
+            );
+        }
+        let _ = writeln!(
+            s,
+            "{:<18} reference: walk N={} (two seeds), noise rel. RMS {:.4}, albedo {:.2}%; {:.1} s on {} threads",
+            "",
+            l.n_ref,
+            l.ref_noise_rms,
+            100.0 * l.ref_noise_albedo,
+            l.ref_seconds,
+            rayon::current_num_threads()
+        );
+    }
+    s
+}
+
+fn fmt_ns(ns: f64) -> String {
+    if ns >= 1e6 {
+        format!("{:.2}e6", ns / 1e6)
+    } else if ns >= 1e4 {
+        format!("{:.0}", ns)
+    } else {
+        format!("{:.1}", ns)
+    }
+}
+
+fn fmt_ratio(r: f64) -> String {
+    if r >= 100.0 {
+        format!("{r:.0}")
+    } else if r >= 10.0 {
+        format!("{r:.1}")
+    } else {
+        format!("{r:.2}")
+    }
+}
+
+/// Indices of the Pareto-optimal rungs (no other rung is both faster and
+/// more accurate), in order of increasing time.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len()).collect();
+    idx.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0).then(points[a].1.total_cmp(&points[b].1)));
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in idx {
+        if points[i].1 < best {
+            best = points[i].1;
+            front.push(i);
+        }
+    }
+    front
+}
+
+/// Write the log-log plot of error (relative RMS) against ns per eval, one
+/// colour per stack, the Pareto front of each stack drawn as a line through
+/// filled markers (rungs off the front are hollow).
+pub fn write_plot(ladders: &[Ladder], path: &Path) -> Result<(), String> {
+    use plotters::prelude::*;
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    let pts: Vec<(f64, f64)> = ladders.iter().flat_map(|l| l.rungs.iter().map(|r| (r.ns_eval, r.rms))).collect();
+    let finite = |v: f64| v.is_finite() && v > 0.0;
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for &(x, y) in pts.iter().filter(|(x, y)| finite(*x) && finite(*y)) {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0 < x1 && y0 < y1) {
+        (x0, x1, y0, y1) = (1.0, 10.0, 0.01, 1.0);
+    }
+    let (x0, x1, y0, y1) = (x0 / 2.0, x1 * 2.0, y0 / 1.5, y1 * 1.5);
+    let root = SVGBackend::new(path, (900, 650)).into_drawing_area();
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("lamina bench: error against time per eval (Pareto fronts drawn)", ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(|x| e(&x))?;
+    chart
+        .configure_mesh()
+        .x_desc("ns per eval (one thread)")
+        .y_desc("relative RMS error of f·cos")
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()
+        .map_err(|x| e(&x))?;
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+    ];
+    for (li, l) in ladders.iter().enumerate() {
+        let c = colours[li % colours.len()];
+        let pts: Vec<(f64, f64)> = l.rungs.iter().map(|r| (r.ns_eval, r.rms)).collect();
+        let front = pareto_front(&pts);
+        let line: Vec<(f64, f64)> = front.iter().map(|&i| pts[i]).collect();
+        chart
+            .draw_series(LineSeries::new(line, c.stroke_width(2)))
+            .map_err(|x| e(&x))?
+            .label(l.stack.id)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        for (i, &(x, y)) in pts.iter().enumerate() {
+            if !(finite(x) && finite(y)) {
+                continue;
+            }
+            let on_front = front.contains(&i);
+            let style = if on_front { c.filled() } else { c.stroke_width(1) };
+            match l.rungs[i].rung {
+                Rung::Published => {
+                    let tri = vec![(0, -6), (6, 5), (-6, 5)];
+                    if on_front {
+                        let shape = EmptyElement::at((x, y)) + Polygon::new(tri, c.filled());
+                        chart.draw_series(std::iter::once(shape)).map_err(|x| e(&x))?;
+                    } else {
+                        let mut closed = tri.clone();
+                        closed.push(tri[0]);
+                        let shape = EmptyElement::at((x, y)) + PathElement::new(closed, c.stroke_width(1));
+                        chart.draw_series(std::iter::once(shape)).map_err(|x| e(&x))?;
+                    }
+                }
+                Rung::Lossless => {
+                    let w = if on_front { 3 } else { 1 };
+                    chart.draw_series(std::iter::once(Cross::new((x, y), 6, c.stroke_width(w)))).map_err(|x| e(&x))?;
+                }
+                Rung::Physical => {
+                    let d = vec![(0, -7), (7, 0), (0, 7), (-7, 0), (0, -7)];
+                    let shape =
+                        EmptyElement::at((x, y)) + PathElement::new(d, c.stroke_width(if on_front { 3 } else { 1 }));
+                    chart.draw_series(std::iter::once(shape)).map_err(|x| e(&x))?;
+                }
+                Rung::Reference(_) => {
+                    chart.draw_series(std::iter::once(Circle::new((x, y), 4, style))).map_err(|x| e(&x))?;
+                }
+            }
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    l.rungs[i].rung.short(),
+                    (x * 1.08, y * 1.04),
+                    ("sans-serif", 11).into_font().color(&c),
+                )))
+                .map_err(|x| e(&x))?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| e(&x))?;
+    root.draw(&Text::new(
+        "triangle: published closed form; cross: lossless (0.1) closed form; diamond: physical closed form (default); circle: random walk with N walks per eval; filled or bold: on the Pareto front",
+        (70, 628),
+        ("sans-serif", 12),
+    ))
+    .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))?;
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// Effects: what each addition costs in the default closed form.
+
+/// One side of an effect row: a material and the query it is evaluated with.
+struct Variant {
+    material: Material,
+    slots: Vec<f32>,
+    spectral: bool,
+}
+
+impl Variant {
+    fn rgb(json: &str) -> Self {
+        Self::new(json, ColorMode::Rgb, &[])
+    }
+    fn new(json: &str, color: ColorMode, slots: &[f32]) -> Self {
+        let material = Material::from_json(json, color).unwrap_or_else(|e| panic!("{json}: {e}"));
+        Self { material, slots: slots.to_vec(), spectral: color == ColorMode::Spectral }
+    }
+    fn query(&self) -> Query<'_> {
+        Query {
+            wavelengths: if self.spectral { Vec4::new(450.0, 520.0, 600.0, 680.0) } else { Vec4::ZERO },
+            slots: &self.slots,
+            user: std::ptr::null(),
+            n_channels: if self.spectral { 4 } else { 3 },
+        }
+    }
+}
+
+/// One row of the effects table: the stack with the effect and the simpler
+/// stack without it, timed side by side.
+#[derive(Clone, Debug)]
+pub struct EffectRow {
+    pub label: &'static str,
+    /// True where the effect is absent in fact, so the two should cost the same.
+    pub specialisation: bool,
+    /// ns per eval and per sample: (with, without).
+    pub eval: (f64, f64),
+    pub sample: (f64, f64),
+}
+
+fn with_fields(json: &str, path: &[&str], fields: &[(&str, Value)]) -> String {
+    let mut v: Value = serde_json::from_str(json).expect("bench JSON");
+    let mut o = &mut v;
+    for p in path {
+        o = o.get_mut(*p).expect("bench JSON path");
+    }
+    for (k, x) in fields {
+        o.as_object_mut().unwrap().insert(k.to_string(), x.clone());
+    }
+    v.to_string()
+}
+
+fn effect_variants() -> Vec<(&'static str, bool, Variant, Variant)> {
+    use serde_json::json;
+    let p = PLASTIC;
+    let absorbing = with_fields(p, &[], &[("sigma_a", json!([1.2, 0.3, 0.1])), ("thickness", json!(0.5))]);
+    let absorbing_zero = with_fields(p, &[], &[("sigma_a", json!([1.2, 0.3, 0.1])), ("thickness", json!(0.0))]);
+    let inner = with_fields(p, &[], &[("int_ior", json!(1.7)), ("ext_ior", json!(1.5))]);
+    let two =
+        format!(r#"{{"type": "roughcoating", "distribution": "ggx", "alpha": 0.05, "int_ior": 1.5, "base": {inner}}}"#);
+    let matched = format!(r#"{{"type": "roughcoating", "alpha": 0.05, "int_ior": 1.5, "ext_ior": 1.5, "base": {p}}}"#);
+    let tex_alpha = with_fields(p, &[], &[("alpha", json!({"slot": 0}))]);
+    let tex_refl = with_fields(p, &["base"], &[("reflectance", json!({"slot": 0}))]);
+    let grey = with_fields(p, &["base"], &[("reflectance", json!(0.5))]);
+    let tabulated = with_fields(
+        p,
+        &["base"],
+        &[("reflectance", json!({"wavelengths": [400, 500, 600, 700], "values": [0.8, 0.45, 0.3, 0.2]}))],
+    );
+    let s = ColorMode::Spectral;
+    vec![
+        ("absorption (σa (1.2, 0.3, 0.1), d 0.5)", false, Variant::rgb(&absorbing), Variant::rgb(p)),
+        ("one more layer (GGX 0.05 clear coat on top)", false, Variant::rgb(&two), Variant::rgb(p)),
+        (
+            "textured alpha (slot, 20 tables)",
+            false,
+            Variant::new(&tex_alpha, ColorMode::Rgb, &[0.2, 0.0, 0.0, 0.0]),
+            Variant::rgb(p),
+        ),
+        (
+            "textured base reflectance (slot)",
+            false,
+            Variant::new(&tex_refl, ColorMode::Rgb, &[0.2, 0.45, 0.8, 0.0]),
+            Variant::rgb(p),
+        ),
+        ("spectral, tabulated reflectance (4 λ)", false, Variant::new(&tabulated, s, &[]), Variant::rgb(&grey)),
+        ("absorbing layer of thickness 0", true, Variant::rgb(&absorbing_zero), Variant::rgb(p)),
+        ("extra index-matched clear layer", true, Variant::rgb(&matched), Variant::rgb(p)),
+        ("spectral mode, constant spectra", true, Variant::new(&grey, s, &[]), Variant::rgb(&grey)),
+    ]
+}
+
+/// Time every effect row (all rows side by side in one run) over the
+/// plastic-like stack's queries.
+pub fn effects(o: &Options) -> Vec<EffectRow> {
+    let qs = queries(&STACKS[0], o);
+    let pairs = shuffled(&qs.pairs);
+    let samples = shuffled(&qs.samples);
+    let rows = effect_variants();
+    let queries: Vec<(Query, Query)> = rows.iter().map(|(_, _, a, b)| (a.query(), b.query())).collect();
+    let mut jobs: Vec<Job> = Vec::new();
+    for ((_, _, a, b), (qa, qb)) in rows.iter().zip(&queries) {
+        jobs.push(eval_job(&a.material, qa, &pairs));
+        jobs.push(eval_job(&b.material, qb, &pairs));
+        jobs.push(sample_job(&a.material, qa, &samples));
+        jobs.push(sample_job(&b.material, qb, &samples));
+    }
+    let ns = time_side_by_side(&mut jobs, o.time_per_measurement, o.rounds);
+    rows.iter()
+        .enumerate()
+        .map(|(i, (label, specialisation, _, _))| EffectRow {
+            label,
+            specialisation: *specialisation,
+            eval: (ns[4 * i], ns[4 * i + 1]),
+            sample: (ns[4 * i + 2], ns[4 * i + 3]),
+        })
+        .collect()
+}
+
+/// The internal-reflection series S (the TIR term: light the interface sends
+/// back down, total internal reflection included) timed alone beside the
+/// whole eval of the same bound stack, over a Lambert base (S's diffuse
+/// branch) and over a glossy conductor (its directional branch).
+/// Returns (label, ns of S, ns of the stack's eval).
+pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
+    use lamina_core::microfacet::{Distribution, Ggx};
+    use lamina_core::models::coating::{AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, TableRef, Tables};
+    use lamina_core::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
+    let qs = queries(&STACKS[0], o);
+    let pairs = shuffled(&qs.pairs);
+    let interface = Interface::Ggx(Ggx::new(0.2, 0.2));
+    let tables = Tables::new(interface, 1.5);
+    let layer = [Layer {
+        interface,
+        eta: 1.5,
+        sigma_d: Vec4::ZERO,
+        specular: Vec4::ONE,
+        tables: Some(TableRef::fixed(&tables)),
+    }];
+    let inside: Vec<(Vec3, Vec3, Vec3, Vec3)> =
+        pairs.iter().filter_map(|&(wi, wo)| Some((wi, wo, layer[0].inside(wi)?, layer[0].inside(wo)?))).collect();
+    let lambert = Lambert { reflectance: Vec4::new(0.2, 0.45, 0.8, 0.0) };
+    let gold = TorranceSparrow {
+        distribution: Ggx::new(0.25, 0.25),
+        fresnel: FresnelTerm::Conductor {
+            eta: Vec4::new(0.143, 0.374, 1.442, 1.0),
+            k: Vec4::new(3.983, 2.385, 1.603, 1.0),
+        },
+        masking: Masking::Smith,
+        sample_visible: true,
+        specular: Vec4::ONE,
+    };
+    fn jobs<'a, B: lamina_core::bsdf::Bsdf + AlbedoEstimate>(
+        s: &'a Stack<'a, B>,
+        inside: &'a [(Vec3, Vec3, Vec3, Vec3)],
+    ) -> [Job<'a>; 2] {
+        let ctx = Context::default();
+        [
+            Job {
+                call: Box::new(move |i| {
+                    let (wi, wo, a, b) = inside[i % inside.len()];
+                    black_box(s.series(black_box(wi), black_box(wo), black_box(a), black_box(b)));
+                }),
+                queries: inside.len(),
+            },
+            Job {
+                call: Box::new(move |i| {
+                    let (wi, wo, _, _) = inside[i % inside.len()];
+                    black_box(lamina_core::bsdf::Bsdf::eval(s, &ctx, black_box(wi), black_box(wo)));
+                }),
+                queries: inside.len(),
+            },
+        ]
+    }
+    let over_lambert = Stack {
+        layers: &layer,
+        base: &lambert,
+        sampling: Sampling::Local,
+        form: Form::Lossless,
+        diffuse: Diffuse::Closed,
+    };
+    let over_gold = Stack {
+        layers: &layer,
+        base: &gold,
+        sampling: Sampling::Local,
+        form: Form::Lossless,
+        diffuse: Diffuse::Closed,
+    };
+    let mut all: Vec<Job> = Vec::new();
+    all.extend(jobs(&over_lambert, &inside));
+    all.extend(jobs(&over_gold, &inside));
+    let ns = time_side_by_side(&mut all, o.time_per_measurement, o.rounds);
+    vec![("over Lambert (diffuse branch)", ns[0], ns[1]), ("over GGX 0.25 gold (directional branch)", ns[2], ns[3])]
+}
+
+pub fn effects_table(rows: &[EffectRow], tir: &[(&str, f64, f64)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<46} {:>9} {:>9} {:>7}   {:>9} {:>9} {:>7}",
+        "effect (default closed form, plastic-like stack)",
+        "eval with",
+        "without",
+        "ratio",
+        "sample w.",
+        "without",
+        "ratio"
+    );
+    for (title, spec) in
+        [("what an effect adds:", false), ("specialisations (absent effects must cost nothing):", true)]
+    {
+        let _ = writeln!(s, "{title}");
+        for r in rows.iter().filter(|r| r.specialisation == spec) {
+            let _ = writeln!(
+                s,
+                "  {:<44} {:>9.1} {:>9.1} {:>7.2}   {:>9.1} {:>9.1} {:>7.2}",
+                r.label,
+                r.eval.0,
+                r.eval.1,
+                r.eval.0 / r.eval.1,
+                r.sample.0,
+                r.sample.1,
+                r.sample.0 / r.sample.1
+            );
+        }
+    }
+    let _ = writeln!(s, "the TIR term (internal-reflection series S) timed alone, ns, against the bound stack's eval:");
+    for (label, series, eval) in tir {
+        let _ = writeln!(s, "  {:<44} S {:>6.1} of eval {:>6.1} ({:.0} %)", label, series, eval, 100.0 * series / eval);
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------
+// Cost inside Mitsuba.
+
+/// How the Mitsuba part renders.
+#[derive(Clone, Debug)]
+pub struct MitsubaOptions {
+    pub variants: Vec<&'static str>,
+    /// Timing renders: resolution, samples per pixel, A/B repetitions.
+    pub res: u32,
+    pub spp: u32,
+    pub reps: usize,
+    /// Error × time: resolution, spp of the measured renders and of the
+    /// references, and how many measured renders (seeds) per mode.
+    pub mse_res: u32,
+    pub mse_spp: u32,
+    pub ref_spp: u32,
+    pub mse_reps: usize,
+    /// Scratch folder for the EXR files.
+    pub dir: PathBuf,
+}
+
+impl Default for MitsubaOptions {
+    fn default() -> Self {
+        Self {
+            variants: vec!["scalar_rgb", "scalar_spectral"],
+            res: 256,
+            spp: 32,
+            reps: 7,
+            mse_res: 64,
+            mse_spp: 16,
+            ref_spp: 2048,
+            mse_reps: 3,
+            dir: PathBuf::from("target/bench"),
+        }
+    }
+}
+
+/// A scene configuration: bench scene and its -D parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct Config {
+    pub label: &'static str,
+    pub scene: &'static str,
+    pub params: &'static [(&'static str, &'static str)],
+}
+
+pub const COAT_LOCAL: Config =
+    Config { label: "roughcoating/lambert (local)", scene: "bench_coating.xml", params: &[("sampling", "local")] };
+pub const COAT_GLOBAL: Config =
+    Config { label: "roughcoating/lambert (global)", scene: "bench_coating.xml", params: &[("sampling", "global")] };
+pub const PLASTIC_MI: Config = Config { label: "roughplastic", scene: "bench_plastic.xml", params: &[] };
+pub const TS: Config =
+    Config { label: "torrancesparrow", scene: "bench_conductor.xml", params: &[("type", "torrancesparrow")] };
+pub const RC: Config =
+    Config { label: "roughconductor", scene: "bench_conductor.xml", params: &[("type", "roughconductor")] };
+
+/// The A/B timing pairs (A: lamina, B: Mitsuba's built-in) and the variants
+/// each is timed in (where the run's variants include them).
+pub const PAIRS: &[(Config, Config, &[&str])] = &[
+    (COAT_LOCAL, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
+    (COAT_GLOBAL, PLASTIC_MI, &["scalar_rgb"]),
+    (TS, RC, &["scalar_rgb", "scalar_spectral"]),
+];
+
+fn render_config(
+    c: &Config,
+    variant: &str,
+    res: u32,
+    spp: u32,
+    seed: u32,
+    dir: &Path,
+) -> Result<(render::Image, render::RenderTime), String> {
+    let mut d: Vec<(&str, String)> = c.params.iter().map(|&(k, v)| (k, v.to_string())).collect();
+    d.push(("res", res.to_string()));
+    d.push(("spp", spp.to_string()));
+    d.push(("seed", render::independent_seed(seed)));
+    let tag: String = c.label.chars().map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' }).collect();
+    let out = dir.join(format!("{tag}_{variant}_{res}_{spp}_{seed}.exr"));
+    render::render_timed(&render::scene(c.scene), variant, &d, &out)
+}
+
+/// Render times of one pair, alternating A/B.
+#[derive(Clone, Debug)]
+pub struct PairTiming {
+    pub a: Config,
+    pub b: Config,
+    pub variant: &'static str,
+    /// CPU seconds of the render (the process's user + system time, all
+    /// threads, less that of the same scene at 8×8 px and 1 spp: start-up,
+    /// loading, writing), per repetition.
+    pub a_cpu: Vec<f64>,
+    pub b_cpu: Vec<f64>,
+    /// Wall seconds of the render job as Mitsuba reports it, per repetition.
+    pub a_wall: Vec<f64>,
+    pub b_wall: Vec<f64>,
+}
+
+fn ratios(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(a, b)| a / b).collect()
+}
+
+impl PairTiming {
+    /// Median over the repetitions of the CPU-time ratio A/B.
+    pub fn cpu_ratio(&self) -> f64 {
+        median(ratios(&self.a_cpu, &self.b_cpu))
+    }
+    /// Median over the repetitions of the wall-time ratio A/B.
+    pub fn wall_ratio(&self) -> f64 {
+        median(ratios(&self.a_wall, &self.b_wall))
+    }
+}
+
+fn cpu_seconds(t: &render::RenderTime) -> Result<f64, String> {
+    t.cpu.map(|d| d.as_secs_f64()).ok_or_else(|| "this platform reports no CPU time of child processes".into())
+}
+
+/// Time every pair: `reps` repetitions, A then B in even repetitions and B
+/// then A in odd ones; same variant, resolution, spp and seed within a
+/// repetition. The start-up CPU time of each configuration (the scene at
+/// 8×8 px, 1 spp; the least of two) is subtracted.
+pub fn mitsuba_timings(o: &MitsubaOptions) -> Result<Vec<PairTiming>, String> {
+    let mut out = Vec::new();
+    for (a, b, variants) in PAIRS {
+        for &variant in variants.iter().filter(|v| o.variants.contains(v)) {
+            let mut start_up = [f64::INFINITY; 2];
+            for _ in 0..2 {
+                for (k, c) in [a, b].iter().enumerate() {
+                    let (_, t) = render_config(c, variant, 8, 1, 0, &o.dir)?;
+                    start_up[k] = start_up[k].min(cpu_seconds(&t)?);
+                }
+            }
+            let mut t = PairTiming {
+                a: *a,
+                b: *b,
+                variant,
+                a_cpu: Vec::new(),
+                b_cpu: Vec::new(),
+                a_wall: Vec::new(),
+                b_wall: Vec::new(),
+            };
+            for rep in 0..o.reps {
+                let seed = rep as u32;
+                let mut times = [(0.0, 0.0); 2];
+                let order = if rep % 2 == 0 { [0, 1] } else { [1, 0] };
+                for k in order {
+                    let (_, rt) = render_config([a, b][k], variant, o.res, o.spp, seed, &o.dir)?;
+                    times[k] = (cpu_seconds(&rt)? - start_up[k], rt.render.as_secs_f64());
+                }
+                t.a_cpu.push(times[0].0);
+                t.b_cpu.push(times[1].0);
+                t.a_wall.push(times[0].1);
+                t.b_wall.push(times[1].1);
+            }
+            out.push(t);
+        }
+    }
+    Ok(out)
+}
+
+pub fn timings_table(ts: &[PairTiming], o: &MitsubaOptions) -> String {
+    let mut s = format!(
+        "render cost, {}×{} px, {} spp, path tracer depth 5, the material on every surface, {} repetitions alternating A/B, Mitsuba's default thread count; CPU: user + system seconds less start-up; wall: Mitsuba's render time; ratios: median over the repetitions (range):\n",
+        o.res, o.res, o.spp, o.reps
+    );
+    let _ = writeln!(
+        s,
+        "{:<16} {:<30} {:<15} {:>7} {:>7} {:>19} {:>7} {:>7} {:>19}",
+        "variant", "A (lamina)", "B (Mitsuba)", "A cpu", "B cpu", "A/B cpu", "A wall", "B wall", "A/B wall"
+    );
+    let range = |r: Vec<f64>| {
+        let (lo, hi) = r.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+        format!("({lo:.2}-{hi:.2})")
+    };
+    for t in ts {
+        let _ = writeln!(
+            s,
+            "{:<16} {:<30} {:<15} {:>7.3} {:>7.3} {:>7.3} {:>11} {:>7.3} {:>7.3} {:>7.3} {:>11}",
+            t.variant,
+            t.a.label,
+            t.b.label,
+            median(t.a_cpu.clone()),
+            median(t.b_cpu.clone()),
+            t.cpu_ratio(),
+            range(ratios(&t.a_cpu, &t.b_cpu)),
+            median(t.a_wall.clone()),
+            median(t.b_wall.clone()),
+            t.wall_ratio(),
+            range(ratios(&t.a_wall, &t.b_wall)),
+        );
+    }
+    s
+}
+
+/// The BSDFs of [`PAIRS`] as Mitsuba XML, for per-call timing.
+const CALL_PAIRS: &[(&str, &str, &str, &str)] = &[
+    (
+        "roughcoating/lambert (local)",
+        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><float name="int_ior" value="1.5"/><bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.45, 0.8"/></bsdf></bsdf>"#,
+        "roughplastic",
+        r#"<bsdf type="roughplastic"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><float name="int_ior" value="1.5"/><boolean name="nonlinear" value="true"/><rgb name="diffuse_reflectance" value="0.2, 0.45, 0.8"/></bsdf>"#,
+    ),
+    (
+        "torrancesparrow",
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
+        "roughconductor",
+        r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
+    ),
+];
+
+/// ns per call of a lamina plugin and a Mitsuba built-in, called through
+/// Mitsuba's BSDF interface in this process (lamina::host), single-threaded,
+/// side by side.
+#[derive(Clone, Debug)]
+pub struct CallTiming {
+    pub a: &'static str,
+    pub b: &'static str,
+    pub variant: &'static str,
+    /// (A, B) ns per eval_pdf and per sample.
+    pub eval_pdf: (f64, f64),
+    pub sample: (f64, f64),
+}
+
+/// Time eval_pdf and sample of each pair of [`CALL_PAIRS`] in each variant
+/// over the plastic-like stack's queries.
+pub fn mitsuba_calls(o: &Options, variants: &[&'static str]) -> Result<Vec<CallTiming>, String> {
+    use crate::host::MitsubaBsdf;
+    let qs = queries(&STACKS[0], o);
+    let pairs = shuffled(&qs.pairs);
+    let samples = shuffled(&qs.samples);
+    let mut out = Vec::new();
+    for &variant in variants {
+        let wl = if variant.contains("spectral") { Vec4::new(450.0, 520.0, 600.0, 680.0) } else { Vec4::ZERO };
+        for &(a, ax, b, bx) in CALL_PAIRS {
+            let bsdfs = [MitsubaBsdf::load(variant, ax)?, MitsubaBsdf::load(variant, bx)?];
+            let ctx = Context::default();
+            let mut jobs: Vec<Job> = Vec::new();
+            for m in &bsdfs {
+                let (pairs, ctx) = (&pairs, ctx);
+                jobs.push(Job {
+                    call: Box::new(move |i| {
+                        let (wi, wo) = pairs[i % pairs.len()];
+                        let _ = black_box(m.eval_pdf(&ctx, black_box(wi), black_box(wo), wl));
+                    }),
+                    queries: pairs.len(),
+                });
+            }
+            for m in &bsdfs {
+                let (samples, ctx) = (&samples, ctx);
+                jobs.push(Job {
+                    call: Box::new(move |i| {
+                        let (wi, u1, u2) = samples[i % samples.len()];
+                        let _ = black_box(m.sample(&ctx, black_box(wi), u1, u2, wl));
+                    }),
+                    queries: samples.len(),
+                });
+            }
+            let ns = time_side_by_side(&mut jobs, o.time_per_measurement, o.rounds);
+            out.push(CallTiming { a, b, variant, eval_pdf: (ns[0], ns[1]), sample: (ns[2], ns[3]) });
+        }
+    }
+    Ok(out)
+}
+
+pub fn calls_table(ts: &[CallTiming]) -> String {
+    let mut s = String::from(
+        "cost per call through Mitsuba's BSDF interface (this process, one thread, side by side, fastest of the rounds), ns:\n",
+    );
+    let _ = writeln!(
+        s,
+        "{:<16} {:<30} {:<15} {:>9} {:>9} {:>6}   {:>9} {:>9} {:>6}   {:>6}",
+        "variant", "A (lamina)", "B (Mitsuba)", "eval_pdf A", "B", "A/B", "sample A", "B", "A/B", "both"
+    );
+    for t in ts {
+        let both = (t.eval_pdf.0 + t.sample.0) / (t.eval_pdf.1 + t.sample.1);
+        let _ = writeln!(
+            s,
+            "{:<16} {:<30} {:<15} {:>9.1} {:>9.1} {:>6.3}   {:>9.1} {:>9.1} {:>6.3}   {:>6.3}",
+            t.variant,
+            t.a,
+            t.b,
+            t.eval_pdf.0,
+            t.eval_pdf.1,
+            t.eval_pdf.0 / t.eval_pdf.1,
+            t.sample.0,
+            t.sample.1,
+            t.sample.0 / t.sample.1,
+            both
+        );
+    }
+    s
+}
+
+/// Error × time of one sampling mode.
+#[derive(Clone, Debug)]
+pub struct Efficiency {
+    pub config: Config,
+    /// Mean squared error against the reference, over pixels and channels.
+    pub mse: f64,
+    /// Median render time, seconds.
+    pub seconds: f64,
+    /// Mean of the reference image.
+    pub ref_mean: f64,
+}
+
+impl Efficiency {
+    pub fn mse_time(&self) -> f64 {
+        self.mse * self.seconds
+    }
+}
+
+fn mse(a: &render::Image, b: &render::Image) -> f64 {
+    let d = a.diff(b);
+    d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64
+}
+
+/// MSE against a high-spp reference times render time, for the coat's two
+/// sampling modes and roughplastic (scalar_rgb). The coat's reference is
+/// rendered in local mode (both modes estimate the same image). The time is
+/// the CPU time per sample of the same configuration in `timings` (the
+/// longer timing renders, less disturbed), times the samples of the measured
+/// renders; MSE × time is then the variance-times-cost figure of merit,
+/// independent of the spp.
+pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<Vec<Efficiency>, String> {
+    let v = "scalar_rgb";
+    let cpu_per_sample = |c: &Config| -> Option<f64> {
+        let t = timings.iter().filter(|t| t.variant == v).find_map(|t| {
+            if t.a.label == c.label {
+                Some(median(t.a_cpu.clone()))
+            } else if t.b.label == c.label {
+                Some(median(t.b_cpu.clone()))
+            } else {
+                None
+            }
+        })?;
+        Some(t / (o.res as f64 * o.res as f64 * o.spp as f64))
+    };
+    let coat_ref = render_config(&COAT_LOCAL, v, o.mse_res, o.ref_spp, 200, &o.dir)?.0;
+    let plastic_ref = render_config(&PLASTIC_MI, v, o.mse_res, o.ref_spp, 200, &o.dir)?.0;
+    let samples = o.mse_res as f64 * o.mse_res as f64 * o.mse_spp as f64;
+    let mut out = Vec::new();
+    for (c, r) in [(COAT_LOCAL, &coat_ref), (COAT_GLOBAL, &coat_ref), (PLASTIC_MI, &plastic_ref)] {
+        let mut errs = Vec::new();
+        for k in 0..o.mse_reps {
+            let (img, _) = render_config(&c, v, o.mse_res, o.mse_spp, 1 + k as u32, &o.dir)?;
+            errs.push(mse(&img, r));
+        }
+        out.push(Efficiency {
+            config: c,
+            mse: errs.iter().sum::<f64>() / errs.len() as f64,
+            seconds: cpu_per_sample(&c).map_or(f64::NAN, |t| t * samples),
+            ref_mean: r.mean(),
+        });
+    }
+    Ok(out)
+}
+
+pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
+    let mut s = format!(
+        "error × time, scalar_rgb, {}×{} px, {} spp (MSE: mean of {} seeds, against {} spp references; time: CPU seconds per sample of the timing renders above × the samples):\n",
+        o.mse_res, o.mse_res, o.mse_spp, o.mse_reps, o.ref_spp
+    );
+    let plastic = es.iter().find(|e| e.config.label == PLASTIC_MI.label).map(|e| e.mse_time());
+    let _ = writeln!(
+        s,
+        "{:<30} {:>11} {:>9} {:>12} {:>14} {:>10}",
+        "mode", "MSE", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
+    );
+    for e in es {
+        let _ = writeln!(
+            s,
+            "{:<30} {:>11.3e} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
+            e.config.label,
+            e.mse,
+            e.seconds,
+            e.mse_time(),
+            plastic.map_or(f64::NAN, |p| e.mse_time() / p),
+            e.ref_mean
+        );
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------
+// The whole run.
+
+/// Run everything, printing as it goes; returns the full text printed.
+/// Which parts of the benchmark to run.
+#[derive(Clone, Copy, Debug)]
+pub struct Parts {
+    pub ladder: bool,
+    pub effects: bool,
+    pub mitsuba: bool,
+    /// The ladder's closed forms and the walk against the geometric slab
+    /// (`lamina slab`) on the same stacks and incident angles.
+    pub slab: bool,
+}
+
+/// The slab part: every closed-form rung and the walk (N = 16) measured
+/// against the slab built from Mitsuba's geometry, at the stacks' incident
+/// angles, in albedo and in the two caps (src/slab.rs). Returns the slab's
+/// table and a summary: per stack and rung the largest |d| in albedo and in
+/// lobe values, and how many rows miss the issue's targets (a miss: |d| − 2
+/// se beyond the target).
+pub fn slab_part(stacks: &[BenchStack], spp: u32) -> Result<String, String> {
+    use crate::slab::{self, StackSpec};
+    let specs: Vec<StackSpec> = stacks
+        .iter()
+        .map(|s| StackSpec { views: Some(s.wi_deg.to_vec()), ..StackSpec::new(s.id, s.title, s.json) })
+        .collect();
+    let o = slab::Options { spp, progress: true, ..slab::Options::default() };
+    let rows = slab::measure(&specs, &o)?;
+    let mut out = slab::table(&rows);
+    let _ = writeln!(
+        out,
+        "\nagainst the slab (largest |d| over the stack's angles; misses: rows beyond the target by 2 se):"
+    );
+    let _ = writeln!(out, "{:<18} {:<11} {:>12} {:>12} {:>8}", "stack", "rung", "albedo |d|", "lobe |d|", "misses");
+    for s in stacks {
+        for renderer in ["published", "lossless", "physical", "walk"] {
+            let mine: Vec<_> =
+                rows.iter().filter(|r| r.stack == s.id).filter_map(|r| r.diff(renderer).map(|d| (r, d))).collect();
+            let worst = |albedo: bool| {
+                mine.iter()
+                    .filter(|(r, d)| (r.measure == "albedo") == albedo && d.rel.is_finite())
+                    .map(|(_, d)| d.rel.abs())
+                    .fold(0.0f64, f64::max)
+            };
+            let misses = mine.iter().filter(|(_, d)| d.miss).count();
+            let label = if renderer == "walk" { format!("walk N={}", o.nsamples) } else { renderer.to_string() };
+            let _ = writeln!(
+                out,
+                "{:<18} {:<11} {:>11.2}% {:>11.2}% {:>4} / {}",
+                s.id,
+                label,
+                100.0 * worst(true),
+                100.0 * worst(false),
+                misses,
+                mine.len()
+            );
+        }
+    }
+    Ok(out)
+}
+
+pub fn run(
+    stacks: &[BenchStack],
+    o: &Options,
+    plot: &Path,
+    parts: Parts,
+    mitsuba: &MitsubaOptions,
+) -> Result<String, String> {
+    let mut text = String::new();
+    let mut say = |s: &str| {
+        print!("{s}");
+        text.push_str(s);
+    };
+    let start = Instant::now();
+    say(&format!(
+        "lamina bench: {} stacks; grid {} incident angles × {}×{} outgoing directions, {} sampled directions per angle for the albedo; rungs timed single-threaded, side by side, fastest of {} rounds of {} ms each\n\n",
+        stacks.len(),
+        stacks.first().map_or(0, |s| s.wi_deg.len()),
+        o.n_theta,
+        o.n_phi,
+        o.albedo_samples,
+        o.rounds,
+        o.time_per_measurement.as_millis()
+    ));
+    if parts.ladder {
+        let mut ladders = Vec::new();
+        for s in stacks {
+            say(&format!("{}: {}; θi = {:?}°\n", s.id, s.title, s.wi_deg));
+            ladders.push(ladder(s, o));
+        }
+        say("\n");
+        say(&ladder_table(&ladders));
+        write_plot(&ladders, plot)?;
+        say(&format!("wrote {}\n\n", plot.display()));
+    }
+    if parts.slab {
+        say(&slab_part(stacks, 2048)?);
+        say("\n");
+    }
+    if parts.effects {
+        let rows = effects(o);
+        let tir = tir_term(o);
+        say(&effects_table(&rows, &tir));
+    }
+    if parts.mitsuba {
+        let m = mitsuba;
+        say("\n");
+        say(&calls_table(&mitsuba_calls(o, &m.variants)?));
+        say("\n");
+        let t = mitsuba_timings(m)?;
+        say(&timings_table(&t, m));
+        let e = mitsuba_efficiency(m, &t)?;
+        say("\n");
+        say(&efficiency_table(&e, m));
+        say("\nspeed goals (same run, median of the per-repetition CPU-time ratios):\n");
+        for t in t.iter().filter(|t| t.a.label != COAT_GLOBAL.label) {
+            let (c, w) = (t.cpu_ratio(), t.wall_ratio());
+            say(&format!(
+                "  {:<16} {} / {}: CPU {:.3}, wall {:.3} ({})\n",
+                t.variant,
+                t.a.label,
+                t.b.label,
+                c,
+                w,
+                if c <= 1.0 { "no slower: met" } else { "slower: not met" }
+            ));
+        }
+    }
+    say(&format!("\ntotal {:.0} s\n", start.elapsed().as_secs_f64()));
+    Ok(text)
+}

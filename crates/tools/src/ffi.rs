@@ -1,0 +1,85 @@
+//! The cxx bridge: the only Rust file that knows about C++.
+//!
+//! It carries the calls that go from Rust into C++: the harness's Mitsuba
+//! host (instantiate any Mitsuba BSDF from XML and query it). The plugin
+//! (crates/mitsuba) reaches the models through the C ABI instead.
+
+#[cxx::bridge(namespace = "lamina::host")]
+pub mod bridge {
+    /// Mitsuba's BSDFContext.
+    #[derive(Clone, Copy, Debug)]
+    struct HostCtx {
+        mode: u32,
+        type_mask: u32,
+        component: u32,
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostDir {
+        x: f32,
+        y: f32,
+        z: f32,
+    }
+
+    /// Up to four channel values, or four wavelengths (nm).
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostSpec {
+        v: [f32; 4],
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostEval {
+        value: HostSpec,
+        pdf: f32,
+    }
+
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostSample {
+        wo: HostDir,
+        pdf: f32,
+        eta: f32,
+        weight: HostSpec,
+        sampled_type: u32,
+        sampled_component: u32,
+    }
+
+    unsafe extern "C++" {
+        include!("lamina-tools/cpp/host.h");
+
+        /// A Mitsuba BSDF instantiated in one variant.
+        type HostBsdf;
+
+        /// Initialise libmitsuba once (threads, logger, colour tables, file
+        /// resolver with the wheel's folder and `plugin_dir`).
+        fn init_host(plugin_dir: &str) -> Result<()>;
+        /// Instantiate one `<bsdf>` from an XML fragment in `variant`
+        /// (scalar_rgb or scalar_spectral).
+        fn load_bsdf(variant: &str, xml: &str) -> Result<UniquePtr<HostBsdf>>;
+
+        fn eval(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<HostSpec>;
+        fn pdf(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<f32>;
+        fn eval_pdf(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: HostDir,
+            wo: HostDir,
+            wavelengths: HostSpec,
+        ) -> Result<HostEval>;
+        #[allow(clippy::too_many_arguments)]
+        fn sample(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: HostDir,
+            u1: f32,
+            u2x: f32,
+            u2y: f32,
+            wavelengths: HostSpec,
+        ) -> Result<HostSample>;
+        fn flags(self: &HostBsdf) -> u32;
+        fn component_count(self: &HostBsdf) -> u32;
+        fn component_flags(self: &HostBsdf, index: u32) -> u32;
+        /// Number of spectral channels of the variant (3 or 4).
+        fn channels(self: &HostBsdf) -> u32;
+        fn describe(self: &HostBsdf) -> String;
+    }
+}

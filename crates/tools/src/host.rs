@@ -1,0 +1,138 @@
+//! Safe access to the Mitsuba host of the harness (through [`crate::ffi`]).
+
+use lamina_core::bsdf::Context;
+use crate::ffi::bridge::{self, HostCtx, HostDir, HostSpec};
+use glam::{Vec3, Vec4};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+pub use bridge::{HostEval, HostSample};
+
+/// The folder holding `plugins/<name>.so` for every lamina plugin:
+/// `LAMINA_PLUGIN_DIR` if set, else the `mitsuba/` folder next to the running
+/// executable's profile directory (`target/<profile>/mitsuba`).
+pub fn plugin_dir() -> Option<PathBuf> {
+    if let Ok(d) = std::env::var("LAMINA_PLUGIN_DIR") {
+        return Some(PathBuf::from(d));
+    }
+    let exe = std::env::current_exe().ok()?;
+    exe.ancestors().map(|a| a.join("mitsuba")).find(|d| d.join("plugins").join("lambert.so").exists())
+}
+
+/// The Python interpreter with the pinned Mitsuba SDK that the build used.
+pub fn mitsuba_python() -> PathBuf {
+    std::env::var_os("MITSUBA_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("LAMINA_MITSUBA_PYTHON")))
+}
+
+/// The wheel's folder (libmitsuba.so, plugins/, data/ and the renderer binary).
+pub fn mitsuba_dir() -> PathBuf {
+    PathBuf::from(env!("LAMINA_MITSUBA_DIR"))
+}
+
+static INIT: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Initialise libmitsuba once for this process.
+pub fn init() -> Result<(), String> {
+    INIT.get_or_init(|| {
+        let dir = plugin_dir().ok_or("lamina plugin folder not found (build first, or set LAMINA_PLUGIN_DIR)")?;
+        bridge::init_host(&dir.to_string_lossy()).map_err(|e| e.what().to_string())
+    })
+    .clone()
+}
+
+/// A Mitsuba BSDF (ours or any other) instantiated in a scalar variant.
+pub struct MitsubaBsdf {
+    inner: cxx::UniquePtr<bridge::HostBsdf>,
+    pub variant: String,
+}
+
+// The host objects are immutable after instantiation; Mitsuba's scalar BSDFs
+// are safe to query from several threads.
+unsafe impl Send for MitsubaBsdf {}
+unsafe impl Sync for MitsubaBsdf {}
+
+fn ctx(c: &Context) -> HostCtx {
+    HostCtx { mode: c.mode as u32, type_mask: c.type_mask, component: c.component }
+}
+
+fn dir(v: Vec3) -> HostDir {
+    HostDir { x: v.x, y: v.y, z: v.z }
+}
+
+fn spec(v: Vec4) -> HostSpec {
+    HostSpec { v: v.to_array() }
+}
+
+impl MitsubaBsdf {
+    /// Instantiate `<bsdf ...>` from an XML fragment in `variant`.
+    pub fn load(variant: &str, xml: &str) -> Result<Self, String> {
+        init()?;
+        let inner = bridge::load_bsdf(variant, xml).map_err(|e| e.what().to_string())?;
+        Ok(Self { inner, variant: variant.to_string() })
+    }
+
+    /// The error with which Mitsuba rejects `xml` in `variant`, or None when
+    /// it loads (for tests of bad input).
+    pub fn rejection(variant: &str, xml: &str) -> Option<String> {
+        Self::load(variant, xml).err()
+    }
+
+    pub fn eval(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<Vec4, String> {
+        self.inner
+            .eval(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
+            .map(|s| Vec4::from_array(s.v))
+            .map_err(|e| e.what().to_string())
+    }
+
+    pub fn pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<f32, String> {
+        self.inner.pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths)).map_err(|e| e.what().to_string())
+    }
+
+    pub fn eval_pdf(&self, c: &Context, wi: Vec3, wo: Vec3, wavelengths: Vec4) -> Result<(Vec4, f32), String> {
+        self.inner
+            .eval_pdf(&ctx(c), dir(wi), dir(wo), spec(wavelengths))
+            .map(|e| (Vec4::from_array(e.value.v), e.pdf))
+            .map_err(|e| e.what().to_string())
+    }
+
+    /// Mitsuba's (BSDFSample, weight): a failed sample has pdf 0.
+    pub fn sample(
+        &self,
+        c: &Context,
+        wi: Vec3,
+        u1: f32,
+        u2: glam::Vec2,
+        wavelengths: Vec4,
+    ) -> Result<HostSample, String> {
+        self.inner.sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths)).map_err(|e| e.what().to_string())
+    }
+
+    pub fn flags(&self) -> u32 {
+        self.inner.flags()
+    }
+
+    pub fn component_count(&self) -> u32 {
+        self.inner.component_count()
+    }
+
+    pub fn component_flags(&self, i: u32) -> Result<u32, String> {
+        if i >= self.component_count() {
+            return Err(format!("component {i} out of range"));
+        }
+        Ok(self.inner.component_flags(i))
+    }
+
+    pub fn channels(&self) -> u32 {
+        self.inner.channels()
+    }
+
+    pub fn describe(&self) -> String {
+        self.inner.describe()
+    }
+}
+
+pub fn sample_wo(s: &HostSample) -> Vec3 {
+    Vec3::new(s.wo.x, s.wo.y, s.wo.z)
+}

@@ -1,0 +1,373 @@
+//! The Weidlich–Wilkie layered model (`roughcoating`, `coating`) on the Rust
+//! side: closed forms, the corrections of the published form, and the
+//! harness in both sampling modes.
+
+use glam::{Vec2, Vec3, Vec4};
+use lamina_core::bsdf::{flags, Context};
+use lamina_tools::harness::{check, incident, MaterialSubject, Options, Status};
+use lamina_core::material::{ColorMode, Material, Query};
+use rand::{Rng, SeedableRng};
+
+fn m(json: &str) -> Material {
+    Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
+}
+
+/// Directional albedo of the smooth (non-delta) lobes by quadrature over the
+/// upper hemisphere: midpoint rule in (s = sqrt(1 - cos θ), φ), 400 × 800.
+fn smooth_albedo(mat: &Material, wi: Vec3) -> Vec4 {
+    let (ns, np) = (400, 800);
+    let ctx = Context::default();
+    let mut acc = Vec4::ZERO;
+    for a in 0..ns {
+        let s = (a as f32 + 0.5) / ns as f32;
+        let z = 1.0 - s * s;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        for b in 0..np {
+            let phi = (b as f32 + 0.5) / np as f32 * std::f32::consts::TAU;
+            let wo = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+            acc += mat.eval(&ctx, &Query::RGB, wi, wo) * (2.0 * s);
+        }
+    }
+    acc * (std::f32::consts::TAU / (ns * np) as f32)
+}
+
+fn dir(deg: f32) -> Vec3 {
+    let t = deg.to_radians();
+    Vec3::new(t.sin(), 0.0, t.cos())
+}
+
+/// An index-matched coat (int_ior = ext_ior) without absorption has no
+/// interface: it must vanish exactly, leaving the base's values bit for bit.
+#[test]
+fn index_matched_coat_vanishes() {
+    let base = r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.3, "eta": 0.2, "k": 3.9}"#;
+    let coated = m(&format!(r#"{{"type": "roughcoating", "int_ior": 1.4, "ext_ior": 1.4, "base": {base}}}"#));
+    let plain = m(base);
+    assert_eq!(coated, plain);
+    assert_eq!(coated.layer_count(), 0);
+}
+
+/// A smooth coat over a white Lambert base conserves energy exactly: the
+/// directional albedo is F(θ) + (1 − F)·ρ(1 − F_int)/(1 − ρ F_int), which is
+/// 1 for ρ = 1. The published form has neither the series nor the η²
+/// compression: its albedo is off 1 by more than 3 %.
+/// Tolerance 1 %: F_int and the transmittance are tabulated (64 entries,
+/// 32-point quadrature) and the albedo integral is a 400 × 800 midpoint rule.
+#[test]
+fn smooth_coat_over_white_lambert_is_white() {
+    for eta in [1.33f32, 1.5, 2.0] {
+        let corrected = m(&format!(
+            r#"{{"type": "coating", "int_ior": {eta}, "ext_ior": 1.0, "base": {{"type": "lambert", "reflectance": 1.0}}}}"#
+        ));
+        let published = m(&format!(
+            r#"{{"type": "coating", "int_ior": {eta}, "ext_ior": 1.0, "form": "published", "base": {{"type": "lambert", "reflectance": 1.0}}}}"#
+        ));
+        for deg in [0.0f32, 30.0, 60.0, 80.0] {
+            let wi = dir(deg);
+            let f = lamina_core::fresnel::dielectric(wi.z, eta).0;
+            let total = f + smooth_albedo(&corrected, wi).x;
+            assert!((total - 1.0).abs() < 0.01, "eta {eta}, {deg} deg: albedo {total}");
+            let total_pub = f + smooth_albedo(&published, wi).x;
+            assert!((total_pub - 1.0).abs() > 0.03, "eta {eta}, {deg} deg: published albedo {total_pub}");
+        }
+    }
+}
+
+/// The published form has no radiance compression: over a glossy base whose
+/// lobe fits inside the escape cone it returns η² as much light as enters —
+/// more than arrives. The corrected form stays below 1.
+#[test]
+fn published_form_gains_energy_over_a_glossy_base() {
+    let base = r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.05}"#;
+    let published = m(&format!(
+        r#"{{"type": "roughcoating", "alpha": 0.05, "distribution": "ggx", "int_ior": 1.5, "form": "published", "base": {base}}}"#
+    ));
+    let corrected = m(&format!(
+        r#"{{"type": "roughcoating", "alpha": 0.05, "distribution": "ggx", "int_ior": 1.5, "base": {base}}}"#
+    ));
+    let wi = dir(0.0);
+    let gain = smooth_albedo(&published, wi).x;
+    let kept = smooth_albedo(&corrected, wi).x;
+    assert!(gain > 1.5, "published albedo {gain} (expected about eta^2 * 0.96 = 2.2)");
+    assert!(kept <= 1.0 && kept > 0.8, "corrected albedo {kept}");
+}
+
+/// Absorption follows Beer–Lambert along the refracted path: doubling σa·d
+/// squares the attenuation of the base term at normal incidence, where the
+/// path is 2 d (down and up).
+#[test]
+fn absorption_is_beer_lambert() {
+    let make = |sigma: f32| {
+        m(&format!(
+            r#"{{"type": "coating", "int_ior": 1.5, "sigma_a": [{sigma}, 0, 0], "thickness": 1, "base": {{"type": "lambert", "reflectance": 0.8}}}}"#
+        ))
+    };
+    let (clear, once) = (make(0.0), make(0.5));
+    let ctx = Context::default();
+    let (a0, a1) = (clear.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z), once.eval(&ctx, &Query::RGB, Vec3::Z, Vec3::Z));
+    // exp(-0.5 * 2) on the base term, times the change of the series.
+    let ratio = a1.x / a0.x;
+    assert!(ratio < (-1.0f32).exp() && ratio > (-1.0f32).exp() * 0.5, "{ratio}");
+    assert_eq!(a1.y, a0.y, "unabsorbed channel unchanged");
+    // Underflow: a thick absorber gives a finite zero, never NaN.
+    let dark = make(1e3);
+    let v = dark.eval(&ctx, &Query::RGB, dir(89.0), dir(89.5));
+    assert!(v.is_finite() && v.x == 0.0, "{v}");
+}
+
+/// η < 1 (a coat of lower index than the medium above): beyond the critical
+/// angle from outside nothing enters, so only the interface reflects.
+#[test]
+fn lower_index_coat_reflects_totally_beyond_critical() {
+    let mat =
+        m(r#"{"type": "coating", "int_ior": 1.0, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 1.0}}"#);
+    // sin θc = 1/1.5: 41.8 degrees. At 60 degrees all light is reflected.
+    let a = smooth_albedo(&mat, dir(60.0)).x;
+    assert_eq!(a, 0.0, "no light reaches the base beyond the critical angle");
+    assert!(smooth_albedo(&mat, dir(20.0)).x > 0.5);
+}
+
+#[test]
+fn stacks_flatten_and_report_their_lobes() {
+    let three = m(r#"{"type": "roughcoating", "alpha": 0.05, "base":
+        {"type": "roughcoating", "alpha": 0.3, "int_ior": 1.7, "ext_ior": 1.5, "sigma_a": [0.1, 0.5, 0.9], "base":
+        {"type": "torrancesparrow", "alpha": 0.2, "eta": 0.2, "k": 3.9}}}"#);
+    assert_eq!(three.layer_count(), 2);
+    assert_eq!(three.components().len(), 3);
+    assert_eq!(three.flags() & flags::ALL_LOBES, flags::GLOSSY_REFLECTION);
+    let smooth = m(r#"{"type": "coating", "base": {"type": "lambert"}}"#);
+    assert_eq!(smooth.flags() & flags::ALL_LOBES, flags::DELTA_REFLECTION | flags::DIFFUSE_REFLECTION);
+    // Errors name the nested field.
+    let e = Material::from_json(
+        r#"{"type": "roughcoating", "base": {"type": "lambert", "reflectance": -1}}"#,
+        ColorMode::Rgb,
+    )
+    .unwrap_err();
+    assert_eq!(e.field, "base.reflectance");
+    let e = Material::from_json(r#"{"type": "roughcoating", "alpha": 0.1}"#, ColorMode::Rgb).unwrap_err();
+    assert_eq!(e.field, "base");
+    let e = Material::from_json(
+        r#"{"type": "roughcoating", "thickness": -1, "base": {"type": "lambert"}}"#,
+        ColorMode::Rgb,
+    )
+    .unwrap_err();
+    assert_eq!(e.field, "thickness");
+    let e =
+        Material::from_json(r#"{"type": "roughcoating", "int_ior": -1, "base": {"type": "lambert"}}"#, ColorMode::Rgb)
+            .unwrap_err();
+    assert_eq!(e.field, "int_ior");
+    // A smooth coat under a rough one keeps its delta lobe.
+    let inner_smooth = m(r#"{"type": "roughcoating", "base": {"type": "coating", "base": {"type": "lambert"}}}"#);
+    assert_eq!(
+        inner_smooth.flags() & flags::ALL_LOBES,
+        flags::GLOSSY_REFLECTION | flags::DELTA_REFLECTION | flags::DIFFUSE_REFLECTION
+    );
+}
+
+const STACKS: &[&str] = &[
+    r#"{"type": "roughcoating", "alpha": 0.1, "base": {"type": "lambert", "reflectance": [0.8, 0.4, 0.1]}}"#,
+    r#"{"type": "roughcoating", "alpha": 0.3, "distribution": "ggx", "sigma_a": [0.2, 0.6, 1.0], "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2, "eta": 0.2, "k": 3.9}}"#,
+    r#"{"type": "roughcoating", "alpha": 0.05, "distribution": "ggx", "base": {"type": "roughcoating", "alpha": 0.4, "int_ior": 1.8, "ext_ior": 1.5, "sigma_a": 0.3, "base": {"type": "lambert"}}}"#,
+    r#"{"type": "coating", "int_ior": 1.6, "base": {"type": "lambert", "reflectance": 0.9}}"#,
+    r#"{"type": "roughcoating", "alpha": 0.2, "int_ior": 1.0, "ext_ior": 1.33, "base": {"type": "lambert", "reflectance": 0.7}}"#,
+];
+
+/// Every stack passes the harness in both sampling modes (1e6 samples per
+/// chi-square test): the pdf is exact for each, and energy stays ≤ 1.
+#[test]
+fn stacks_pass_the_harness_in_both_modes() {
+    for json in STACKS {
+        for sampling in ["local", "global"] {
+            let text = json.replacen('{', &format!(r#"{{"sampling": "{sampling}", "#), 1);
+            let s = MaterialSubject(m(&text));
+            let r = check(&s, &Options { wi_deg: vec![0.0, 45.0, 80.0], ..Options::default() });
+            let failed: Vec<_> = r.results.iter().filter(|c| c.status == Status::Fail).collect();
+            assert!(failed.is_empty(), "{text}:\n{}", r.table());
+        }
+    }
+}
+
+/// Both sampling modes estimate the same albedo (they sample one BSDF).
+#[test]
+fn sampling_modes_agree() {
+    for json in STACKS {
+        let est = |sampling: &str| {
+            let mat = m(&json.replacen('{', &format!(r#"{{"sampling": "{sampling}", "#), 1));
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+            let (mut sum, mut sum2, n) = (0.0f64, 0.0f64, 400_000);
+            for _ in 0..n {
+                let w = mat
+                    .sample(
+                        &Context::default(),
+                        &Query::RGB,
+                        incident(40.0),
+                        rng.random(),
+                        Vec2::new(rng.random(), rng.random()),
+                    )
+                    .map_or(0.0, |s| s.weight.x as f64);
+                sum += w;
+                sum2 += w * w;
+            }
+            let mean = sum / n as f64;
+            (mean, ((sum2 / n as f64 - mean * mean) / n as f64).sqrt())
+        };
+        let (a, sa) = est("local");
+        let (b, sb) = est("global");
+        assert!(
+            (a - b).abs() <= 4.0 * (sa * sa + sb * sb).sqrt() + 1e-6,
+            "{json}: local {a} ± {sa}, global {b} ± {sb}"
+        );
+    }
+}
+
+/// A textured (slot) coat roughness uses tables tabulated at 20 roughnesses
+/// and interpolated in log alpha: within 1.5 % of the constant-roughness coat
+/// (whose tables are computed at exactly that alpha) over a direction grid.
+#[test]
+fn textured_alpha_matches_constant() {
+    for alpha in [0.03f32, 0.2, 0.7] {
+        let slot = m(
+            r#"{"type": "roughcoating", "alpha": {"slot": 0}, "distribution": "ggx", "base": {"type": "lambert", "reflectance": 0.6}}"#,
+        );
+        let fixed = m(&format!(
+            r#"{{"type": "roughcoating", "alpha": {alpha}, "distribution": "ggx", "base": {{"type": "lambert", "reflectance": 0.6}}}}"#
+        ));
+        let slots = [alpha, 0.0, 0.0, 0.0];
+        let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
+        let ctx = Context::default();
+        let mut worst = 0.0f32;
+        for ti in [0.0f32, 30.0, 60.0, 80.0] {
+            for to in [0.0f32, 20.0, 45.0, 70.0, 85.0] {
+                let (wi, wo) = (dir(ti), Vec3::new(-dir(to).x, 0.0, dir(to).z));
+                let a = slot.eval(&ctx, &q, wi, wo).x;
+                let b = fixed.eval(&ctx, &Query::RGB, wi, wo).x;
+                worst = worst.max((a - b).abs() / b.max(1e-3));
+            }
+        }
+        assert!(worst < 0.015, "alpha {alpha}: {worst}");
+    }
+}
+
+/// The specialised kernel of one rough coat over Lambert (constant
+/// parameters: `models/coat_lambert.rs`) gives the general stack's values:
+/// the same material with its base reflectance as a slot (so the general
+/// stack evaluates it) returns the same eval and sample weights to 1e-6
+/// relative (the kernel's base term skips a refraction that cancels), the
+/// same pdfs and the same sampled directions exactly, over a grid of
+/// directions and random numbers.
+#[test]
+fn coat_over_lambert_kernel_equals_the_stack() {
+    let coats = [
+        r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5"#,
+        r#""alpha": 0.05, "int_ior": 1.33, "sampling": "global""#,
+        r#""alpha": 0.5, "int_ior": 2.0, "sigma_a": [0.4, 0.1, 1.3], "thickness": 0.7, "specular_reflectance": [1, 0.8, 0.6]"#,
+        r#""distribution": "ggx", "alpha": 0.01, "int_ior": 1.7, "ext_ior": 1.2, "sigma_a": 2, "sampling": "global""#,
+    ];
+    let rho = [0.2f32, 0.45, 0.8];
+    let slots = [rho[0], rho[1], rho[2], 0.0];
+    let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
+    let ctx = Context::default();
+    let dirs: Vec<Vec3> = [0.0f32, 20.0, 45.0, 70.0, 85.0, 89.9]
+        .iter()
+        .flat_map(|&t| [0.0f32, 60.0, 150.0, 240.0].map(move |p| (t.to_radians(), p.to_radians())))
+        .map(|(t, p)| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()))
+        .collect();
+    let close = |a: Vec4, b: Vec4| (a - b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1e-30);
+    for coat in coats {
+        let base = format!("[{}, {}, {}]", rho[0], rho[1], rho[2]);
+        let kernel =
+            m(&format!(r#"{{"type": "roughcoating", {coat}, "base": {{"type": "lambert", "reflectance": {base}}}}}"#));
+        let stack = m(&format!(
+            r#"{{"type": "roughcoating", {coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#
+        ));
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        for &wi in &dirs {
+            for &wo in &dirs {
+                let (e, p) = kernel.eval_pdf(&ctx, &Query::RGB, wi, wo);
+                let (e2, p2) = stack.eval_pdf(&ctx, &q, wi, wo);
+                assert!(close(e, e2), "{coat}: eval_pdf {wi} {wo}: {e} vs {e2}");
+                assert_eq!(p, p2, "{coat}: pdf {wi} {wo}");
+                assert_eq!(kernel.eval(&ctx, &Query::RGB, wi, wo), e, "{coat}: eval");
+                assert_eq!(kernel.pdf(&ctx, &Query::RGB, wi, wo), p, "{coat}: pdf");
+                assert!(close(stack.eval(&ctx, &q, wi, wo), e2), "{coat}: stack eval");
+                assert_eq!(stack.pdf(&ctx, &q, wi, wo), p2, "{coat}: stack pdf");
+            }
+            for _ in 0..200 {
+                let (u1, u2) = (rng.random::<f32>(), Vec2::new(rng.random(), rng.random()));
+                match (kernel.sample(&ctx, &Query::RGB, wi, u1, u2), stack.sample(&ctx, &q, wi, u1, u2)) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        let (ka, kb) = ((a.wo, a.pdf, a.sampled_type), (b.wo, b.pdf, b.sampled_type));
+                        assert_eq!(ka, kb, "{coat}: sample");
+                        assert_eq!(a.sampled_component, b.sampled_component, "{coat}: sample");
+                        assert!(close(a.weight, b.weight), "{coat}: sample weight {} vs {}", a.weight, b.weight);
+                    }
+                    (a, b) => panic!("{coat}: sample {a:?} vs {b:?}"),
+                }
+            }
+        }
+    }
+}
+
+/// Directional albedo by the material's own sampler: the mean sample weight
+/// over `n` samples of a fixed seed (unbiased for the closed form and the walk,
+/// which shares its sampler), RGB.
+fn sampled_albedo(mat: &Material, wi: Vec3, n: usize) -> Vec4 {
+    let ctx = Context::default();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let mut acc = Vec4::ZERO;
+    for _ in 0..n {
+        if let Some(s) = mat.sample(&ctx, &Query::RGB, wi, rng.random(), Vec2::new(rng.random(), rng.random())) {
+            acc += s.weight;
+        }
+    }
+    acc / n as f32
+}
+
+/// The physical form over Lambert against the random walk through the same
+/// stack (a second opinion beside the slab of tests/slab.rs): one coat (GGX
+/// 0.2, 0.5 and Beckmann 0.3, with and without absorption) and two coats
+/// (the bench's tinted stack, and a coat of lower index under a rough one),
+/// and one coat of lower index than the medium above (η 0.8, whose base's
+/// light leaves outside the macro-normal's refraction cone), at 0°, 60° and
+/// 80°: the closed form's albedo by quadrature of its eval (400 × 800), the
+/// walk's by its sampler. Tolerance 1 % per channel: half the issue's 2 %
+/// target; the walk's albedo over 60000 samples of 4 walks has a standard
+/// error of about 0.15 % (more for η 0.8, whose base's light outside the
+/// refraction cone only the coat's lobe proposes), the closed form's tables
+/// about 0.3 %. The lossless form
+/// misses by +10 % or more on the first two stacks (asserted, so the test
+/// tells the forms apart).
+#[test]
+fn physical_form_equals_the_walk_over_lambert() {
+    let stacks = [
+        r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5, "ext_ior": 1.0, "base": {"type": "lambert", "reflectance": 0.8}"#,
+        r#""distribution": "ggx", "alpha": 0.5, "int_ior": 1.5, "ext_ior": 1.0, "base": {"type": "lambert", "reflectance": 0.8}"#,
+        r#""alpha": 0.3, "int_ior": 1.5, "ext_ior": 1.0, "sigma_a": [0.2, 0.5, 1.5], "base": {"type": "lambert", "reflectance": [0.9, 0.6, 0.3]}"#,
+        r#""alpha": 0.05, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.7, "ext_ior": 1.5, "sigma_a": [1.2, 0.3, 0.1], "thickness": 0.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
+        r#""alpha": 0.3, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.3, "int_ior": 1.3, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 0.8}}"#,
+        r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.2, "ext_ior": 1.5, "base": {"type": "lambert", "reflectance": 0.8}"#,
+    ];
+    for (k, st) in stacks.iter().enumerate() {
+        let physical = m(&format!(r#"{{"type": "roughcoating", {st}}}"#));
+        let lossless = m(&format!(r#"{{"type": "roughcoating", "form": "lossless", {st}}}"#));
+        let walk = m(&format!(r#"{{"type": "roughcoating", "mode": "reference", "nsamples": 4, {st}}}"#));
+        for deg in [0.0f32, 60.0, 80.0] {
+            let (p, w) = (smooth_albedo(&physical, dir(deg)), sampled_albedo(&walk, dir(deg), 60_000));
+            let rel = (p / w - Vec4::ONE).truncate();
+            println!(
+                "stack {k}, {deg}°: physical {:.4} walk {:.4} ({:+.2} %)",
+                p.truncate(),
+                w.truncate(),
+                100.0 * rel
+            );
+            // η 0.8 (the last stack): 1.5 %, the walk's noise there is larger.
+            let tol = if k == stacks.len() - 1 { 0.015 } else { 0.01 };
+            assert!(rel.abs().max_element() < tol, "stack {k} at {deg}°: physical {p} vs walk {w}");
+            if k < 2 {
+                let l = sampled_albedo(&lossless, dir(deg), 50_000);
+                assert!(l.x > 1.1 * w.x, "stack {k} at {deg}°: lossless {l} vs walk {w}");
+            }
+        }
+    }
+}
