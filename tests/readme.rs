@@ -1,34 +1,38 @@
-//! The README stays true: its model table is the generated one, and its
-//! Python ctypes example runs and prints what its comments say.
+//! The documentation stays true: the model table in docs/models.md is the
+//! generated one, and the Python ctypes example in docs/c-abi.md runs and
+//! prints what its comments say.
 
 use std::path::Path;
 
-fn readme() -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap()
+fn doc(path: &str) -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
+        .unwrap_or_else(|e| panic!("cannot read {path}: {e}"))
 }
 
-fn between<'a>(text: &'a str, begin: &str, end: &str) -> &'a str {
-    let b = text.find(begin).unwrap_or_else(|| panic!("README lacks {begin}")) + begin.len();
-    let e = text[b..].find(end).unwrap_or_else(|| panic!("README lacks {end}")) + b;
+fn between<'a>(file: &str, text: &'a str, begin: &str, end: &str) -> &'a str {
+    let b = text.find(begin).unwrap_or_else(|| panic!("{file} lacks {begin}")) + begin.len();
+    let e = text[b..].find(end).unwrap_or_else(|| panic!("{file} lacks {end}")) + b;
     &text[b..e]
 }
 
 #[test]
 fn model_table_matches_the_code() {
-    let text = readme();
-    let table = between(&text, "<!-- models:begin -->", "<!-- models:end -->");
+    let file = "docs/models.md";
+    let text = doc(file);
+    let table = between(file, &text, "<!-- models:begin -->", "<!-- models:end -->");
     assert_eq!(
         table.trim(),
         lamina::material::fields_markdown().trim(),
-        "README model table drifted: paste the output of `cargo run --release -- models`"
+        "{file} model table drifted: paste the output of `cargo run --release -- models`"
     );
 }
 
 #[test]
 fn ctypes_example_runs() {
-    let text = readme();
-    let block = between(&text, "<!-- ctypes:begin -->", "<!-- ctypes:end -->");
-    let code = between(block, "```python\n", "```");
+    let file = "docs/c-abi.md";
+    let text = doc(file);
+    let block = between(file, &text, "<!-- ctypes:begin -->", "<!-- ctypes:end -->");
+    let code = between(file, block, "```python\n", "```");
     let lib = std::env::current_exe().unwrap().parent().unwrap().join("liblamina.so");
     let out =
         std::process::Command::new(lamina::host::mitsuba_python()).arg("-c").arg(code).arg(&lib).output().unwrap();
