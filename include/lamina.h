@@ -2,7 +2,7 @@
  * lamina.h: the C ABI of lamina (C99).
  *
  * Materials are created from JSON descriptions (the same model names, fields
- * and defaults as the Mitsuba plugins; see README.md) and queried in the
+ * and defaults as the Mitsuba plugins; see docs/models.md) and queried in the
  * local shading frame (z is the normal; wi towards the viewer, wo the other
  * direction, both pointing away from the surface). eval includes the cosine
  * of wo; sample returns the weight f * cos / pdf, the pdf, the lobe and eta.

@@ -27,7 +27,7 @@
 //!    reference times render time) of the local and global sampling modes
 //!    against roughplastic.
 //!
-//! Definitions (used by the tables, the README and tests/bench.rs):
+//! Definitions (used by the tables, docs/bench.md and tests/bench.rs):
 //! - direction grid: per incident angle θi of the stack (φi = 0), outgoing
 //!   directions at θo = (j + ½)·90°/nθ, φo = (k + ½)·180°/nφ (the other half
 //!   of the hemisphere is its mirror image for these isotropic stacks);
@@ -456,7 +456,7 @@ pub fn ladder(stack: &BenchStack, o: &Options) -> Ladder {
     Ladder { stack: *stack, rungs, n_ref: 2 * half, ref_noise_rms, ref_noise_albedo, ref_albedo: r_albedo, ref_seconds }
 }
 
-/// The ladder table (plain text, also pasted into the README).
+/// The ladder table (plain text, an excerpt of it pasted into docs/bench.md).
 pub fn ladder_table(ladders: &[Ladder]) -> String {
     let mut s = String::new();
     let _ = writeln!(

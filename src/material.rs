@@ -6,7 +6,7 @@
 //! clamped into range at bind time, never trusted to be sane.
 //!
 //! The field table of every model ([`MODELS`]) is the single source for
-//! unknown-field errors, the README table and `lamina models`.
+//! unknown-field errors, the model table in docs/models.md and `lamina models`.
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::gaussian::Gaussian;
@@ -1760,7 +1760,7 @@ impl Range {
     }
 }
 
-/// Markdown table of every model's fields (README, `lamina models`).
+/// Markdown table of every model's fields (docs/models.md, `lamina models`).
 pub fn fields_markdown() -> String {
     let mut s = String::new();
     for m in MODELS {
