@@ -13,6 +13,9 @@ use std::env;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod sdk;
+use sdk::Sdk;
+
 const MITSUBA_VERSION: &str = "3.9.1";
 const DRJIT_VERSION: &str = "1.5.0";
 const NANOBIND_VERSION: &str = "3.1.0";
@@ -37,62 +40,18 @@ fn main() {
     println!("cargo:rerun-if-env-changed=MITSUBA_PYTHON");
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=plugins.cpp");
+    println!("cargo:rerun-if-changed=sdk.rs");
     println!("cargo:rerun-if-changed=../clib/include/lamina.h");
 
     let manifest = PathBuf::from(env::var("CARGO_MANIFEST_DIR").unwrap());
     let root = manifest.ancestors().nth(2).expect("crates/mitsuba lies two levels below the root").to_path_buf();
-    let python = find_python(&root);
-    let sdk = query_sdk(&python);
+    let sdk = query_sdk(find_python(&root));
 
-    cc::Build::new()
-        .cpp(true)
-        .std("c++17")
-        .file("plugins.cpp")
-        .include("../clib/include")
-        .include(sdk.mitsuba.join("include"))
-        .include(sdk.drjit.join("include"))
-        .include(sdk.nanobind.join("include"))
-        .include(sdk.nanobind.join("ext/robin_map/include"))
-        // ABI-relevant settings measured against the wheel (docs/mitsuba-sdk.md):
-        // Dr.Jit lays out small vectors by target features, so the shim must be
-        // compiled for the same ISA level as the wheel's own plugins.
-        .flag("-mavx2")
-        .flag("-mfma")
-        .flag("-fno-strict-aliasing")
-        .flag("-fvisibility=hidden")
-        .flag_if_supported("-Wno-unused-parameter")
-        .flag_if_supported("-Wno-missing-field-initializers")
-        .flag_if_supported("-Wno-deprecated-declarations")
-        .flag_if_supported("-Wno-unused-variable")
-        .flag_if_supported("-Wno-class-memaccess")
-        .flag_if_supported("-Wno-unused-local-typedefs")
-        .define("MI_ENABLE_LLVM", None)
-        .define("MI_ENABLE_CUDA", None)
-        .define("MI_ENABLE_EMBREE", None)
-        .define("MI_ENABLE_AUTODIFF", None)
-        .opt_level(2)
-        .compile("lamina_shim");
-
-    for lib_dir in [&sdk.mitsuba, &sdk.drjit] {
-        println!("cargo:rustc-link-search=native={}", lib_dir.display());
-        println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
-    }
-    println!("cargo:rustc-link-lib=dylib=mitsuba");
-    println!("cargo:rustc-link-lib=dylib=drjit-core");
-
-    // For the tools' build script (DEP_LAMINA_MITSUBA_SDK_<KEY>).
-    println!("cargo:python={}", python.display());
-    println!("cargo:mitsuba={}", sdk.mitsuba.display());
-    println!("cargo:drjit={}", sdk.drjit.display());
-    println!("cargo:nanobind={}", sdk.nanobind.display());
+    sdk.configure(&mut cc::Build::new()).file("plugins.cpp").include("../clib/include").compile("lamina_shim");
+    sdk.link();
+    sdk.export();
 
     lay_out_plugin_folder();
-}
-
-struct Sdk {
-    mitsuba: PathBuf,
-    drjit: PathBuf,
-    nanobind: PathBuf,
 }
 
 fn find_python(root: &Path) -> PathBuf {
@@ -140,8 +99,8 @@ fn sdk_ok(python: &Path) -> bool {
         .unwrap_or(false)
 }
 
-fn query_sdk(python: &Path) -> Sdk {
-    let out = Command::new(python)
+fn query_sdk(python: PathBuf) -> Sdk {
+    let out = Command::new(&python)
         .args(["-c", PROBE])
         .output()
         .unwrap_or_else(|e| panic!("lamina: cannot run {}: {e}", python.display()));
@@ -164,7 +123,7 @@ fn query_sdk(python: &Path) -> Sdk {
             lines[1]
         );
     }
-    Sdk { mitsuba: PathBuf::from(lines[2]), drjit: PathBuf::from(lines[3]), nanobind: PathBuf::from(lines[4]) }
+    Sdk { mitsuba: PathBuf::from(lines[2]), drjit: PathBuf::from(lines[3]), nanobind: PathBuf::from(lines[4]), python }
 }
 
 fn run(cmd: &mut Command, what: &str) {

@@ -14,13 +14,13 @@
 #![allow(non_camel_case_types)]
 #![allow(clippy::missing_safety_doc)]
 
+use glam::{Vec2, Vec3, Vec4};
+use lamina_core::bsdf::Sample;
 use lamina_core::bsdf::{Context, TransportMode};
 use lamina_core::material::{ColorMode, ErrorKind, Material, Query};
-use lamina_core::bsdf::Sample;
 use lamina_core::models::external::{External, HostBsdf, HostQuery};
 use lamina_core::spectrum::Spectrum;
 use lamina_core::spectrum::MAX_CHANNELS;
-use glam::{Vec2, Vec3, Vec4};
 use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 

@@ -41,10 +41,10 @@
 //! - reference noise: the same two figures between the reference's two
 //!   halves, divided by 2 (the standard error of their mean).
 
-use lamina_core::bsdf::Context;
-use lamina_core::material::{ColorMode, Material, Query};
 use crate::render;
 use glam::{Vec2, Vec3, Vec4};
+use lamina_core::bsdf::Context;
+use lamina_core::material::{ColorMode, Material, Query};
 use rayon::prelude::*;
 use serde_json::Value;
 use std::fmt::Write as _;
@@ -770,7 +770,9 @@ pub fn effects(o: &Options) -> Vec<EffectRow> {
 /// Returns (label, ns of S, ns of the stack's eval).
 pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
     use lamina_core::microfacet::{Distribution, Ggx};
-    use lamina_core::models::coating::{AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, TableRef, Tables};
+    use lamina_core::models::coating::{
+        AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, TableRef, Tables,
+    };
     use lamina_core::models::{FresnelTerm, Lambert, Masking, TorranceSparrow};
     let qs = queries(&STACKS[0], o);
     let pairs = shuffled(&qs.pairs);

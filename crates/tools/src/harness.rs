@@ -8,10 +8,10 @@
 //! unit tests without Mitsuba). Every check uses a fixed seed and states its
 //! criterion next to the measured value.
 
-use lamina_core::bsdf::{flags, Context};
 use crate::host::{sample_wo, MitsubaBsdf};
-use lamina_core::material::{Material, Query};
 use glam::{Vec2, Vec3, Vec4};
+use lamina_core::bsdf::{flags, Context};
+use lamina_core::material::{Material, Query};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use serde::Serialize;

@@ -1,8 +1,8 @@
 //! Safe access to the Mitsuba host of the harness (through [`crate::ffi`]).
 
-use lamina_core::bsdf::Context;
 use crate::ffi::bridge::{self, HostCtx, HostDir, HostSpec};
 use glam::{Vec3, Vec4};
+use lamina_core::bsdf::Context;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 

@@ -356,7 +356,13 @@ fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, part
     }
 }
 
-fn slab(ids: &[String], materials: &[String], o: &lamina_tools::slab::Options, json: Option<PathBuf>, list: bool) -> i32 {
+fn slab(
+    ids: &[String],
+    materials: &[String],
+    o: &lamina_tools::slab::Options,
+    json: Option<PathBuf>,
+    list: bool,
+) -> i32 {
     use lamina_tools::slab;
     if list {
         for s in slab::builtin() {

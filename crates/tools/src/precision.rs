@@ -32,10 +32,10 @@
 //! table itself costs against the exact Fresnel is discretisation, not
 //! precision, and is not measured here.
 
+use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
 use lamina_core::microfacet::{Beckmann, BeckmannExact, Distribution, Ggx};
-use glam::{Vec3, Vec4};
 use std::f64::consts::PI;
 
 /// Evaluation budget of the tolerance, in units of ε32.

@@ -14,9 +14,9 @@
 //! (negative values, weights above the bound) are printed with their
 //! material and directions.
 
+use glam::{Vec2, Vec3};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
-use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 

@@ -1,8 +1,8 @@
 //! `lamina bench` on a very reduced ladder: what can be asserted honestly
 //! about accuracy (never about timings, which depend on the machine).
 
-use lamina_tools::bench::{self, ladder, ladder_table, pareto_front, write_plot, Options, Rung, STACKS};
 use lamina_core::material::{ColorMode, Material};
+use lamina_tools::bench::{self, ladder, ladder_table, pareto_front, write_plot, Options, Rung, STACKS};
 use std::time::Duration;
 
 fn reduced() -> Options {

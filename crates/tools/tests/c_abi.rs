@@ -10,8 +10,8 @@
 
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
-use lamina_tools::host::MitsubaBsdf;
 use lamina_core::material::{ColorMode, Material, Query};
+use lamina_tools::host::MitsubaBsdf;
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -4,8 +4,8 @@
 
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::{flags, Context};
-use lamina_tools::harness::{check, incident, MaterialSubject, Options, Status};
 use lamina_core::material::{ColorMode, Material, Query};
+use lamina_tools::harness::{check, incident, MaterialSubject, Options, Status};
 use rand::{Rng, SeedableRng};
 
 fn m(json: &str) -> Material {

@@ -5,9 +5,9 @@
 
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
+use lamina_core::material::{ColorMode, Material};
 use lamina_tools::harness::{self, check, MaterialSubject, MitsubaSubject, Options, SampleRec, Status, Subject};
 use lamina_tools::host::MitsubaBsdf;
-use lamina_core::material::{ColorMode, Material};
 
 fn material(json: &str) -> MaterialSubject {
     MaterialSubject(Material::from_json(json, ColorMode::Rgb).unwrap())
@@ -272,7 +272,13 @@ fn chi2_statistic_pools_small_cells() {
 #[test]
 fn cli_exit_codes() {
     let bin = env!("CARGO_BIN_EXE_lamina");
-    let run = |args: &[&str]| std::process::Command::new(bin).args(args).current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).output().unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin)
+            .args(args)
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .output()
+            .unwrap()
+    };
     let ok = run(&["check", r#"<bsdf type="diffuse"/>"#, "--samples", "1000000", "--wi", "0,45"]);
     assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stdout));
     let table = String::from_utf8_lossy(&ok.stdout);

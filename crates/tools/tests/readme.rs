@@ -34,8 +34,12 @@ fn ctypes_example_runs() {
     let block = between(file, &text, "<!-- ctypes:begin -->", "<!-- ctypes:end -->");
     let code = between(file, block, "```python\n", "```");
     let lib = std::env::current_exe().unwrap().parent().unwrap().join("liblamina.so");
-    let out =
-        std::process::Command::new(lamina_tools::host::mitsuba_python()).arg("-c").arg(code).arg(&lib).output().unwrap();
+    let out = std::process::Command::new(lamina_tools::host::mitsuba_python())
+        .arg("-c")
+        .arg(code)
+        .arg(&lib)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     let lines: Vec<&str> = stdout.lines().collect();

@@ -217,7 +217,11 @@ fn gallery_has_every_model() {
     }
     for m in lamina_core::material::MODELS.iter().filter(|m| !["external", "coating"].contains(&m.name)) {
         let tag = format!("<bsdf type=\"{}\"", m.name);
-        assert!(lamina_tools::report::GALLERY.iter().any(|(_, x)| x.starts_with(&tag)), "{} is not in the gallery", m.name);
+        assert!(
+            lamina_tools::report::GALLERY.iter().any(|(_, x)| x.starts_with(&tag)),
+            "{} is not in the gallery",
+            m.name
+        );
     }
 }
 
