@@ -81,13 +81,20 @@ pub struct Sample {
 pub trait Bsdf {
     /// Union of the component flags.
     fn flags(&self) -> u32;
-    /// f(wi, wo) · |cos θo|; zero for delta lobes.
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum;
-    /// Solid-angle density of sampling `wo` from `wi`.
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32;
-    /// `(eval, pdf)` in one call.
-    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
-        (self.eval(ctx, wi, wo), self.pdf(ctx, wi, wo))
+    /// `(f(wi, wo) · |cos θo|, pdf of sampling wo from wi)` in one call: the
+    /// one method every model writes. The value is zero for delta lobes; the
+    /// pdf is a solid-angle density.
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32);
+    /// f(wi, wo) · |cos θo| alone (override only where it is cheaper than
+    /// `eval_pdf`'s first half after inlining, e.g. the random walk's).
+    #[inline]
+    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        self.eval_pdf(ctx, wi, wo).0
+    }
+    /// The pdf alone (override only where it is cheaper, as for `eval`).
+    #[inline]
+    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
+        self.eval_pdf(ctx, wi, wo).1
     }
     /// Sample `wo` given `wi`; `u1` picks a lobe, `u2` the direction.
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample>;

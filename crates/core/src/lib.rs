@@ -26,4 +26,6 @@ pub mod material;
 pub mod microfacet;
 pub mod models;
 pub mod spectrum;
+#[doc(hidden)]
+pub mod testkit;
 pub mod warp;

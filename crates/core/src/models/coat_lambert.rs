@@ -184,16 +184,6 @@ impl Bsdf for CoatLambert {
     }
 
     #[inline]
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-        self.eval_pdf(ctx, wi, wo).0
-    }
-
-    #[inline]
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        self.eval_pdf(ctx, wi, wo).1
-    }
-
-    #[inline]
     fn eval_pdf(&self, _ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return (Vec4::ZERO, 0.0);

@@ -90,16 +90,6 @@ impl Bsdf for BoundExternal<'_> {
         self.desc.components.iter().fold(0, |a, f| a | f)
     }
 
-
-
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-        self.eval_pdf(ctx, wi, wo).0
-    }
-
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        self.eval_pdf(ctx, wi, wo).1
-    }
-
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         let Some((value, pdf)) = self.desc.host.eval_pdf(&self.query(), ctx, wi, wo) else {
             return (Vec4::ZERO, 0.0);

@@ -421,14 +421,10 @@ pub fn parse_lobes(s: &str) -> Result<Vec<(Vec3, f32)>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testkit::{self, dir, Chi2Grid, Expect};
     use rand::{Rng, SeedableRng};
     use rand_pcg::Pcg64;
     use std::f64::consts::PI as PI64;
-
-    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
-        let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
-        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
-    }
 
     fn lobe(cx: f32, cy: f32, cz: f32, n: f32, rho: f32) -> LafortuneLobe {
         LafortuneLobe::new(Vec3::new(cx, cy, cz), n, Spectrum::splat(rho))
@@ -680,77 +676,33 @@ mod tests {
         assert!((albedo(&retro, dir(60.0, 0.0)) - albedo(&cases[1].1, dir(60.0, 0.0))).abs() < 1e-4);
     }
 
-    /// Histogram of sample() in (cos θ, φ) bins against the pdf integrated per bin, with the
-    /// fraction of None samples as one more bin.
-    fn chi_square(m: &Lafortune, ctx: &Context, wi: Vec3) -> (f64, usize) {
-        let (nmu, nphi, n) = (16, 32, 100_000usize);
-        let mut hist = vec![0.0f64; nmu * nphi + 1];
-        let mut rng = Pcg64::seed_from_u64(0x5eed ^ (wi.x.to_bits() as u64));
-        for _ in 0..n {
-            match m.sample(ctx, wi, rng.random(), Vec2::new(rng.random(), rng.random())) {
-                Some(s) => {
-                    let i = ((s.wo.z * nmu as f32) as usize).min(nmu - 1);
-                    let phi = s.wo.y.atan2(s.wo.x).rem_euclid(std::f32::consts::TAU);
-                    let j = ((phi / std::f32::consts::TAU * nphi as f32) as usize).min(nphi - 1);
-                    hist[i * nphi + j] += 1.0;
-                }
-                None => hist[nmu * nphi] += 1.0,
-            }
-        }
-        let sub = 10;
-        let mut expect = vec![0.0f64; nmu * nphi + 1];
-        for i in 0..nmu {
-            for j in 0..nphi {
-                let mut acc = 0.0;
-                for a in 0..sub {
-                    let mu = (i as f64 + (a as f64 + 0.5) / sub as f64) / nmu as f64;
-                    let st = (1.0 - mu * mu).sqrt();
-                    for b in 0..sub {
-                        let phi = 2.0 * PI64 * (j as f64 + (b as f64 + 0.5) / sub as f64) / nphi as f64;
-                        let wo = Vec3::new((st * phi.cos()) as f32, (st * phi.sin()) as f32, mu as f32);
-                        acc += m.pdf(ctx, wi, wo) as f64;
-                    }
-                }
-                expect[i * nphi + j] = acc / (sub * sub) as f64 * (2.0 * PI64 / (nmu * nphi) as f64) * n as f64;
-            }
-        }
-        let covered: f64 = expect[..nmu * nphi].iter().sum();
-        expect[nmu * nphi] = (n as f64 - covered).max(0.0);
-        // Pool bins expecting fewer than 5 samples.
-        let (mut chi2, mut bins, mut pool_o, mut pool_e) = (0.0, 0, 0.0, 0.0);
-        for (o, e) in hist.iter().zip(&expect) {
-            if *e < 5.0 {
-                pool_o += o;
-                pool_e += e;
-            } else {
-                chi2 += (o - e) * (o - e) / e;
-                bins += 1;
-            }
-        }
-        if pool_e >= 5.0 {
-            chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-            bins += 1;
-        } else {
-            assert!(pool_o <= 20.0, "{pool_o} samples where the pdf expects {pool_e}");
-        }
-        (chi2, bins.max(2) - 1)
-    }
-
     #[test]
     fn chi_square_sampling() {
+        // 100k samples over 16 × 32 cells, 10 × 10 midpoints each; Chi2::limit is 5σ.
+        let grid = |wi: Vec3| Chi2Grid {
+            n_mu: 16,
+            n_phi: 32,
+            sub: 10,
+            samples: 100_000,
+            seed: 0x5eed ^ wi.x.to_bits() as u64,
+        };
         for (name, m) in sets() {
             for wi in [dir(10.0, 40.0), dir(45.0, 40.0), dir(75.0, 130.0)] {
-                let (chi2, dof) = chi_square(&m, &Context::default(), wi);
-                // Wilson–Hilferty: chi2/dof ≈ normal(1, 2/dof); 5σ in the upper tail.
-                let limit = dof as f64 + 5.0 * (2.0 * dof as f64).sqrt();
-                println!("{name}, θi {:.0}°: chi2 {chi2:.1}, dof {dof}, limit {limit:.1}", wi.z.acos().to_degrees());
-                assert!(chi2 < limit, "{name}: chi2 {chi2} dof {dof}");
+                let c = testkit::chi_square(&m, &Context::default(), wi, &grid(wi));
+                println!(
+                    "{name}, θi {:.0}°: chi2 {:.1}, dof {}, limit {:.1}",
+                    wi.z.acos().to_degrees(),
+                    c.stat,
+                    c.dof,
+                    c.limit()
+                );
+                assert!(c.passes(), "{name}: chi2 {} dof {}", c.stat, c.dof);
             }
         }
         // One component only.
         let m = &sets()[1].1;
-        let (chi2, dof) = chi_square(m, &Context::component(1), dir(30.0, 0.0));
-        assert!(chi2 < dof as f64 + 5.0 * (2.0 * dof as f64).sqrt(), "glossy only: {chi2} {dof}");
+        let c = testkit::chi_square(m, &Context::component(1), dir(30.0, 0.0), &grid(dir(30.0, 0.0)));
+        assert!(c.passes(), "glossy only: {} {}", c.stat, c.dof);
     }
 
     #[test]
@@ -828,24 +780,9 @@ mod tests {
             dir(45.0, 45.0),
             dir(89.9, 300.0),
         ];
+        let ctxs = [Context::default(), Context::component(0), Context::component(1)];
         for m in &models {
-            for &wi in &dirs {
-                for &wo in dirs.iter().chain([wi, -wi, Vec3::new(-wi.x, -wi.y, wi.z)].iter()) {
-                    for ctx in [Context::default(), Context::component(0), Context::component(1)] {
-                        let v = m.eval(&ctx, wi, wo);
-                        let p = m.pdf(&ctx, wi, wo);
-                        assert!(v.is_finite() && v.min_element() >= 0.0 && p.is_finite() && p >= 0.0, "{wi} {wo}");
-                    }
-                }
-                for u1 in [0.0, 0.3, 0.999_999] {
-                    for u2 in [Vec2::ZERO, Vec2::splat(0.5), Vec2::new(0.999_999, 0.0), Vec2::splat(0.999_999)] {
-                        if let Some(s) = m.sample(&Context::default(), wi, u1, u2) {
-                            assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0);
-                            assert!(s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite() && s.wo.z > 0.0);
-                        }
-                    }
-                }
-            }
+            testkit::assert_safe_everywhere(m, &ctxs, &dirs, Expect { reflection_only: true }, "lafortune");
             let a = m.albedo_estimate();
             assert!(a.is_finite() && a.min_element() >= 0.0 && a.max_element() <= 1.0);
             assert!((0.0..=1.0).contains(&m.diffuse_fraction()));

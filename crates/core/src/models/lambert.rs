@@ -27,22 +27,6 @@ impl Bsdf for Lambert {
     }
 
     #[inline]
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-        if !ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) || wi.z <= 0.0 || wo.z <= 0.0 {
-            return Spectrum::ZERO;
-        }
-        self.reflectance * (FRAC_1_PI * wo.z)
-    }
-
-    #[inline]
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        if !ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) || wi.z <= 0.0 || wo.z <= 0.0 {
-            return 0.0;
-        }
-        warp::cosine_hemisphere_pdf(wo)
-    }
-
-    #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if !ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) || wi.z <= 0.0 || wo.z <= 0.0 {
             return (Spectrum::ZERO, 0.0);

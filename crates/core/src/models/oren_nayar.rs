@@ -217,20 +217,12 @@ impl Bsdf for OrenNayar {
     }
 
     #[inline]
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if !ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) {
-            return Spectrum::ZERO;
+            return (Spectrum::ZERO, 0.0);
         }
-        self.value(wi, wo)
-    }
-
-    #[inline]
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        let usable = ctx.is_enabled(flags::DIFFUSE_REFLECTION, 0) && wi.z > 0.0 && wo.z > 0.0;
-        if !(usable && wi.is_finite() && wo.is_finite()) {
-            return 0.0;
-        }
-        warp::cosine_hemisphere_pdf(wo)
+        let usable = wi.z > 0.0 && wo.z > 0.0 && wi.is_finite() && wo.is_finite();
+        (self.value(wi, wo), if usable { warp::cosine_hemisphere_pdf(wo) } else { 0.0 })
     }
 
     #[inline]
@@ -275,15 +267,11 @@ impl AlbedoEstimate for OrenNayar {
 mod tests {
     use super::*;
     use crate::models::Lambert;
+    use crate::testkit::{self, dir, Expect};
     use rand::{Rng, SeedableRng};
     use std::f32::consts::PI;
 
     const FORMS: [OrenNayarForm; 2] = [OrenNayarForm::Qualitative, OrenNayarForm::Full];
-
-    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
-        let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
-        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
-    }
 
     fn rng() -> rand_pcg::Pcg32 {
         rand_pcg::Pcg32::seed_from_u64(0x5eed_0e7e)
@@ -731,20 +719,8 @@ mod tests {
                     assert!(m.sigma >= 0.0 && m.sigma <= SIGMA_MAX);
                     let e = m.albedo_estimate();
                     assert!(e.is_finite() && e.min_element() >= 0.0);
-                    for &wi in &dirs {
-                        for &wo in &dirs {
-                            let v = m.eval(&ctx, wi, wo);
-                            let p = m.pdf(&ctx, wi, wo);
-                            assert!(v.is_finite() && v.min_element() >= 0.0, "{form:?} {sigma} {wi} {wo}: {v}");
-                            assert!(p.is_finite() && p >= 0.0);
-                        }
-                        for u in [Vec2::ZERO, Vec2::splat(0.5), Vec2::new(0.999_999_9, 0.0), Vec2::splat(0.999_999_9)] {
-                            if let Some(s) = m.sample(&ctx, wi, 0.5, u) {
-                                assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0 && s.pdf > 0.0);
-                                assert!(s.wo.is_finite() && s.wo.z > 0.0);
-                            }
-                        }
-                    }
+                    let label = format!("{form:?} σ={sigma} ρ={rho}");
+                    testkit::assert_safe_everywhere(&m, &[ctx], &dirs, Expect { reflection_only: true }, &label);
                 }
             }
         }

@@ -316,16 +316,6 @@ impl Bsdf for Phong {
     }
 
     #[inline]
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-        self.eval_pdf(ctx, wi, wo).0
-    }
-
-    #[inline]
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        self.eval_pdf(ctx, wi, wo).1
-    }
-
-    #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if !(wi.z > 0.0 && wo.z > 0.0) {
             return (Spectrum::ZERO, 0.0);
@@ -392,16 +382,11 @@ impl crate::models::coating::AlbedoEstimate for Phong {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testkit::{self, dir, Chi2Grid};
     use rand::{Rng, SeedableRng};
     use std::f64::consts::PI as PI64;
 
     const LOBES: [PhongLobe; 2] = [PhongLobe::Phong, PhongLobe::BlinnPhong];
-
-    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
-        let (st, ct) = theta_deg.to_radians().sin_cos();
-        let (sp, cp) = phi_deg.to_radians().sin_cos();
-        Vec3::new(st * cp, st * sp, ct)
-    }
 
     fn spec_only(lobe: PhongLobe, n: f32, normalized: bool) -> Phong {
         Phong::new(lobe, Spectrum::ZERO, Spectrum::ONE, n, normalized)
@@ -669,68 +654,23 @@ mod tests {
         }
     }
 
-    /// Pearson χ² of 400k samples against the pdf integrated over 16 x 32
-    /// equal-area bins (z, φ) (12 x 12 midpoint subgrid per bin; bins with
-    /// expected count < 5 pooled). Returns (statistic, degrees of freedom).
-    fn chi2(m: &Phong, ctx: &Context, wi: Vec3, seed: u64) -> (f64, usize) {
-        let (nz, np, sub, count) = (16usize, 32usize, 12usize, 400_000usize);
-        let mut observed = vec![0f64; nz * np];
-        let mut rng = rand_pcg::Pcg32::seed_from_u64(seed);
-        let bin = |w: Vec3| {
-            let iz = ((w.z * nz as f32) as usize).min(nz - 1);
-            let phi = w.y.atan2(w.x).rem_euclid(2.0 * PI);
-            let ip = ((phi / (2.0 * PI) * np as f32) as usize).min(np - 1);
-            iz * np + ip
-        };
-        for _ in 0..count {
-            if let Some(s) = m.sample(ctx, wi, rng.random(), Vec2::new(rng.random(), rng.random())) {
-                observed[bin(s.wo)] += 1.0;
-            }
-        }
-        let (dz, dp) = (1.0 / nz as f64, 2.0 * PI64 / np as f64);
-        let (mut stat, mut dof, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
-        for iz in 0..nz {
-            for ip in 0..np {
-                let mut e = 0.0;
-                for a in 0..sub {
-                    let z = (iz as f64 + (a as f64 + 0.5) / sub as f64) * dz;
-                    let r = (1.0 - z * z).max(0.0).sqrt();
-                    for b in 0..sub {
-                        let phi = (ip as f64 + (b as f64 + 0.5) / sub as f64) * dp;
-                        let w = Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
-                        e += m.pdf(ctx, wi, w) as f64;
-                    }
-                }
-                e *= dz * dp / (sub * sub) as f64 * count as f64;
-                let o = observed[iz * np + ip];
-                if e < 5.0 {
-                    pool_o += o;
-                    pool_e += e;
-                } else {
-                    stat += (o - e).powi(2) / e;
-                    dof += 1;
-                }
-            }
-        }
-        if pool_e > 5.0 {
-            stat += (pool_o - pool_e).powi(2) / pool_e;
-            dof += 1;
-        }
-        (stat, dof)
-    }
-
     #[test]
     fn chi_square_sampling() {
-        // Threshold: dof + 5 sqrt(2 dof) (a 5-sigma bound on χ² for these dof).
+        // Threshold: Chi2::limit, a 5-sigma bound on χ² for these dof.
         let cases = [(0.0, 40.0), (1.0, 20.0), (20.0, 50.0), (60.0, 70.0)];
         for lobe in LOBES {
             for (k, (n, theta)) in cases.into_iter().enumerate() {
                 for (label, ctx) in [("all", Context::default()), ("glossy", Context::component(1))] {
                     let m = mixed(lobe, n, false);
-                    let (stat, dof) = chi2(&m, &ctx, dir(theta, 60.0), 100 + k as u64);
-                    let limit = dof as f64 + 5.0 * (2.0 * dof as f64).sqrt();
-                    println!("chi2 {lobe:?} n={n} θi={theta} {label}: {stat:.1} (dof {dof}, limit {limit:.1})");
-                    assert!(stat < limit, "{lobe:?} n={n} θ={theta} {label}: χ² {stat} > {limit}");
+                    let grid = Chi2Grid { n_mu: 16, n_phi: 32, sub: 12, samples: 400_000, seed: 100 + k as u64 };
+                    let c = testkit::chi_square(&m, &ctx, dir(theta, 60.0), &grid);
+                    println!(
+                        "chi2 {lobe:?} n={n} θi={theta} {label}: {:.1} (dof {}, limit {:.1})",
+                        c.stat,
+                        c.dof,
+                        c.limit()
+                    );
+                    assert!(c.passes(), "{lobe:?} n={n} θ={theta} {label}: χ² {} > {}", c.stat, c.limit());
                 }
             }
         }

@@ -749,6 +749,13 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for RandomWalk<'_, B> {
         self.stack().flags()
     }
 
+    /// Both halves, each as below: the value is a Monte Carlo estimate and
+    /// the pdf the closed-form stack's, so neither shares work with the other.
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        (self.eval(ctx, wi, wo), self.pdf(ctx, wi, wo))
+    }
+
+    /// Overridden: the walk alone, without the stack's pdf.
     fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
         let layers = self.used_layers();
         if layers.is_empty() {
@@ -782,6 +789,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for RandomWalk<'_, B> {
         sanitize(value + acc / n as f32)
     }
 
+    /// Overridden: the stack's pdf alone, without a walk.
     fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
         if !(wi.is_finite() && wo.is_finite()) {
             return 0.0;
@@ -826,11 +834,8 @@ mod tests {
         fn flags(&self) -> u32 {
             self.0.flags()
         }
-        fn eval(&self, c: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-            self.0.eval(c, wi, wo)
-        }
-        fn pdf(&self, c: &Context, wi: Vec3, wo: Vec3) -> f32 {
-            self.0.pdf(c, wi, wo)
+        fn eval_pdf(&self, c: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+            self.0.eval_pdf(c, wi, wo)
         }
         fn sample(&self, c: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
             self.0.sample(c, wi, u1, u2)

@@ -106,12 +106,8 @@ impl Bsdf for SmoothConductor {
         Self::COMPONENTS[0]
     }
 
-    fn eval(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> Spectrum {
-        Spectrum::ZERO
-    }
-
-    fn pdf(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> f32 {
-        0.0
+    fn eval_pdf(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> (Spectrum, f32) {
+        (Spectrum::ZERO, 0.0)
     }
 
     #[inline]
@@ -219,12 +215,8 @@ impl Bsdf for SmoothDielectric {
         Self::COMPONENTS[0] | Self::COMPONENTS[1]
     }
 
-    fn eval(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> Spectrum {
-        Spectrum::ZERO
-    }
-
-    fn pdf(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> f32 {
-        0.0
+    fn eval_pdf(&self, _ctx: &Context, _wi: Vec3, _wo: Vec3) -> (Spectrum, f32) {
+        (Spectrum::ZERO, 0.0)
     }
 
     #[inline]

@@ -393,15 +393,11 @@ impl crate::models::coating::AlbedoEstimate for Strauss {
 mod tests {
     use super::*;
     use crate::models::coating::AlbedoEstimate;
+    use crate::testkit::{self, dir, Chi2Grid, Expect};
     use rand::{Rng, SeedableRng};
 
     const RAD: Context = Context { mode: TransportMode::Radiance, type_mask: flags::ALL_LOBES, component: u32::MAX };
     const IMP: Context = Context { mode: TransportMode::Importance, type_mask: flags::ALL_LOBES, component: u32::MAX };
-
-    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
-        let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
-        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
-    }
 
     fn close(a: f32, b: f32, rel: f32) -> bool {
         (a - b).abs() <= rel * b.abs().max(1e-6)
@@ -783,56 +779,20 @@ mod tests {
     #[test]
     fn chi_square() {
         // Histogram of 400k samples over 10 (cos θ) × 16 (φ) cells vs. the pdf integrated per cell
-        // (16² midpoint sub-grid); cells with < 5 expected are pooled. Threshold: dof + 5 sqrt(2 dof).
+        // (16² midpoint sub-grid); cells with < 5 expected are pooled. Threshold: Chi2::limit (5σ).
         for (b, th) in [
             (Strauss::new(Spectrum::splat(0.7), 0.6, 0.3, 0.1), 50.0),
             (hand_model(), 20.0),
             (Strauss::new(Spectrum::ONE, 0.0, 0.0, 0.0), 70.0),
         ] {
             let wi = dir(th, 0.0);
-            let (nt, np, sub) = (10usize, 16usize, 16usize);
-            let mut expected = vec![0.0f64; nt * np];
-            for i in 0..nt {
-                for k in 0..np {
-                    let mut acc = 0.0f64;
-                    for a in 0..sub {
-                        for c in 0..sub {
-                            let z = (i as f32 + (a as f32 + 0.5) / sub as f32) / nt as f32;
-                            let phi = 2.0 * PI * (k as f32 + (c as f32 + 0.5) / sub as f32) / np as f32;
-                            let sn = (1.0 - z * z).sqrt();
-                            acc += b.pdf(&RAD, wi, Vec3::new(sn * phi.cos(), sn * phi.sin(), z)) as f64;
-                        }
-                    }
-                    expected[i * np + k] = acc / (sub * sub) as f64 * (2.0 * std::f64::consts::PI) / (nt * np) as f64;
-                }
-            }
-            let n = 400_000usize;
-            let mut counts = vec![0.0f64; nt * np];
-            let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
-            for _ in 0..n {
-                if let Some(s) = b.sample(&RAD, wi, rng.random(), Vec2::new(rng.random(), rng.random())) {
-                    let i = ((s.wo.z * nt as f32) as usize).min(nt - 1);
-                    let phi = s.wo.y.atan2(s.wo.x).rem_euclid(2.0 * PI);
-                    let k = ((phi / (2.0 * PI) * np as f32) as usize).min(np - 1);
-                    counts[i * np + k] += 1.0;
-                }
-            }
-            let (mut chi2, mut dof, mut pool_e, mut pool_o) = (0.0f64, 0usize, 0.0f64, 0.0f64);
-            for (e, o) in expected.iter().zip(&counts) {
-                let e = e * n as f64;
-                if e < 5.0 {
-                    pool_e += e;
-                    pool_o += o;
-                } else {
-                    chi2 += (o - e) * (o - e) / e;
-                    dof += 1;
-                }
-            }
-            if pool_e > 5.0 {
-                chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-                dof += 1;
-            }
-            let limit = dof as f64 + 5.0 * (2.0 * dof as f64).sqrt();
+            let c = testkit::chi_square(
+                &b,
+                &RAD,
+                wi,
+                &Chi2Grid { n_mu: 10, n_phi: 16, sub: 16, samples: 400_000, seed: 11 },
+            );
+            let (chi2, dof, limit) = (c.stat, c.dof, c.limit());
             println!("chi2 h={} θ={th}: {chi2:.1} over {dof} cells (limit {limit:.1})", b.h);
             assert!(chi2 < limit, "chi2 {chi2} > {limit}");
         }
@@ -952,23 +912,7 @@ mod tests {
         }
         let ctxs = [RAD, IMP, Context::component(0), Context::component(1)];
         for b in &params {
-            for ctx in &ctxs {
-                for &wi in &dirs {
-                    for &wo in &dirs {
-                        let (e, p) = b.eval_pdf(ctx, wi, wo);
-                        assert!(e.is_finite() && e.min_element() >= 0.0, "{e} at {wi} {wo}");
-                        assert!(p.is_finite() && p >= 0.0);
-                    }
-                    for u1 in [0.0, 0.5, 1.0 - f32::EPSILON] {
-                        for u2 in [Vec2::ZERO, Vec2::splat(0.5), Vec2::splat(1.0 - f32::EPSILON), Vec2::new(0.0, 1.0)] {
-                            if let Some(s) = b.sample(ctx, wi, u1, u2) {
-                                assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0);
-                                assert!(s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite());
-                            }
-                        }
-                    }
-                }
-            }
+            testkit::assert_safe_everywhere(b, &ctxs, &dirs, Expect::default(), "strauss");
         }
     }
 }

@@ -269,16 +269,6 @@ impl Bsdf for Ward {
     }
 
     #[inline]
-    fn eval(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
-        self.eval_pdf(ctx, wi, wo).0
-    }
-
-    #[inline]
-    fn pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> f32 {
-        self.eval_pdf(ctx, wi, wo).1
-    }
-
-    #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         let (d_on, g_on) = self.enabled(ctx);
         if !(positive(wi.z) && positive(wo.z)) || !(d_on || g_on) {
@@ -344,6 +334,7 @@ impl crate::models::coating::AlbedoEstimate for Ward {
 mod tests {
     use super::*;
     use crate::models::coating::AlbedoEstimate;
+    use crate::testkit::{self, dir, Expect};
     use rand::{Rng, SeedableRng};
     use rand_pcg::Pcg64;
     use WardNormalization::*;
@@ -352,11 +343,6 @@ mod tests {
 
     fn spec_only(au: f32, av: f32, n: WardNormalization) -> Ward {
         Ward::new(Spectrum::ZERO, Spectrum::ONE, au, av, n)
-    }
-
-    fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
-        let (t, p) = (theta_deg.to_radians(), phi_deg.to_radians());
-        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
     }
 
     /// Directional albedo of the glossy lobe by the sampler's own change of variables: midpoint rule over
@@ -697,26 +683,18 @@ mod tests {
                 for sp in specs {
                     let m = Ward::new(sp, Spectrum::ONE - sp, au, av, n);
                     assert!(m.alpha_u >= MIN_ALPHA && m.alpha_u <= MAX_ALPHA && m.alpha_v <= MAX_ALPHA);
+                    let label = format!("{n:?} α=({au},{av})");
+                    testkit::assert_safe_everywhere(
+                        &m,
+                        &[Context::default()],
+                        &dirs,
+                        Expect { reflection_only: true },
+                        &label,
+                    );
                     for &wi in &dirs {
                         for &wo in dirs.iter().chain([wi, -wi, Vec3::new(-wi.x, -wi.y, wi.z)].iter()) {
-                            let (v, p) = m.eval_pdf(&Context::default(), wi, wo);
-                            assert!(
-                                v.is_finite() && v.min_element() >= 0.0 && p.is_finite() && p >= 0.0,
-                                "{n:?} α=({au},{av}) wi={wi} wo={wo}: {v} {p}"
-                            );
                             if wi.z <= 0.0 || wo.z <= 0.0 {
-                                assert_eq!((v, p), (Spectrum::ZERO, 0.0));
-                            }
-                        }
-                        for u in
-                            [Vec2::ZERO, Vec2::splat(0.5), Vec2::new(0.999_999_9, 0.999_999_9), Vec2::new(0.0, 0.25)]
-                        {
-                            for u1 in [0.0, 0.5, 0.999_999_9] {
-                                if let Some(s) = m.sample(&Context::default(), wi, u1, u) {
-                                    assert!(s.wo.z > 0.0 && s.pdf > 0.0 && s.pdf.is_finite());
-                                    assert!(s.weight.is_finite() && s.weight.min_element() >= 0.0, "{s:?}");
-                                    assert!((s.wo.length() - 1.0).abs() < 1e-4);
-                                }
+                                assert_eq!(m.eval_pdf(&Context::default(), wi, wo), (Spectrum::ZERO, 0.0));
                             }
                         }
                     }
