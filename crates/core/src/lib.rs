@@ -22,6 +22,7 @@ pub mod fresnel;
 pub mod fuzz;
 pub mod gaussian;
 pub mod ior;
+pub mod lobe;
 pub mod material;
 pub mod microfacet;
 pub mod models;

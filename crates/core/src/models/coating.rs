@@ -74,6 +74,9 @@
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
+pub(crate) use crate::lobe::scatter;
+use crate::lobe::Facet;
+pub use crate::lobe::Interface;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 pub use crate::models::adding::StackDiffuse;
 use crate::models::glossy_coat::{GlossyLobe, Inner, Widened};
@@ -109,51 +112,6 @@ pub enum Form {
     Physical,
 }
 
-/// The microfacet distribution of an interface.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Interface {
-    /// alpha = 0: delta reflection, Snell refraction.
-    Smooth,
-    /// Beckmann with the exact Smith G1 (see [`BeckmannExact`]).
-    Beckmann(BeckmannExact),
-    Ggx(Ggx),
-}
-
-impl Interface {
-    #[inline]
-    fn d(&self, m: Vec3) -> f32 {
-        match self {
-            Interface::Smooth => 0.0,
-            Interface::Beckmann(d) => d.d(m),
-            Interface::Ggx(d) => d.d(m),
-        }
-    }
-    #[inline]
-    fn g1(&self, v: Vec3, m: Vec3) -> f32 {
-        match self {
-            Interface::Smooth => 1.0,
-            Interface::Beckmann(d) => d.g1(v, m),
-            Interface::Ggx(d) => d.g1(v, m),
-        }
-    }
-    #[inline]
-    pub(crate) fn sample_visible(&self, wi: Vec3, u: Vec2) -> (Vec3, f32) {
-        match self {
-            Interface::Smooth => (Vec3::Z, 1.0),
-            Interface::Beckmann(d) => d.sample_visible(wi, u),
-            Interface::Ggx(d) => d.sample_visible(wi, u),
-        }
-    }
-    #[inline]
-    fn pdf_visible(&self, wi: Vec3, m: Vec3) -> f32 {
-        match self {
-            Interface::Smooth => 0.0,
-            Interface::Beckmann(d) => d.pdf_visible(wi, m),
-            Interface::Ggx(d) => d.pdf_visible(wi, m),
-        }
-    }
-}
-
 /// Directional reflectance and transmittance of an interface, tabulated
 /// over cos θ from outside, and its hemispherical reflectance from inside;
 /// and what the physical form needs (see [`Absorbed`]).
@@ -171,27 +129,6 @@ pub struct Tables {
     /// The interface seen from inside, for a glossy base under it (built
     /// only for such a layer, see [`Tables::with_glossy`]).
     pub glossy: Option<Arc<Inner>>,
-}
-
-/// One visible normal drawn by `u` from `wi` on an interface of relative IOR
-/// `eta`: the reflected weight F · G1(wr) with cos θr, and the transmitted
-/// weight (1 − F) · G1(wt) with |cos θt| (weight 0 where the direction does
-/// not leave on its side); None where the normal faces away.
-#[inline]
-pub(crate) fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32, f32, f32, f32)> {
-    let (m, _) = interface.sample_visible(wi, u);
-    let c = wi.dot(m);
-    if c <= 0.0 {
-        return None;
-    }
-    let fr = fresnel::dielectric(c, eta).0;
-    let wr = reflect(wi, m);
-    let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
-    let (tw, tz) = match crate::frame::refract(wi, m, eta) {
-        Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
-        _ => (0.0, 1.0),
-    };
-    Some((rw, rz, tw, tz))
 }
 
 /// The direction at cosine `mu` in the xz plane.
@@ -279,19 +216,9 @@ pub(crate) fn strata_qmc(
     let (o1, o2) = (h(2 * seed), h(2 * seed + 1));
     for k in 0..n {
         let u = Vec2::new(((o1 + a1 * k as f64) % 1.0) as f32, ((o2 + a2 * k as f64) % 1.0) as f32);
-        let (m, _) = interface.sample_visible(wi, u);
-        let c = wi.dot(m);
-        if c <= 0.0 {
-            continue;
+        if let Some((rw, rz, tw, tz)) = scatter(interface, eta, wi, u) {
+            f(rw, rz, tw, tz);
         }
-        let fr = fresnel::dielectric(c, eta).0;
-        let wr = reflect(wi, m);
-        let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
-        let (tw, tz) = match crate::frame::refract(wi, m, eta) {
-            Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
-            _ => (0.0, 1.0),
-        };
-        f(rw, rz, tw, tz);
     }
     n as f32
 }
@@ -805,21 +732,10 @@ impl Layer<'_> {
     /// f_r1 · cos θo of the interface's reflection (rough only).
     #[inline]
     fn spec_eval(&self, wi: Vec3, wo: Vec3) -> Spectrum {
-        if self.matched() || matches!(self.interface, Interface::Smooth) {
-            return Vec4::ZERO;
-        }
-        let h = (wi + wo).normalize();
-        let d = self.interface.d(h);
-        if d == 0.0 || wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
-            return Vec4::ZERO;
-        }
-        let g = self.interface.g1(wi, h) * self.interface.g1(wo, h);
-        let f = fresnel::dielectric(wi.dot(h), self.eta).0;
-        self.specular * (f * d * g / (4.0 * wi.z))
+        self.spec_eval_pdf(wi, wo).0
     }
 
-    /// (`spec_eval`, `spec_pdf`) in one pass: the half vector, D and the
-    /// masking of wi are computed once (the same arithmetic, the same values).
+    /// The interface's reflection lobe ([`Facet`]): value and pdf in one pass.
     #[inline]
     pub(crate) fn spec_eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if self.matched() || matches!(self.interface, Interface::Smooth) {
@@ -829,28 +745,18 @@ impl Layer<'_> {
         if wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
             return (Vec4::ZERO, 0.0);
         }
-        let d = self.interface.d(h);
-        let g1_wi = self.interface.g1(wi, h);
-        // The interface's visible-normal density D G1(wi) |wi·h| / cos θi.
-        let pdf = d * g1_wi * wi.dot(h).abs() / wi.z / (4.0 * wo.dot(h));
-        if d == 0.0 {
+        let facet = Facet::at(&self.interface, wi, h);
+        let pdf = facet.reflection_pdf(wi);
+        if facet.d == 0.0 {
             return (Vec4::ZERO, pdf);
         }
-        let g = g1_wi * self.interface.g1(wo, h);
         let f = fresnel::dielectric(wi.dot(h), self.eta).0;
-        (self.specular * (f * d * g / (4.0 * wi.z)), pdf)
+        (self.specular * (f * facet.reflection(facet.smith(&self.interface, wo, h), wi)), pdf)
     }
 
     #[inline]
     fn spec_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        if self.matched() || matches!(self.interface, Interface::Smooth) {
-            return 0.0;
-        }
-        let h = (wi + wo).normalize();
-        if wi.dot(h) <= 0.0 || wo.dot(h) <= 0.0 {
-            return 0.0;
-        }
-        self.interface.pdf_visible(wi, h) / (4.0 * wo.dot(h))
+        self.spec_eval_pdf(wi, wo).1
     }
 }
 

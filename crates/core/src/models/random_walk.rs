@@ -87,9 +87,7 @@
 //!   Lambert: about 1.5–1.8 µs per walk).
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
-use crate::frame::{reflect, refract};
-use crate::fresnel;
-use crate::microfacet::Distribution;
+use crate::lobe::{refl_f, refl_pdf, sample_interface, trans_f, trans_pdf, Select, TINY};
 use crate::models::coating::{AlbedoEstimate, Diffuse, Form, Interface, Layer, Sampling, Stack, MAX_LAYERS};
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
@@ -99,9 +97,6 @@ pub const RR_DEPTH: u32 = 3;
 /// Largest `max_depth` and `nsamples` accepted (larger values are clamped).
 pub const MAX_WALK_DEPTH: u32 = 1 << 16;
 pub const MAX_SAMPLES: u32 = 1 << 20;
-
-/// Cosines below this count as grazing: the factors that divide by them are 0.
-const TINY: f32 = 1e-12;
 
 /// The random-walk reference of a stack: `layers` over `base`, estimated by
 /// `nsamples` walks of at most `max_depth` scattering vertices per `eval`.
@@ -232,205 +227,6 @@ fn query_seed(wi: Vec3, wo: Vec3, seed: u64) -> (u64, u64) {
 // the camera side lies above (a.z > 0); `eta` = IOR of the other side / IOR of
 // a's side. Seen from below, callers negate both directions and pass 1/η
 // (D and the Smith G1 are even under v → −v).
-
-#[inline]
-fn mf_d(i: &Interface, m: Vec3) -> f32 {
-    match i {
-        Interface::Smooth => 0.0,
-        Interface::Beckmann(d) => d.d(m),
-        Interface::Ggx(d) => d.d(m),
-    }
-}
-
-#[inline]
-fn mf_g1(i: &Interface, v: Vec3, m: Vec3) -> f32 {
-    match i {
-        Interface::Smooth => 1.0,
-        Interface::Beckmann(d) => d.g1(v, m),
-        Interface::Ggx(d) => d.g1(v, m),
-    }
-}
-
-/// A visible normal seen from `a`, and its density D(m) G1(a, m) (a·m) / a.z.
-#[inline]
-fn mf_sample(i: &Interface, a: Vec3, u: Vec2) -> (Vec3, f32) {
-    match i {
-        Interface::Smooth => (Vec3::Z, f32::INFINITY),
-        Interface::Beckmann(d) => d.sample_visible(a, u),
-        Interface::Ggx(d) => d.sample_visible(a, u),
-    }
-}
-
-#[inline]
-fn mf_pdf(i: &Interface, a: Vec3, m: Vec3) -> f32 {
-    match i {
-        Interface::Smooth => 0.0,
-        Interface::Beckmann(d) => d.pdf_visible(a, m),
-        Interface::Ggx(d) => d.pdf_visible(a, m),
-    }
-}
-
-/// Fresnel reflectance at a microfacet, `c` = cosine on a's side.
-#[inline]
-fn fr(c: f32, eta: f32) -> f32 {
-    fresnel::dielectric(c, eta).0.clamp(0.0, 1.0)
-}
-
-/// Reflection BRDF f_r(a, b) (no cosine): F D G1 G1 / (4 cos θa cos θb).
-fn refl_f(i: &Interface, a: Vec3, b: Vec3, eta: f32) -> f32 {
-    if a.z <= TINY || b.z <= TINY {
-        return 0.0;
-    }
-    let Some(h) = (a + b).try_normalize() else { return 0.0 };
-    let (ah, bh) = (a.dot(h), b.dot(h));
-    if ah <= 0.0 || bh <= 0.0 {
-        return 0.0;
-    }
-    let d = mf_d(i, h);
-    if d == 0.0 {
-        return 0.0;
-    }
-    let v = fr(ah, eta) * d * mf_g1(i, a, h) * mf_g1(i, b, h) / (4.0 * a.z * b.z);
-    if v.is_finite() {
-        v
-    } else {
-        0.0
-    }
-}
-
-/// Density of reflecting into `b` by visible-normal sampling from `a`, times F
-/// when reflection is chosen with probability F.
-fn refl_pdf(i: &Interface, a: Vec3, b: Vec3, eta: f32, fresnel_choice: bool) -> f32 {
-    if a.z <= TINY || b.z <= TINY {
-        return 0.0;
-    }
-    let Some(h) = (a + b).try_normalize() else { return 0.0 };
-    let ah = a.dot(h);
-    if ah <= 0.0 || b.dot(h) <= 0.0 {
-        return 0.0;
-    }
-    let p = mf_pdf(i, a, h) / (4.0 * ah);
-    let p = if fresnel_choice { p * fr(ah, eta) } else { p };
-    if p.is_finite() {
-        p
-    } else {
-        0.0
-    }
-}
-
-/// Generalised half vector of the refraction a → b (b.z < 0), oriented up:
-/// (m, a·m, b·m, (a·m + η b·m)²); None when (a, b) is no refraction pair.
-#[inline]
-fn half_t(a: Vec3, b: Vec3, eta: f32) -> Option<(Vec3, f32, f32, f32)> {
-    if a.z <= TINY || b.z >= -TINY {
-        return None;
-    }
-    let m = (-(a + eta * b)).try_normalize()?;
-    let m = if m.z < 0.0 { -m } else { m };
-    let (am, bm) = (a.dot(m), b.dot(m));
-    if am <= 0.0 || bm >= 0.0 {
-        return None;
-    }
-    let s = am + eta * bm;
-    let denom = s * s;
-    (denom > 1e-20).then_some((m, am, bm, denom))
-}
-
-/// Transmission BTDF f_t(a → b) (no cosine), the form for transport from a's
-/// side into b's side (Walter 2007 eq. 21 with η_i = 1, η_o = η):
-/// η² |a·m||b·m| (1 − F) D G1 G1 / (cos θa |cos θb| (a·m + η b·m)²).
-/// It obeys f_t(a → b) = η² f_t(b → a; 1/η).
-fn trans_f(i: &Interface, a: Vec3, b: Vec3, eta: f32) -> f32 {
-    let Some((m, am, bm, denom)) = half_t(a, b, eta) else { return 0.0 };
-    let d = mf_d(i, m);
-    if d == 0.0 {
-        return 0.0;
-    }
-    let g = mf_g1(i, a, m) * mf_g1(i, b, m);
-    let v = eta * eta * am * (-bm) * (1.0 - fr(am, eta)) * d * g / (a.z * (-b.z) * denom);
-    if v.is_finite() {
-        v
-    } else {
-        0.0
-    }
-}
-
-/// Density of refracting into `b` by visible-normal sampling from `a`
-/// (always refracting: no (1 − F) selection factor).
-fn trans_pdf(i: &Interface, a: Vec3, b: Vec3, eta: f32) -> f32 {
-    let Some((m, _, bm, denom)) = half_t(a, b, eta) else { return 0.0 };
-    let p = mf_pdf(i, a, m) * eta * eta * (-bm) / denom;
-    if p.is_finite() {
-        p
-    } else {
-        0.0
-    }
-}
-
-/// What an interface vertex may do.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Select {
-    /// Reflect with probability F, else refract.
-    Fresnel,
-    /// Always reflect (weight carries F).
-    Reflect,
-    /// Always refract (weight carries 1 − F).
-    Transmit,
-}
-
-/// A sampled scattering at an interface (in the sampling frame).
-#[derive(Clone, Copy, Debug)]
-struct Scatter {
-    dir: Vec3,
-    /// f |cos| / pdf, transport from a's side (no η² factor).
-    weight: f32,
-    /// Solid-angle density, INFINITY for a smooth interface.
-    pdf: f32,
-    reflected: bool,
-}
-
-/// Sample the interface seen from `a` (a.z > 0): visible normal, then reflect
-/// or refract as `sel` says; `uc` decides under `Select::Fresnel`.
-fn sample_interface(i: &Interface, a: Vec3, eta: f32, u: Vec2, uc: f32, sel: Select) -> Option<Scatter> {
-    if a.z <= TINY {
-        return None;
-    }
-    let (m, pm) = mf_sample(i, a, u);
-    let am = a.dot(m);
-    if am <= 0.0 || pm.is_nan() || pm <= 0.0 || !m.is_finite() {
-        return None;
-    }
-    let f = fr(am, eta);
-    let p_r = match sel {
-        Select::Fresnel => f,
-        Select::Reflect => 1.0,
-        Select::Transmit => 0.0,
-    };
-    let smooth = matches!(i, Interface::Smooth);
-    if uc < p_r {
-        let b = reflect(a, m);
-        if b.z <= TINY {
-            return None;
-        }
-        let (g, pdf) = if smooth { (1.0, f32::INFINITY) } else { (mf_g1(i, b, m), p_r * pm / (4.0 * am)) };
-        let weight = f * g / p_r;
-        (weight > 0.0 && weight.is_finite()).then_some(Scatter { dir: b, weight, pdf, reflected: true })
-    } else {
-        let t = refract(a, m, eta)?;
-        if t.z >= -TINY {
-            return None;
-        }
-        let (g, pdf) = if smooth {
-            (1.0, f32::INFINITY)
-        } else {
-            let tm = t.dot(m);
-            let s = am + eta * tm;
-            (mf_g1(i, t, m), (1.0 - p_r) * pm * eta * eta * (-tm) / (s * s).max(1e-20))
-        };
-        let weight = (1.0 - f) * g / (1.0 - p_r);
-        (weight > 0.0 && weight.is_finite()).then_some(Scatter { dir: t, weight, pdf, reflected: false })
-    }
-}
 
 /// Power heuristic weight of the strategy with density `pa` against one with
 /// `pb`; INFINITY marks a delta strategy, pb = 0 an impossible alternative.
@@ -821,6 +617,8 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for RandomWalk<'_, B> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lobe::fr;
+    use crate::microfacet::Distribution;
     use crate::microfacet::{BeckmannExact, Ggx};
     use crate::models::coating::{TableRef, Tables};
     use crate::models::lambert::Lambert;

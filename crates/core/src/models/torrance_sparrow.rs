@@ -21,6 +21,7 @@
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
+use crate::lobe::Facet;
 use crate::microfacet::Distribution;
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3};
@@ -72,22 +73,27 @@ impl<D: Distribution> TorranceSparrow<D> {
     /// zero when a direction sees the back of `h`.
     #[inline]
     fn dg(&self, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
-        let d = self.distribution.d(h);
-        if d == 0.0 {
+        let facet = Facet::at(&self.distribution, wi, h);
+        if facet.d == 0.0 {
             return 0.0;
         }
-        let g = match self.masking {
-            Masking::Smith => self.distribution.g(wi, wo, h),
+        facet.reflection(self.g(&facet, wi, wo, h), wi)
+    }
+
+    /// The masking term of the chosen form.
+    #[inline]
+    fn g(&self, facet: &Facet, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
+        match self.masking {
+            Masking::Smith => facet.smith(&self.distribution, wo, h),
             Masking::VCavity => vcavity_g(wi, wo, h),
-        };
-        d * g / (4.0 * wi.z)
+        }
     }
 
     /// Solid-angle pdf of `wo` given the half vector (both on the front side).
     #[inline]
-    fn pdf_h(&self, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
+    fn pdf_h(&self, facet: &Facet, wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
         if self.sample_visible {
-            self.distribution.d(h) * self.distribution.g1(wi, h) / (4.0 * wi.z)
+            facet.reflection_pdf(wi)
         } else {
             self.distribution.pdf_all(h) / (4.0 * wo.dot(h))
         }
@@ -133,7 +139,7 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
             return 0.0;
         }
-        self.pdf_h(wi, wo, h)
+        self.pdf_h(&Facet::at(&self.distribution, wi, h), wi, wo, h)
     }
 
     /// `eval` and `pdf` with D and the masking of wi computed once (the
@@ -144,21 +150,12 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
             return (Spectrum::ZERO, 0.0);
         }
-        let d = self.distribution.d(h);
-        let g1_wi = self.distribution.g1(wi, h);
-        let pdf = if self.sample_visible {
-            d * g1_wi / (4.0 * wi.z)
-        } else {
-            self.distribution.pdf_all(h) / (4.0 * wo.dot(h))
-        };
-        if d == 0.0 {
+        let facet = Facet::at(&self.distribution, wi, h);
+        let pdf = self.pdf_h(&facet, wi, wo, h);
+        if facet.d == 0.0 {
             return (Spectrum::ZERO, pdf);
         }
-        let g = match self.masking {
-            Masking::Smith => g1_wi * self.distribution.g1(wo, h),
-            Masking::VCavity => vcavity_g(wi, wo, h),
-        };
-        let dg = d * g / (4.0 * wi.z);
+        let dg = facet.reflection(self.g(&facet, wi, wo, h), wi);
         let value = if dg == 0.0 { Spectrum::ZERO } else { self.fresnel.eval(wi.dot(h)) * self.specular * dg };
         (value, pdf)
     }
