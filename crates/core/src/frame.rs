@@ -77,6 +77,18 @@ pub fn sanitize(w: Vec3) -> Option<Vec3> {
     n.is_finite().then_some(n)
 }
 
+/// An orthonormal pair (t, b) completing the unit vector `n` to a
+/// right-handed frame (t, b, n) (Duff et al. 2017, "Building an orthonormal
+/// basis, revisited": continuous, and exact for every n but n = −z's
+/// antipode of the branch it takes).
+#[inline]
+pub fn basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,8 @@
 //! Warps from the unit square to directions, with their densities.
 
+use crate::frame::basis;
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, TAU};
 
 /// Shirley–Chiu concentric map of [0,1]^2 onto the unit disk.
 #[inline]
@@ -36,4 +37,36 @@ pub fn square_to_uniform_sphere(u: Vec2) -> Vec3 {
     let r = (1.0 - z * z).max(0.0).sqrt();
     let (s, c) = (2.0 * std::f32::consts::PI * u.y).sin_cos();
     Vec3::new(r * c, r * s, z)
+}
+
+/// (cos θ, sin θ) of a polar angle drawn with density ∝ cos^n θ over the
+/// hemisphere (in solid angle): cos θ = u^(1/(n+1)), computed through
+/// exp/expm1 so that 1 − cos θ keeps its precision for huge n.
+#[inline]
+pub fn power_cosine(u: f32, n: f32) -> (f32, f32) {
+    let e = u.clamp(0.0, 1.0).ln() / (n + 1.0);
+    let cos = e.exp();
+    let one_minus_cos = -e.exp_m1();
+    (cos, (one_minus_cos * (1.0 + cos)).max(0.0).sqrt())
+}
+
+/// A direction about the unit vector `axis` with density
+/// [`cosine_power_pdf`]: the lobe of Phong, Lafortune and Strauss. It may lie
+/// below the horizon; callers decide what that means.
+#[inline]
+pub fn square_to_cosine_power(axis: Vec3, n: f32, u: Vec2) -> Vec3 {
+    let (cos, sin) = power_cosine(u.x, n);
+    let (s, c) = (TAU * u.y).sin_cos();
+    let (t, b) = basis(axis);
+    t * (sin * c) + b * (sin * s) + axis * cos
+}
+
+/// (n + 1)/(2π) max(0, cos)^n: the density of [`square_to_cosine_power`]
+/// at a direction of cosine `cos` to its axis (over the sphere).
+#[inline]
+pub fn cosine_power_pdf(cos: f32, n: f32) -> f32 {
+    if cos <= 0.0 {
+        return 0.0;
+    }
+    (n + 1.0) * 0.5 * FRAC_1_PI * cos.powf(n)
 }

@@ -150,25 +150,6 @@ fn lobe_power(x: f32, n: f32) -> f32 {
     }
 }
 
-/// Orthonormal tangents (t, b) completing the unit vector `n` (Duff et al. 2017 construction).
-#[inline]
-fn basis(n: Vec3) -> (Vec3, Vec3) {
-    let sign = 1.0f32.copysign(n.z);
-    let a = -1.0 / (sign + n.z);
-    let b = n.x * n.y * a;
-    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
-}
-
-/// A direction drawn with density (n+1)/(2π) max(0, axis·w)^n.
-#[inline]
-fn sample_cosine_power(axis: Vec3, n: f32, u: Vec2) -> Vec3 {
-    let cos_a = u.x.powf(1.0 / (n + 1.0));
-    let sin_a = ((1.0 - cos_a) * (1.0 + cos_a)).max(0.0).sqrt();
-    let (s, c) = (TAU * u.y).sin_cos();
-    let (t, b) = basis(axis);
-    (t * (sin_a * c) + b * (sin_a * s) + axis * cos_a).normalize_or_zero()
-}
-
 /// Selection probabilities for one wi: index 0 the diffuse term, 1 + i lobe i.
 #[derive(Clone, Copy, Debug)]
 struct Mixture {
@@ -330,7 +311,7 @@ impl Bsdf for Lafortune {
             (warp::square_to_cosine_hemisphere(u2), flags::DIFFUSE_REFLECTION, 0)
         } else {
             let n = self.lobes[k - 1].exponent;
-            (sample_cosine_power(mix.axis[k - 1], n, u2), flags::GLOSSY_REFLECTION, 1)
+            (warp::square_to_cosine_power(mix.axis[k - 1], n, u2), flags::GLOSSY_REFLECTION, 1)
         };
         if !above(wo) {
             return None;

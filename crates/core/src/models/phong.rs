@@ -142,26 +142,6 @@ fn clamp_spectrum(s: Spectrum) -> Spectrum {
     Spectrum::new(c(s.x), c(s.y), c(s.z), c(s.w))
 }
 
-/// An orthonormal pair (t, b) completing the unit vector `a` with a.z > -1
-/// (the z > -1 branch of Duff et al. 2017, "Building an orthonormal basis, revisited").
-#[inline]
-fn basis(a: Vec3) -> (Vec3, Vec3) {
-    let k = 1.0 / (1.0 + a.z);
-    let xy = -a.x * a.y * k;
-    (Vec3::new(1.0 - a.x * a.x * k, xy, -a.x), Vec3::new(xy, 1.0 - a.y * a.y * k, -a.y))
-}
-
-/// (cos, sin) of a polar angle drawn with density ∝ cos^n over the hemisphere:
-/// cos = u^(1/(n+1)), computed through exp/expm1 so that 1 - cos keeps its
-/// precision for huge n.
-#[inline]
-fn power_cosine(u: f32, n: f32) -> (f32, f32) {
-    let e = u.clamp(0.0, 1.0).ln() / (n + 1.0);
-    let cos = e.exp();
-    let one_minus_cos = -e.exp_m1();
-    (cos, (one_minus_cos * (1.0 + cos)).max(0.0).sqrt())
-}
-
 impl Phong {
     /// The components: 0 the Lambertian base, 1 the glossy lobe.
     pub const COMPONENTS: [u32; 2] =
@@ -286,15 +266,9 @@ impl Phong {
         let n = self.exponent;
         match self.lobe {
             PhongLobe::Phong if n == 0.0 => Some(warp::square_to_cosine_hemisphere(u)),
-            PhongLobe::Phong => {
-                let (cos_a, sin_a) = power_cosine(u.x, n);
-                let (s, c) = (2.0 * PI * u.y).sin_cos();
-                let r = reflect_z(wi);
-                let (t, b) = basis(r);
-                Some(t * (sin_a * c) + b * (sin_a * s) + r * cos_a)
-            }
+            PhongLobe::Phong => Some(warp::square_to_cosine_power(reflect_z(wi), n, u)),
             PhongLobe::BlinnPhong => {
-                let (cos_h, sin_h) = power_cosine(u.x, n);
+                let (cos_h, sin_h) = warp::power_cosine(u.x, n);
                 let (s, c) = (2.0 * PI * u.y).sin_cos();
                 let h = Vec3::new(sin_h * c, sin_h * s, cos_h);
                 (wi.dot(h) > 0.0).then(|| reflect(wi, h))
@@ -399,7 +373,7 @@ mod tests {
     /// ∫ g(w) dω over polar angles α < alpha_max about `axis`, by the midpoint
     /// rule in (α, φ), accumulated in f64.
     fn sphere_integral(axis: Vec3, n_alpha: usize, n_phi: usize, alpha_max: f64, g: impl Fn(Vec3) -> f64) -> f64 {
-        let (t, b) = basis(axis);
+        let (t, b) = crate::frame::basis(axis);
         let (da, dp) = (alpha_max / n_alpha as f64, 2.0 * PI64 / n_phi as f64);
         let mut sum = 0.0;
         for i in 0..n_alpha {

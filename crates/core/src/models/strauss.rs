@@ -137,15 +137,6 @@ fn unit(v: f32) -> f32 {
     }
 }
 
-/// Orthonormal basis (t, b) completing the unit vector `n` (Duff et al. 2017).
-#[inline]
-fn basis(n: Vec3) -> (Vec3, Vec3) {
-    let sign = 1f32.copysign(n.z);
-    let a = -1.0 / (sign + n.z);
-    let b = n.x * n.y * a;
-    (Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3::new(b, sign + n.y * n.y * a, -n.y))
-}
-
 /// Strauss's model bound to one set of parameters.
 #[derive(Clone, Copy, Debug)]
 pub struct Strauss {
@@ -281,22 +272,13 @@ impl Strauss {
 
     #[inline]
     fn lobe_pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        let cb = Self::cos_beta(wi, wo);
-        if cb <= 0.0 {
-            return 0.0;
-        }
-        (self.h + 1.0) * 0.5 * FRAC_1_PI * cb.powf(self.h)
+        warp::cosine_power_pdf(Self::cos_beta(wi, wo), self.h)
     }
 
     /// Direction drawn from the cos^h β lobe about the mirror direction of `wi`.
     #[inline]
     fn sample_lobe(&self, wi: Vec3, u: Vec2) -> Vec3 {
-        let r = reflect_z(wi).normalize();
-        let cos_b = u.x.powf(1.0 / (self.h + 1.0)).clamp(0.0, 1.0);
-        let sin_b = (1.0 - cos_b * cos_b).max(0.0).sqrt();
-        let (sp, cp) = (2.0 * PI * u.y).sin_cos();
-        let (t, b) = basis(r);
-        (t * (sin_b * cp) + b * (sin_b * sp) + r * cos_b).normalize()
+        warp::square_to_cosine_power(reflect_z(wi).normalize(), self.h, u)
     }
 
     #[inline]
