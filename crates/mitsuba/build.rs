@@ -20,22 +20,6 @@ const MITSUBA_VERSION: &str = "3.9.1";
 const DRJIT_VERSION: &str = "1.5.0";
 const NANOBIND_VERSION: &str = "3.1.0";
 
-/// Every plugin name the shim registers; each becomes `plugins/<name>.so`.
-const PLUGINS: &[&str] = &[
-    "lambert",
-    "torrancesparrow",
-    "roughcoating",
-    "coating",
-    "smoothconductor",
-    "smoothdielectric",
-    "phong",
-    "blinnphong",
-    "ward",
-    "lafortune",
-    "strauss",
-    "orennayar",
-];
-
 fn main() {
     println!("cargo:rerun-if-env-changed=MITSUBA_PYTHON");
     println!("cargo:rerun-if-changed=build.rs");
@@ -143,7 +127,10 @@ fn lay_out_plugin_folder() {
     let profile_dir = out.ancestors().nth(3).expect("OUT_DIR layout").to_path_buf();
     let plugins = profile_dir.join("mitsuba").join("plugins");
     std::fs::create_dir_all(&plugins).expect("create plugin folder");
-    for name in PLUGINS {
+    // Every model a scene can name: lamina's own table (all but `external`,
+    // which stands for a BSDF of the host), as the shim registers them.
+    let names = lamina_core::material::MODELS.iter().filter(|m| m.is_plugin()).map(|m| m.name);
+    for name in names {
         let link = plugins.join(format!("{name}.so"));
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink("../../deps/liblamina_mitsuba.so", &link).expect("plugin symlink");

@@ -44,63 +44,67 @@ enum class Kind {
 };
 
 struct Field {
-    const char *name;
+    std::string name;
     Kind kind;
 };
 
-/// What the adapter reads beyond the plain fields.
-enum class Special { None, Conductor, Coating, SmoothCoating };
-
-/// One plugin: its name (also lamina's JSON `type`), its plain fields, and
-/// any special handling. Parameters that are absent are left out of the
-/// JSON, so lamina's documented defaults apply.
+/// One plugin, as lamina declares it (`lamina_model_field`): its name (also
+/// lamina's JSON `type`), its plain fields, and what the adapter reads
+/// beyond them. Parameters that are absent are left out of the JSON, so
+/// lamina's documented defaults apply.
 struct ModelSpec {
-    const char *name;
+    std::string name;
     std::vector<Field> fields;
-    Special special = Special::None;
+    /// `material` or `eta`/`k`: resolved with Mitsuba's conductor data.
+    bool conductor = false;
+    /// Coats a nested BSDF.
+    bool coating = false;
+    /// IORs passed always, with the documented default name resolved by
+    /// Mitsuba (a coat's int_ior and ext_ior).
+    std::vector<std::pair<std::string, std::string>> fixed_iors;
 };
 
+/// The documented default without its quotes (`"bk7"` is bk7).
+inline std::string unquote(const char *s) {
+    std::string v = s ? s : "";
+    if (v.size() >= 2 && v.front() == '"' && v.back() == '"')
+        v = v.substr(1, v.size() - 2);
+    return v;
+}
+
+/// Every model of the library that a Mitsuba scene can name (all but the
+/// host-side `external`), built once from lamina's own field declarations.
 inline const std::vector<ModelSpec> &models() {
-    using K = Kind;
-    const std::vector<Field> phong_fields = { { "diffuse_reflectance", K::Spectrum },
-                                              { "specular_reflectance", K::Spectrum },
-                                              { "exponent", K::Scalar },
-                                              { "normalized", K::Bool } };
-    static const std::vector<ModelSpec> table = {
-        { "lambert", { { "reflectance", K::Spectrum } } },
-        { "torrancesparrow",
-          { { "distribution", K::Choice }, { "masking", K::Choice }, { "sample_visible", K::Bool },
-            { "alpha", K::Scalar }, { "alpha_u", K::Scalar }, { "alpha_v", K::Scalar },
-            { "int_ior", K::Ior }, { "ext_ior", K::Ior }, { "specular_reflectance", K::Spectrum } },
-          Special::Conductor },
-        { "phong", phong_fields },
-        { "blinnphong", phong_fields },
-        { "ward",
-          { { "diffuse_reflectance", K::Spectrum }, { "specular_reflectance", K::Spectrum }, { "alpha", K::Scalar },
-            { "alpha_u", K::Scalar }, { "alpha_v", K::Scalar }, { "normalization", K::Choice } } },
-        { "lafortune",
-          { { "diffuse_reflectance", K::Spectrum }, { "specular_reflectance", K::Spectrum }, { "lobes", K::Text } } },
-        { "strauss",
-          { { "color", K::Spectrum }, { "smoothness", K::Scalar }, { "metalness", K::Scalar },
-            { "transparency", K::Scalar } } },
-        { "orennayar",
-          { { "reflectance", K::Spectrum }, { "alpha", K::Scalar }, { "sigma", K::Scalar }, { "form", K::Choice } } },
-        { "smoothconductor", { { "specular_reflectance", K::Spectrum } }, Special::Conductor },
-        { "smoothdielectric",
-          { { "int_ior", K::Ior }, { "ext_ior", K::Ior }, { "specular_reflectance", K::Spectrum },
-            { "specular_transmittance", K::Spectrum } } },
-        { "roughcoating",
-          { { "distribution", K::Choice }, { "alpha", K::Scalar }, { "thickness", K::Number },
-            { "sampling", K::Choice }, { "form", K::Choice }, { "mode", K::Choice }, { "nsamples", K::Number },
-            { "max_depth", K::Number }, { "sigma_a", K::UnboundedSpectrum }, { "specular_reflectance", K::Spectrum } },
-          Special::Coating },
-        { "coating",
-          { { "distribution", K::Choice }, { "thickness", K::Number }, { "sampling", K::Choice },
-            { "form", K::Choice }, { "mode", K::Choice }, { "nsamples", K::Number }, { "max_depth", K::Number },
-            { "sigma_a", K::UnboundedSpectrum },
-            { "specular_reflectance", K::Spectrum } },
-          Special::SmoothCoating },
-    };
+    static const std::vector<ModelSpec> table = [] {
+        std::vector<ModelSpec> out;
+        for (uint32_t i = 0, n = lamina_model_count(); i < n; ++i) {
+            ModelSpec m;
+            m.name = lamina_model_name(i);
+            bool plugin = true;
+            for (uint32_t j = 0, nf = lamina_model_field_count(i); j < nf; ++j) {
+                lamina_field_info f;
+                if (lamina_model_field(i, j, &f) != LAMINA_OK)
+                    continue;
+                switch (f.kind) {
+                    case LAMINA_FIELD_TEXTURE: m.fields.push_back({ f.name, Kind::Spectrum }); break;
+                    case LAMINA_FIELD_UNBOUNDED_TEXTURE: m.fields.push_back({ f.name, Kind::UnboundedSpectrum }); break;
+                    case LAMINA_FIELD_SCALAR_TEXTURE: m.fields.push_back({ f.name, Kind::Scalar }); break;
+                    case LAMINA_FIELD_NUMBER: m.fields.push_back({ f.name, Kind::Number }); break;
+                    case LAMINA_FIELD_BOOL: m.fields.push_back({ f.name, Kind::Bool }); break;
+                    case LAMINA_FIELD_CHOICE: m.fields.push_back({ f.name, Kind::Choice }); break;
+                    case LAMINA_FIELD_TEXT: m.fields.push_back({ f.name, Kind::Text }); break;
+                    case LAMINA_FIELD_IOR: m.fields.push_back({ f.name, Kind::Ior }); break;
+                    case LAMINA_FIELD_COAT_IOR: m.fixed_iors.push_back({ f.name, unquote(f.default_value) }); break;
+                    case LAMINA_FIELD_CONDUCTOR: m.conductor = true; break;
+                    case LAMINA_FIELD_BASE: m.coating = true; break;
+                    case LAMINA_FIELD_INDEX: plugin = false; break;
+                }
+            }
+            if (plugin)
+                out.push_back(std::move(m));
+        }
+        return out;
+    }();
     return table;
 }
 
@@ -142,20 +146,17 @@ public:
     MI_IMPORT_TYPES(Texture)
 
     LaminaBSDF(const Properties &props, const lamina_shim::ModelSpec &spec) : Base(props), m_type(spec.name) {
-        using lamina_shim::Special;
-        if (spec.special == Special::Coating || spec.special == Special::SmoothCoating)
+        if (spec.coating)
             read_nested(props);
         else
             reject_nested(props);
-        if (spec.special == Special::Conductor)
+        if (spec.conductor)
             read_conductor(props);
         read_fields(props, spec.fields);
-        if (spec.special == Special::Coating || spec.special == Special::SmoothCoating) {
-            // Mitsuba 0.6's defaults (bk7 under air), which are lamina's too,
-            // named explicitly so a scene reads the same in either.
-            for (auto [key, name] : { std::pair{ "int_ior", "bk7" }, std::pair{ "ext_ior", "air" } })
-                m_fixed += std::string(",\"") + key + "\":" + number(key, ior(props, key, name));
-        }
+        // A coat's IORs (lamina's defaults bk7 under air, Mitsuba 0.6's too)
+        // are resolved by Mitsuba, so a scene reads the same in either.
+        for (const auto &[key, name] : spec.fixed_iors)
+            m_fixed += ",\"" + key + "\":" + number(key.c_str(), ior(props, key.c_str(), name.c_str()));
         rebuild();
     }
 
@@ -262,24 +263,25 @@ private:
     void read_fields(const Properties &props, const std::vector<lamina_shim::Field> &fields) {
         using K = lamina_shim::Kind;
         for (const lamina_shim::Field &f : fields) {
-            if (!props.has_property(f.name))
+            const char *n = f.name.c_str();
+            if (!props.has_property(n))
                 continue;
-            std::string key = std::string(",\"") + f.name + "\":";
+            std::string key = std::string(",\"") + n + "\":";
             switch (f.kind) {
-                case K::Spectrum: add_texture(f.name, props.get_texture<Texture>(f.name), false); break;
-                case K::UnboundedSpectrum: add_texture(f.name, props.get_unbounded_texture<Texture>(f.name), false); break;
-                case K::Scalar: add_texture(f.name, props.get_unbounded_texture<Texture>(f.name), true); break;
+                case K::Spectrum: add_texture(n, props.get_texture<Texture>(n), false); break;
+                case K::UnboundedSpectrum: add_texture(n, props.get_unbounded_texture<Texture>(n), false); break;
+                case K::Scalar: add_texture(n, props.get_unbounded_texture<Texture>(n), true); break;
                 case K::Number:
-                    m_fixed += key + number(f.name, props.type(f.name) == Properties::Type::Integer
-                                                        ? (double) props.get<int64_t>(f.name)
-                                                        : props.get<double>(f.name));
+                    m_fixed += key + number(n, props.type(n) == Properties::Type::Integer
+                                                        ? (double) props.get<int64_t>(n)
+                                                        : props.get<double>(n));
                     break;
-                case K::Bool: m_fixed += key + (props.get<bool>(f.name) ? "true" : "false"); break;
+                case K::Bool: m_fixed += key + (props.get<bool>(n) ? "true" : "false"); break;
                 case K::Choice:
-                    m_fixed += key + lamina_shim::json_string(string::to_lower(props.get<std::string_view>(f.name)));
+                    m_fixed += key + lamina_shim::json_string(string::to_lower(props.get<std::string_view>(n)));
                     break;
-                case K::Text: m_fixed += key + lamina_shim::json_string(props.get<std::string_view>(f.name)); break;
-                case K::Ior: m_fixed += key + number(f.name, ior(props, f.name, 1.f)); break;
+                case K::Text: m_fixed += key + lamina_shim::json_string(props.get<std::string_view>(n)); break;
+                case K::Ior: m_fixed += key + number(n, ior(props, n, 1.f)); break;
             }
         }
     }

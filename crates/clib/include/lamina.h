@@ -58,8 +58,49 @@ typedef enum {
   LAMINA_ERROR_PANIC = 5,
 } lamina_status;
 
+// How a host passes a field of a model (`lamina_field_info.kind`).
+typedef enum {
+  // A spectrum in [0, 1] per channel that may vary over the surface (a
+  // constant, or a slot).
+  LAMINA_FIELD_TEXTURE = 0,
+  // A spectrum >= 0 without the upper bound that may vary (sigma_a).
+  LAMINA_FIELD_UNBOUNDED_TEXTURE = 1,
+  // A number that may vary over the surface.
+  LAMINA_FIELD_SCALAR_TEXTURE = 2,
+  // A plain number.
+  LAMINA_FIELD_NUMBER = 3,
+  LAMINA_FIELD_BOOL = 4,
+  // An option name, case-insensitive.
+  LAMINA_FIELD_CHOICE = 5,
+  // A string taken verbatim.
+  LAMINA_FIELD_TEXT = 6,
+  // An index of refraction: a number or a name the host may resolve.
+  LAMINA_FIELD_IOR = 7,
+  // As LAMINA_FIELD_IOR; the host passes it always, resolving the
+  // default name (`default_value`) itself (a coat's int_ior, ext_ior).
+  LAMINA_FIELD_COAT_IOR = 8,
+  // Part of a conductor: `material` (a name the host may resolve) or
+  // `eta` and `k` (spectra >= 0).
+  LAMINA_FIELD_CONDUCTOR = 9,
+  // The material under a coating (in a host, a nested BSDF).
+  LAMINA_FIELD_BASE = 10,
+  // An index into the host's list of external BSDFs.
+  LAMINA_FIELD_INDEX = 11,
+} lamina_field_kind;
+
 // An immutable material created from JSON.
 typedef struct lamina_material lamina_material;
+
+// One field of a model, as declared by lamina (the same declarations make
+// the docs' model table and the JSON parser's list of known fields).
+// The strings are static and NUL-terminated.
+typedef struct {
+  const char *name;
+  lamina_field_kind kind;
+  // The documented default, as the docs show it (e.g. `0.5`, `"bk7"`
+  // with its quotes, `required`, or `—` where there is none).
+  const char *default_value;
+} lamina_field_info;
 
 // Per-call inputs besides the directions.
 typedef struct {
@@ -167,6 +208,21 @@ const char *lamina_version(void);
 
 // `LAMINA_ABI_VERSION` of the library actually loaded.
 uint32_t lamina_abi_version(void);
+
+// How many models lamina has (each a JSON `type`; all but `external` are
+// also Mitsuba plugins).
+uint32_t lamina_model_count(void);
+
+// The JSON `type` of model `model` (0 .. lamina_model_count() - 1) as a
+// static NUL-terminated string, or NULL past the end.
+const char *lamina_model_name(uint32_t model);
+
+// How many fields model `model` declares (0 past the end).
+uint32_t lamina_model_field_count(uint32_t model);
+
+// Field `field` of model `model` into `*out`; LAMINA_ERROR_ARGUMENT past
+// the end of either.
+lamina_status lamina_model_field(uint32_t model, uint32_t field, lamina_field_info *out);
 
 // Create a material from a NUL-terminated JSON description, e.g.
 // `{"type": "torrancesparrow", "alpha": 0.2, "eta": 0.2, "k": 3.9}`.

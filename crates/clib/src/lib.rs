@@ -223,6 +223,130 @@ pub extern "C" fn lamina_abi_version() -> u32 {
     LAMINA_ABI_VERSION
 }
 
+/// How a host passes a field of a model (`lamina_field_info.kind`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum lamina_field_kind {
+    /// A spectrum in [0, 1] per channel that may vary over the surface (a
+    /// constant, or a slot).
+    LAMINA_FIELD_TEXTURE = 0,
+    /// A spectrum >= 0 without the upper bound that may vary (sigma_a).
+    LAMINA_FIELD_UNBOUNDED_TEXTURE = 1,
+    /// A number that may vary over the surface.
+    LAMINA_FIELD_SCALAR_TEXTURE = 2,
+    /// A plain number.
+    LAMINA_FIELD_NUMBER = 3,
+    LAMINA_FIELD_BOOL = 4,
+    /// An option name, case-insensitive.
+    LAMINA_FIELD_CHOICE = 5,
+    /// A string taken verbatim.
+    LAMINA_FIELD_TEXT = 6,
+    /// An index of refraction: a number or a name the host may resolve.
+    LAMINA_FIELD_IOR = 7,
+    /// As LAMINA_FIELD_IOR; the host passes it always, resolving the
+    /// default name (`default_value`) itself (a coat's int_ior, ext_ior).
+    LAMINA_FIELD_COAT_IOR = 8,
+    /// Part of a conductor: `material` (a name the host may resolve) or
+    /// `eta` and `k` (spectra >= 0).
+    LAMINA_FIELD_CONDUCTOR = 9,
+    /// The material under a coating (in a host, a nested BSDF).
+    LAMINA_FIELD_BASE = 10,
+    /// An index into the host's list of external BSDFs.
+    LAMINA_FIELD_INDEX = 11,
+}
+
+impl From<lamina_core::material::Host> for lamina_field_kind {
+    fn from(h: lamina_core::material::Host) -> Self {
+        use lamina_core::material::Host;
+        use lamina_field_kind::*;
+        match h {
+            Host::Texture => LAMINA_FIELD_TEXTURE,
+            Host::UnboundedTexture => LAMINA_FIELD_UNBOUNDED_TEXTURE,
+            Host::ScalarTexture => LAMINA_FIELD_SCALAR_TEXTURE,
+            Host::Number => LAMINA_FIELD_NUMBER,
+            Host::Bool => LAMINA_FIELD_BOOL,
+            Host::Choice => LAMINA_FIELD_CHOICE,
+            Host::Text => LAMINA_FIELD_TEXT,
+            Host::Ior => LAMINA_FIELD_IOR,
+            Host::CoatIor => LAMINA_FIELD_COAT_IOR,
+            Host::Conductor => LAMINA_FIELD_CONDUCTOR,
+            Host::Base => LAMINA_FIELD_BASE,
+            Host::Index => LAMINA_FIELD_INDEX,
+        }
+    }
+}
+
+/// One field of a model, as declared by lamina (the same declarations make
+/// the docs' model table and the JSON parser's list of known fields).
+/// The strings are static and NUL-terminated.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct lamina_field_info {
+    pub name: *const c_char,
+    pub kind: lamina_field_kind,
+    /// The documented default, as the docs show it (e.g. `0.5`, `"bk7"`
+    /// with its quotes, `required`, or `—` where there is none).
+    pub default_value: *const c_char,
+}
+
+/// The model table with NUL-terminated copies of its strings, made once.
+struct CModel {
+    name: std::ffi::CString,
+    fields: Vec<(std::ffi::CString, lamina_field_kind, std::ffi::CString)>,
+}
+
+fn c_models() -> &'static [CModel] {
+    static TABLE: std::sync::OnceLock<Vec<CModel>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let c = |s: &str| std::ffi::CString::new(s).unwrap_or_default();
+        lamina_core::material::MODELS
+            .iter()
+            .map(|m| CModel {
+                name: c(m.name),
+                fields: m.fields.iter().map(|f| (c(f.name), f.host.into(), c(f.default))).collect(),
+            })
+            .collect()
+    })
+}
+
+/// How many models lamina has (each a JSON `type`; all but `external` are
+/// also Mitsuba plugins).
+#[no_mangle]
+pub extern "C" fn lamina_model_count() -> u32 {
+    catch_unwind(|| c_models().len() as u32).unwrap_or(0)
+}
+
+/// The JSON `type` of model `model` (0 .. lamina_model_count() - 1) as a
+/// static NUL-terminated string, or NULL past the end.
+#[no_mangle]
+pub extern "C" fn lamina_model_name(model: u32) -> *const c_char {
+    catch_unwind(|| c_models().get(model as usize).map_or(std::ptr::null(), |m| m.name.as_ptr()))
+        .unwrap_or(std::ptr::null())
+}
+
+/// How many fields model `model` declares (0 past the end).
+#[no_mangle]
+pub extern "C" fn lamina_model_field_count(model: u32) -> u32 {
+    catch_unwind(|| c_models().get(model as usize).map_or(0, |m| m.fields.len() as u32)).unwrap_or(0)
+}
+
+/// Field `field` of model `model` into `*out`; LAMINA_ERROR_ARGUMENT past
+/// the end of either.
+#[no_mangle]
+pub unsafe extern "C" fn lamina_model_field(model: u32, field: u32, out: *mut lamina_field_info) -> lamina_status {
+    if out.is_null() {
+        return LAMINA_ERROR_NULL;
+    }
+    guard(|| {
+        let Some((name, kind, default)) = c_models().get(model as usize).and_then(|m| m.fields.get(field as usize))
+        else {
+            return LAMINA_ERROR_ARGUMENT;
+        };
+        *out = lamina_field_info { name: name.as_ptr(), kind: *kind, default_value: default.as_ptr() };
+        LAMINA_OK
+    })
+}
+
 /// Create a material from a NUL-terminated JSON description, e.g.
 /// `{"type": "torrancesparrow", "alpha": 0.2, "eta": 0.2, "k": 3.9}`.
 /// `color_mode` is `LAMINA_COLOR_RGB` or `LAMINA_COLOR_SPECTRAL`.

@@ -284,13 +284,13 @@ fn stability(queries: u64, seed: u64, precision_only: bool) -> i32 {
 }
 
 fn sweeps(queries: u64, seed: u64) -> bool {
-    use lamina_tools::stability::{sweep, FAMILIES, WEIGHT_BOUND};
+    use lamina_tools::stability::{families, sweep, WEIGHT_BOUND};
     println!(
         "{:<16} {:>12} {:>6} {:>6} {:>9} {:>14} {:>10} {:>11}",
         "family", "queries", "NaN", "Inf", "negative", "weight>bound", "pdf=0", "max weight"
     );
     let mut clean = true;
-    for family in FAMILIES {
+    for family in families() {
         let t = std::time::Instant::now();
         let c = sweep(family, queries, seed);
         clean &= c.clean();

@@ -489,7 +489,7 @@ fn gallery_section(out: &Path, exr: &Path) -> Result<String, String> {
 /// A seeded stability sweep (1e6 queries per family; `lamina stability` runs
 /// the 1e7 form).
 fn stability_section(failures: &mut usize) -> String {
-    use crate::stability::{sweep, FAMILIES, WEIGHT_BOUND};
+    use crate::stability::{families, sweep, WEIGHT_BOUND};
     let mut html = format!(
         "<h2>Stability</h2><p>Random queries over hard cases (roughness 0 to 2.5, IOR 1 ± 1e-6 to 4 and below 1, \
          σa·d up to 1e3, stacks of 2–8 coatings, grazing, normal, mirrored, below-horizon, non-normalised and NaN \
@@ -499,7 +499,7 @@ fn stability_section(failures: &mut usize) -> String {
          <th>queries</th><th>NaN</th><th>Inf</th><th>negative</th><th>pdf = 0</th><th>weight &gt; bound</th>\
          <th>max weight</th></tr>"
     );
-    for family in FAMILIES {
+    for family in families() {
         let c = sweep(family, 1_000_000, 1);
         *failures += usize::from(!c.clean());
         let _ = write!(

@@ -16,7 +16,7 @@
 
 use glam::{Vec2, Vec3};
 use lamina_core::bsdf::Context;
-use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::material::{ColorMode, Host, Material, Query, MODELS};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
@@ -25,24 +25,25 @@ use rayon::prelude::*;
 /// with a minimum lobe probability of 2 % below about 50).
 pub const WEIGHT_BOUND: f32 = 100.0;
 
-/// The model families of the sweep.
-pub const FAMILIES: &[&str] = &[
-    "lambert",
-    "torrancesparrow",
-    "phong",
-    "blinnphong",
-    "ward",
-    "lafortune",
-    "strauss",
-    "orennayar",
-    "smoothconductor",
-    "smoothdielectric",
-    "roughcoating",
-    "stack",
-];
+/// The model families of the sweep: every model a scene can name, from
+/// lamina's own table (so a new model is swept without a line here), and
+/// "stack": 2 to 8 rough coats over a single model.
+pub fn families() -> &'static [&'static str] {
+    static F: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    F.get_or_init(|| MODELS.iter().filter(|m| m.is_plugin()).map(|m| m.name).chain(["stack"]).collect())
+}
 
-/// The single models: every family but the two coated ones at the end.
-const LEAVES: &[&str] = FAMILIES.split_at(FAMILIES.len() - 2).0;
+/// The single models: the families that coat nothing.
+fn leaves() -> &'static [&'static str] {
+    static L: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    L.get_or_init(|| {
+        MODELS
+            .iter()
+            .filter(|m| m.is_plugin() && !m.fields.iter().any(|f| f.host == Host::Base))
+            .map(|m| m.name)
+            .collect()
+    })
+}
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Counts {
@@ -145,7 +146,7 @@ fn unit_float(rng: &mut impl Rng) -> f32 {
 }
 
 fn leaf(rng: &mut impl Rng) -> String {
-    let ty = pick(rng, LEAVES);
+    let ty = pick(rng, leaves());
     leaf_of(rng, ty)
 }
 
@@ -259,6 +260,16 @@ pub fn random_material(family: &str, rng: &mut impl Rng) -> String {
         "roughcoating" => {
             let base = leaf(rng);
             coat(rng, base)
+        }
+        "coating" => {
+            let base = leaf(rng);
+            let (s, t) = sigma_d(rng);
+            format!(
+                r#"{{"type": "coating", "int_ior": {}, "ext_ior": 1.0, "sigma_a": {s}, "thickness": {t}, "sampling": "{}", "form": "{}", "base": {base}}}"#,
+                eta(rng),
+                pick(rng, &["local", "global"]),
+                pick(rng, &["physical", "lossless", "published"])
+            )
         }
         "stack" => {
             let depth = rng.random_range(2..=8);

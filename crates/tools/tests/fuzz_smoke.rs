@@ -7,7 +7,7 @@
 //! input. `LAMINA_FUZZ_SECONDS` (default 5) and `LAMINA_FUZZ_SEED` (default 1)
 //! make longer or other runs.
 
-use lamina_tools::stability::{random_material, FAMILIES};
+use lamina_tools::stability::{families, random_material};
 use rand::{Rng, SeedableRng};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
@@ -102,7 +102,7 @@ fn fuzz_target_survives_a_seeded_corpus() {
     let query_bytes = |rng: &mut rand_pcg::Pcg64| (0..256).map(|_| rng.random::<u8>()).collect::<Vec<u8>>();
     // Raw-text inputs: form byte (even: text; bit 1: spectral), JSON, NUL, query bytes.
     let mut corpus: Vec<Vec<u8>> = Vec::new();
-    for family in FAMILIES {
+    for family in families() {
         for _ in 0..4 {
             let json = random_material(family, &mut rng);
             let mut b = vec![rng.random::<u8>() & !1];

@@ -10,11 +10,11 @@
 //! with coefficients ≫ 1, Oren–Nayar's tan β term as both directions graze);
 //! Lambert must stay ≤ 1.
 
-use lamina_tools::stability::{sweep, FAMILIES, WEIGHT_BOUND};
+use lamina_tools::stability::{families, sweep, WEIGHT_BOUND};
 
 #[test]
 fn sweeps_are_clean() {
-    for family in FAMILIES {
+    for family in families() {
         let c = sweep(family, 60_000, 7);
         eprintln!("{family}: {c:?}");
         assert!(c.clean(), "{family}: {c:?}");
@@ -29,7 +29,7 @@ fn sweeps_are_clean() {
 /// spectrum: the sweep panicked on its own invalid description.
 #[test]
 fn default_seed_sweeps_run() {
-    for family in FAMILIES {
+    for family in families() {
         assert!(sweep(family, 100_000, 1).clean(), "{family}");
     }
 }
