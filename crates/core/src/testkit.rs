@@ -14,6 +14,21 @@ pub fn dir(theta_deg: f32, phi_deg: f32) -> Vec3 {
     Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
 }
 
+/// ∫ g(w) dω over the upper hemisphere by the midpoint rule in (cos θ, φ)
+/// on `n_mu` × `n_phi` cells (equal solid angle), accumulated in f64.
+pub fn hemisphere(n_mu: usize, n_phi: usize, mut g: impl FnMut(Vec3) -> f64) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..n_mu {
+        let mu = (i as f64 + 0.5) / n_mu as f64;
+        let st = (1.0 - mu * mu).sqrt();
+        for j in 0..n_phi {
+            let phi = TAU * (j as f64 + 0.5) / n_phi as f64;
+            sum += g(Vec3::new((st * phi.cos()) as f32, (st * phi.sin()) as f32, mu as f32));
+        }
+    }
+    sum * TAU / (n_mu * n_phi) as f64
+}
+
 /// The histogram of a χ² test: `n_mu` × `n_phi` equal-area cells over the
 /// upper hemisphere (cos θ, φ), the pdf integrated per cell on a `sub` × `sub`
 /// midpoint grid, `samples` samples from a PCG64 stream seeded with `seed`.

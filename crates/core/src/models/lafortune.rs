@@ -405,28 +405,13 @@ mod tests {
     use crate::testkit::{self, dir, Chi2Grid, Expect};
     use rand::{Rng, SeedableRng};
     use rand_pcg::Pcg64;
-    use std::f64::consts::PI as PI64;
 
     fn lobe(cx: f32, cy: f32, cz: f32, n: f32, rho: f32) -> LafortuneLobe {
         LafortuneLobe::new(Vec3::new(cx, cy, cz), n, Spectrum::splat(rho))
     }
 
-    /// Midpoint quadrature over the upper hemisphere in (cos θ, φ), dω = dμ dφ.
-    fn hemi_quad(nmu: usize, nphi: usize, mut g: impl FnMut(Vec3) -> f64) -> f64 {
-        let mut s = 0.0;
-        for i in 0..nmu {
-            let mu = (i as f64 + 0.5) / nmu as f64;
-            let st = (1.0 - mu * mu).sqrt();
-            for j in 0..nphi {
-                let phi = 2.0 * PI64 * (j as f64 + 0.5) / nphi as f64;
-                s += g(Vec3::new((st * phi.cos()) as f32, (st * phi.sin()) as f32, mu as f32));
-            }
-        }
-        s * 2.0 * PI64 / (nmu * nphi) as f64
-    }
-
     fn albedo(m: &Lafortune, wi: Vec3) -> f64 {
-        hemi_quad(400, 400, |wo| m.eval(&Context::default(), wi, wo).x as f64)
+        testkit::hemisphere(400, 400, |wo| m.eval(&Context::default(), wi, wo).x as f64)
     }
 
     /// Parameter sets used by the sampling tests.
@@ -519,7 +504,7 @@ mod tests {
         let m = Lafortune::new(Spectrum::ZERO, &[lobe(1.0, 1.0, -1.0, 2.0, 1.0)]);
         let wi = dir(60.0, 0.0);
         // ∫ over w.z > 0 of 3/(2π) max(0, a·w)^2: the share of the lobe above the horizon.
-        let integral = hemi_quad(400, 400, |wo| m.pdf(&ctx, wi, wo) as f64);
+        let integral = testkit::hemisphere(400, 400, |wo| m.pdf(&ctx, wi, wo) as f64);
         let mut rng = Pcg64::seed_from_u64(7);
         let n = 200_000;
         let mut ok = 0;
@@ -737,9 +722,9 @@ mod tests {
         assert_eq!(m.pdf(&Context::component(2), wi, wo), 0.0);
         assert!(m.sample(&mask(flags::DELTA_REFLECTION), wi, 0.5, Vec2::splat(0.5)).is_none());
         // Glossy-only pdf integrates to the fraction of lobe samples above the horizon (≤ 1).
-        let i = hemi_quad(300, 300, |w| m.pdf(&Context::component(1), wi, w) as f64);
+        let i = testkit::hemisphere(300, 300, |w| m.pdf(&Context::component(1), wi, w) as f64);
         assert!(i <= 1.0 + 2e-3 && i > 0.8, "{i}");
-        let i = hemi_quad(300, 300, |w| m.pdf(&Context::component(0), wi, w) as f64);
+        let i = testkit::hemisphere(300, 300, |w| m.pdf(&Context::component(0), wi, w) as f64);
         assert!((i - 1.0).abs() < 1e-3, "{i}");
     }
 

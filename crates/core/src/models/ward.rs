@@ -362,20 +362,6 @@ mod tests {
         sum / (n * n) as f64
     }
 
-    /// ∫ g(wo) dωo over the upper hemisphere, midpoint rule in (cos θo, φo).
-    fn integrate_wo(g: impl Fn(Vec3) -> f64, n_mu: usize, n_phi: usize) -> f64 {
-        let mut sum = 0.0;
-        for i in 0..n_mu {
-            let mu = (i as f64 + 0.5) / n_mu as f64;
-            let st = (1.0 - mu * mu).sqrt();
-            for j in 0..n_phi {
-                let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / n_phi as f64;
-                sum += g(Vec3::new((st * phi.cos()) as f32, (st * phi.sin()) as f32, mu as f32));
-            }
-        }
-        sum * 2.0 * std::f64::consts::PI / (n_mu * n_phi) as f64
-    }
-
     #[test]
     fn hand_derived_values() {
         // wi = wo = n: H = (0, 0, 2), E = 0, ci = co = 1. Original and Dür: 1/(4π αu αv);
@@ -454,7 +440,7 @@ mod tests {
                 let m = spec_only(alpha as f32, alpha as f32, n);
                 let by_u = albedo_u_grid(&m, Vec3::Z, 384);
                 let n_mu = if alpha < 0.2 { 4000 } else { 1000 };
-                let by_wo = integrate_wo(|wo| m.eval(&Context::component(1), Vec3::Z, wo).x as f64, n_mu, 16);
+                let by_wo = testkit::hemisphere(n_mu, 16, |wo| m.eval(&Context::component(1), Vec3::Z, wo).x as f64);
                 println!(
                     "normal incidence α={alpha} {n:?}: reference {expect:.5}, u-grid {by_u:.5}, wo-grid {by_wo:.5}"
                 );
@@ -508,7 +494,7 @@ mod tests {
         // Independent check of one figure on a direct wo-grid.
         let m = spec_only(0.5, 0.5, Original);
         let wi = dir(89.9, 0.0);
-        let by_wo = integrate_wo(|wo| m.eval(&Context::component(1), wi, wo).x as f64, 4000, 720);
+        let by_wo = testkit::hemisphere(4000, 720, |wo| m.eval(&Context::component(1), wi, wo).x as f64);
         let by_u = albedo_u_grid(&m, wi, 384);
         println!("Original α=0.5 at 89.9°: wo-grid {by_wo:.4}, u-grid {by_u:.4}");
         assert!((by_wo - by_u).abs() < 5e-3 * by_u, "{by_wo} vs {by_u}");
@@ -538,7 +524,7 @@ mod tests {
             let m = Ward::new(Spectrum::splat(0.5), Spectrum::splat(0.4), 0.25, 0.5, n);
             for wi in [dir(10.0, 0.0), dir(60.0, 30.0), dir(80.0, 100.0)] {
                 for ctx in [Context::default(), Context::component(0), Context::component(1)] {
-                    let total = integrate_wo(|wo| m.pdf(&ctx, wi, wo) as f64, 1000, 720);
+                    let total = testkit::hemisphere(1000, 720, |wo| m.pdf(&ctx, wi, wo) as f64);
                     let k = 400;
                     let mut accepted = 0usize;
                     let mut mismatch = 0.0f32;
