@@ -130,3 +130,46 @@ fn every_sampler_matches_its_pdf() {
         }
     }
 }
+
+/// The documented defaults are the parser's: for every field whose
+/// documented default is a JSON value (a number, a bool or a quoted name),
+/// the material given that value explicitly evaluates bit for bit like the
+/// material without it, at directions that see every lobe (fields that only
+/// one mode uses, rejected by name in the other, are skipped).
+#[test]
+fn documented_defaults_are_the_parsers() {
+    let dirs =
+        [(dir(30.0, 0.0), dir(30.0, 180.0)), (dir(60.0, 20.0), dir(10.0, 250.0)), (dir(80.0, 90.0), dir(45.0, 300.0))];
+    let mut checked = 0;
+    for model in MODELS.iter().filter(|m| m.is_plugin()) {
+        let needs_base = model.fields.iter().any(|f| f.name == "base");
+        let base = if needs_base { r#", "base": {"type": "lambert"}"# } else { "" };
+        let plain = format!(r#"{{"type": "{}"{base}}}"#, model.name);
+        let implicit = Bound(Material::from_json(&plain, ColorMode::Rgb).unwrap());
+        for f in model.fields {
+            let Ok(value) = serde_json::from_str::<serde_json::Value>(f.default) else { continue };
+            let json = format!(r#"{{"type": "{}"{base}, "{}": {value}}}"#, model.name, f.name);
+            let explicit = match Material::from_json(&json, ColorMode::Rgb) {
+                Ok(m) => Bound(m),
+                // Fields of one mode only (the walk's nsamples, max_depth) are
+                // rejected in the other, by name: nothing to compare.
+                Err(e) if e.to_string().contains("only used with") => continue,
+                Err(e) => panic!("{json}: the documented default does not parse: {e}"),
+            };
+            for (wi, wo) in dirs {
+                let c = Context::default();
+                let (a, b) = (implicit.eval_pdf(&c, wi, wo), explicit.eval_pdf(&c, wi, wo));
+                assert!(
+                    a.0.to_array().map(f32::to_bits) == b.0.to_array().map(f32::to_bits)
+                        && a.1.to_bits() == b.1.to_bits(),
+                    "{json}: documented default differs from the parser's: {b:?} against {a:?}"
+                );
+                let u = Vec2::new(0.3, 0.7);
+                let (sa, sb) = (implicit.sample(&c, wi, 0.4, u), explicit.sample(&c, wi, 0.4, u));
+                assert_eq!(sa, sb, "{json}: sampling differs");
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 40, "only {checked} documented defaults checked");
+}
