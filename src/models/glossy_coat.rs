@@ -439,10 +439,13 @@ const COMP_RES: usize = 32;
 /// the closed form over a white base (computed once per material), the
 /// missing light is given back by the reciprocal, separable lobe
 ///
-///   f_c cos θo = κ F_ms (1 − E(μi)) (1 − E(μo)) cos θo / (π (1 − Ē)),
+///   f_c cos θo = κ F_ms d(μi) d(μo) cos θo / (π d̄),
+///   d(μ) = 1 − E(μ) − (1 − R(μ) − T(μ)),  d̄ = 2 ∫ d μ dμ,
 ///   F_ms = F̄² Ē / (1 − F̄ (1 − Ē)),
 ///
-/// Ē = 2 ∫ E μ dμ, F̄ the base's Fresnel at cos 0.5, κ = κ0 t̄ / (t̄ + m)
+/// where the interface's masking on the light's first arrival (1 − R − T:
+/// lost, not trapped; large at grazing views) is not given back; Ē = 2 ∫ E μ
+/// dμ, F̄ the base's Fresnel (at the half vector), κ = κ0 t̄ / (t̄ + m)
 /// the fraction of it that leaves rather than being lost on the
 /// microsurface (t̄, r̄ the interface's diffuse transmittance and
 /// reflectance from inside, m = 1 − r̄ − t̄ what it masks; κ0 = 0.35 fitted
@@ -451,6 +454,9 @@ const COMP_RES: usize = 32;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Compensation {
     e: [f32; COMP_RES],
+    /// What the interface masks on the light's first arrival from outside,
+    /// 1 − R(μ) − T(μ): lost, not trapped, so not given back.
+    lost: [f32; COMP_RES],
     pub e_avg: f32,
     /// 2 ∫ (1 − E) μ dμ (1 − Ē up to the table's interpolation).
     pub d_avg: f32,
@@ -475,7 +481,15 @@ impl Compensation {
     /// (1 − E(μ)) clamped to [0, 1].
     #[inline]
     pub fn deficit(&self, mu: f32) -> f32 {
-        (1.0 - self.e(mu)).clamp(0.0, 1.0)
+        (1.0 - self.e(mu) - Self::lerp(&self.lost, mu)).clamp(0.0, 1.0)
+    }
+
+    #[inline]
+    fn lerp(t: &[f32; COMP_RES], mu: f32) -> f32 {
+        let x = mu.clamp(0.0, 1.0) * (COMP_RES - 1) as f32;
+        let i = (x as usize).min(COMP_RES - 2);
+        let f = x - i as f32;
+        t[i] * (1.0 - f) + t[i + 1] * f
     }
 
     /// The guard on the direct lobe, 1 / sqrt(max(1, E(μ))) per direction:
@@ -590,7 +604,12 @@ impl Inner {
         const M: usize = 256;
         let mut avg = 0.0f64;
         let mut davg = 0.0f64;
-        let c = Compensation { e, e_avg: 0.0, d_avg: 0.0, kappa: 0.0 };
+        let mut lost = [0.0f32; COMP_RES];
+        for (i, v) in lost.iter_mut().enumerate() {
+            let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
+            *v = (1.0 - tables.r(mu) - tables.t(mu)).clamp(0.0, 1.0);
+        }
+        let c = Compensation { e, lost, e_avg: 0.0, d_avg: 0.0, kappa: 0.0 };
         let (r_bar, t_bar) = (tables.absorbed.r_bar[0], tables.absorbed.t_bar[0]);
         let masked = (1.0 - r_bar - t_bar).max(0.0);
         for k in 0..M {
@@ -600,6 +619,7 @@ impl Inner {
         }
         self.comp = Some(Compensation {
             e,
+            lost,
             e_avg: (2.0 * avg / M as f64).clamp(0.0, 0.999) as f32,
             d_avg: (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32,
             kappa: KAPPA * t_bar / (t_bar + masked).max(1e-3),
