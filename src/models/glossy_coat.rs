@@ -449,8 +449,18 @@ const COMP_RES: usize = 32;
 /// the fraction of it that leaves rather than being lost on the
 /// microsurface (t̄, r̄ the interface's diffuse transmittance and
 /// reflectance from inside, m = 1 − r̄ − t̄ what it masks; κ0 = 0.35 fitted
-/// to the walk on the stacks of `examples/glossy_probe.rs`). Over a white
-/// base, with κ ≤ 1, the albedo stays ≤ 1.
+/// to the walk on the stacks of `examples/glossy_probe.rs` for a GGX base or
+/// a mirror, rising over a Beckmann base with its roughness to 0.68, see
+/// [`kappa0`]). Over a white base, with κ ≤ 1, the albedo stays ≤ 1.
+///
+/// Why κ0 rises over a rough Beckmann base (measured, not derived): the κ0
+/// at which the closed form's albedo equals the slab's
+/// (`examples/glossy_kappa.rs`, linear in κ0) is 0.31–0.43 over GGX bases of
+/// α 0–0.4 under GGX coats, but 0.41–0.47 over Beckmann 0.2, 0.46–0.63 over
+/// 0.3, 0.62–0.72 over 0.5 and 0.57–0.72 over 0.7 under Beckmann coats of
+/// 0.2–0.5 (the same at 0, 45 and 70°). Over GGX 0.5 bases it depends on the
+/// coat instead (0.27 under GGX 0.1, 0.50 under 0.5, 0.62 under 0.6 of η 2):
+/// not modelled, those stacks miss.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Compensation {
     e: [f32; COMP_RES],
@@ -466,8 +476,30 @@ pub struct Compensation {
     pub kappa: f32,
 }
 
-/// κ (fitted to the walk).
+/// κ0 of a GGX base or a mirror (fitted to the walk).
 pub const KAPPA: f32 = 0.35;
+/// What a rough Beckmann base adds to κ0 at saturation, and the roughness
+/// of its onset (fitted to the slab).
+pub const KAPPA_BECKMANN: f32 = 0.33;
+pub const KAPPA_BECKMANN_ALPHA: f32 = 0.3;
+
+/// κ0 for every base while non-negative (−1 unless
+/// `examples/glossy_kappa.rs` measures which κ0 each slab stack asks for).
+pub static KAPPA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
+
+/// κ0 of a base lobe: [`KAPPA`], and over a Beckmann base of roughness α
+/// KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)).
+pub fn kappa0(ggx: bool, alpha: f32) -> f32 {
+    let forced = f32::from_bits(KAPPA_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+    if forced >= 0.0 {
+        return forced;
+    }
+    if ggx {
+        return KAPPA;
+    }
+    let x = alpha / KAPPA_BECKMANN_ALPHA;
+    KAPPA + KAPPA_BECKMANN * (1.0 - (-x * x).exp())
+}
 
 impl Compensation {
     #[inline]
@@ -622,7 +654,7 @@ impl Inner {
             lost,
             e_avg: (2.0 * avg / M as f64).clamp(0.0, 0.999) as f32,
             d_avg: (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32,
-            kappa: KAPPA * t_bar / (t_bar + masked).max(1e-3),
+            kappa: kappa0(ggx, alpha) * t_bar / (t_bar + masked).max(1e-3),
         });
         self
     }
