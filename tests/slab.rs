@@ -185,11 +185,26 @@ fn default_form_meets_the_targets_over_bright_lambert() {
 /// coat (GGX 0.5) over a smooth conductor (gold). Glossy targets: albedo
 /// within 5 %, lobe values within 10 %, beyond 2 se.
 #[test]
-#[ignore = "misses at 70 deg on main after the glossy merge: albedo +7.4 ± 0.4 %, off cap +14.1 ± 0.4 % (0 and 45 deg, and the mirror cap, within target; was +37..77 % albedo and 7-13x in the mirror cap before it): lamina slab --stacks ggx0.5-mirror"]
+#[ignore = "misses at 70 deg: off cap +12.9 ± 0.4 % (albedo +1.9 ± 0.4 % since the compensation stopped giving back the interface's masking, was +7.4 %; 0 and 45 deg, and the mirror cap, within target): lamina slab --stacks ggx0.5-mirror"]
 fn default_form_meets_the_targets_over_a_smooth_conductor() {
     let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(8192, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&["ggx0.5-mirror"]), &o).unwrap();
     show(&rows);
+    check_targets(&rows);
+}
+
+/// The default closed form's albedo against the slab at a rough coat over a
+/// rough conductor (Beckmann 0.5, η 1.5, over Beckmann 0.5 copper): within
+/// the glossy target of 5 % beyond 2 se at 0, 45 and 70° (se ≈ 0.2–0.3 % at
+/// this spp). Before κ0 rose with a Beckmann base's roughness it missed by
+/// 14–16 %. Its lobe values still miss (the mirror caps at 45 and 70° −13 %,
+/// the off cap at 70° −17 %) and are not tested here.
+#[test]
+fn default_form_meets_the_albedo_target_over_a_rough_conductor() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], &["albedo"]) };
+    let rows = slab::measure(&stacks(&["rough-over-rough"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 3);
     check_targets(&rows);
 }
 

@@ -71,15 +71,24 @@
 //! unknown here. A textured base roughness gets the widening and the inside
 //! tables but no compensation.
 //!
-//! Measured (`lamina slab` of the `slab` branch, 16384 spp × 4 seeds, caps
-//! of 10°, and the walk): coated gold, copper, silver, aluminium under GGX
-//! 0.05–0.1 coats and GGX 0.5 over a gold mirror within the targets (albedo
-//! 5 %, lobe 10 %) at 0/45/70°; known misses: a rough coat over a rough base
-//! (Beckmann 0.5 over Beckmann 0.5 copper: −14 to −16 % albedo, the trapped
-//! light under-compensated), GGX 0.6 / η 2 over GGX 0.5 gold (albedo −12 %),
-//! the lobe of a Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium at
-//! 70–80° (−15 to −20 %), albedo at 80° of rough GGX coats (+9 to +11 %).
-//! Cost: 201 ns per eval over the bench's coated conductor (lossless 144).
+//! Measured (`lamina slab --renderers physical`, 4096 spp × 4 seeds, caps
+//! of 10°; docs/slab-*.txt): every glossy built-in stack within the targets
+//! (albedo 5 %, lobe 10 %) at 0/45/70° (coated gold, copper, silver,
+//! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper, the
+//! mirrors) but four rows: GGX 0.5 over a gold mirror at 70°, off cap
+//! +12.9 % (the lobe too wide there: 40° from the normal on the mirror
+//! side +16 % against the walk, +11 % with the direct lobe alone,
+//! `examples/glossy_plane.rs`), and Beckmann 0.5 over
+//! Beckmann 0.5 copper, mirror caps at 45 and 70° −13 %, off cap at 70°
+//! −17 % (albedo within 2.4 %: the light the trapped-light compensation
+//! gives back is shaped like the direct lobe in the walk, forward, where
+//! the separable lobe here spreads it evenly in azimuth). Known misses
+//! beyond the built-in stacks: rough GGX coats over rough GGX bases (GGX
+//! 0.5 over GGX 0.5 copper −8 to −9 % albedo, GGX 0.6 / η 2 over GGX 0.5
+//! gold −11 to −15 %; GGX 0.1 over GGX 0.5 copper +4 to +6 %), the mirror
+//! cap of a Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium at 70°
+//! (−20 %), Beckmann 0.5 over Beckmann 0.7 copper at 0° (albedo +7 %).
+//! Cost: 205 ns per eval over the bench's coated conductor (lossless 145).
 
 use crate::fresnel;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
