@@ -1,10 +1,10 @@
-//! Regenerates `src/models/glossy_fit.rs`, the widening correction of the
+//! Regenerates `crates/core/src/models/glossy_fit.rs`, the widening correction of the
 //! physical glossy coat form: for each coat (GGX, Beckmann; the roughness
 //! and IOR nodes) over a white mirror and each view node, the multiplier on
 //! the current correction that makes the closed form's lobe value (mean
 //! f·cos over a 5° cap at the mirror direction) equal the random walk's
 //! (576 cap points × 64 walks), by bisection in the logarithm.
-//! `cargo run --release --example glossy_fit > src/models/glossy_fit.rs`
+//! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`
 use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
@@ -115,6 +115,6 @@ fn main() {
         out += "];\n";
     }
     print!(
-        "//! The widening correction of the physical glossy coat form\n//! (`glossy_coat.rs`), fitted to the random walk: g[IOR node][roughness node][cos node]\n//! multiplies the first-order widening so that the lobe value (mean f·cos\n//! over a 5° cap at the mirror direction) of a coat of that roughness and IOR\n//! over a white mirror equals the walk's (576 cap points × 64 walks). Regenerate with\n//! `cargo run --release --example glossy_fit > src/models/glossy_fit.rs`.\n\n{out}"
+        "//! The widening correction of the physical glossy coat form\n//! (`glossy_coat.rs`), fitted to the random walk: g[IOR node][roughness node][cos node]\n//! multiplies the first-order widening so that the lobe value (mean f·cos\n//! over a 5° cap at the mirror direction) of a coat of that roughness and IOR\n//! over a white mirror equals the walk's (576 cap points × 64 walks). Regenerate with\n//! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`.\n\n{out}"
     );
 }

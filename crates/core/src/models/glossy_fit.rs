@@ -3,7 +3,7 @@
 //! multiplies the first-order widening so that the lobe value (mean f·cos
 //! over a 5° cap at the mirror direction) of a coat of that roughness and IOR
 //! over a white mirror equals the walk's (576 cap points × 64 walks). Regenerate with
-//! `cargo run --release --example glossy_fit > src/models/glossy_fit.rs`.
+//! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`.
 
 /// GGX coats: [η [1.3, 1.5, 2.0]][α_c [0.05, 0.1, 0.2, 0.3, 0.45, 0.6]][cos θ 0.1 + 0.18 j].
 pub const GGX: [[[f32; 6]; 6]; 3] = [
