@@ -91,6 +91,7 @@
 //! Cost: 205 ns per eval over the bench's coated conductor (lossless 145).
 
 use crate::fresnel;
+use crate::lobe::Facet;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::coating::{strata_qmc, Interface, Tables, TABLE_RES};
 use crate::models::torrance_sparrow::FresnelTerm;
@@ -368,11 +369,12 @@ impl Widened {
         let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z, &self.g);
         let pdf = if want_pdf {
             let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
-            if self.lobe.ggx {
-                Ggx::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
+            let facet = if self.lobe.ggx {
+                Facet::at(&Ggx::new(su, sv), wi_in, h)
             } else {
-                BeckmannExact::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
-            }
+                Facet::at(&BeckmannExact::new(su, sv), wi_in, h)
+            };
+            facet.reflection_pdf(wi_in)
         } else {
             0.0
         };
@@ -382,11 +384,13 @@ impl Widened {
         let (au, av) = self.alphas(ei, eo, 1.0 - 0.5 * (mu_i + mu_o));
         let dg = if self.lobe.ggx {
             let d = Ggx::new(au, av);
-            d.d(h) * d.g(wi_in, wo_in, h)
+            let f = Facet::at(&d, wi_in, h);
+            f.reflection(f.smith(&d, wo_in, h), wi_in)
         } else {
             let d = BeckmannExact::new(au, av);
-            d.d(h) * d.g(wi_in, wo_in, h)
-        } / (4.0 * wi_in.z);
+            let f = Facet::at(&d, wi_in, h);
+            f.reflection(f.smith(&d, wo_in, h), wi_in)
+        };
         if dg == 0.0 {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
