@@ -47,6 +47,7 @@ use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
 use rayon::prelude::*;
 use serde_json::Value;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -1261,6 +1262,317 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
 }
 
 // ---------------------------------------------------------------------------
+// Instruction counts inside Mitsuba (valgrind's callgrind).
+
+#[path = "callgrind.rs"]
+pub mod callgrind;
+
+/// How the instruction-count part renders: the bench scenes of [`PAIRS`]
+/// (same camera, lights and materials as the timing renders) at a small
+/// size under callgrind, one render per configuration (the counts repeat
+/// to about 1e-6 from run to run, so one is enough).
+#[derive(Clone, Debug)]
+pub struct InstructionOptions {
+    /// The valgrind program ([`callgrind::valgrind_program`]).
+    pub valgrind: PathBuf,
+    pub variants: Vec<&'static str>,
+    /// Microfacet distributions and roughnesses of every pair.
+    pub distributions: Vec<&'static str>,
+    pub alphas: Vec<f32>,
+    /// Interior index of refraction of the coat and of roughplastic.
+    pub eta: f32,
+    pub res: u32,
+    pub spp: u32,
+    /// The path tracer's max_depth.
+    pub max_depth: u32,
+    /// Progress lines on stderr, one per render.
+    pub progress: bool,
+    /// Scratch folder for the scenes, images and callgrind profiles.
+    pub dir: PathBuf,
+}
+
+impl Default for InstructionOptions {
+    fn default() -> Self {
+        Self {
+            valgrind: callgrind::valgrind_program(),
+            variants: vec!["scalar_rgb", "scalar_spectral"],
+            distributions: vec!["ggx", "beckmann"],
+            alphas: vec![0.05, 0.2, 0.5],
+            eta: 1.49,
+            res: 48,
+            spp: 16,
+            max_depth: 6,
+            progress: true,
+            dir: PathBuf::from("target/bench/callgrind"),
+        }
+    }
+}
+
+/// The function whose inclusive instruction count is a render's cost:
+/// `SamplingIntegrator<…>::render_block`, which renders one image block (the
+/// path tracer's samples, the sampler, the film's splats) and nothing of
+/// start-up, scene loading, the materials' construction (the coat's tables)
+/// or writing the image. Its callers add 0.1 % (the block loop, the thread
+/// pool's task).
+pub fn is_render_loop(name: &str) -> bool {
+    name.contains("SamplingIntegrator<") && name.contains(">::render_block(")
+}
+
+/// Replace the value of every `name="<name>" value="…"` attribute pair of
+/// `text`; an error unless there are `min..=max` of them.
+fn set_value(text: &str, name: &str, value: &str, min: usize, max: usize) -> Result<String, String> {
+    let key = format!(r#"name="{name}" value=""#);
+    let n = text.matches(&key).count();
+    if n < min || n > max {
+        return Err(format!("the bench scene has {n} {name} values, expected {min} to {max}"));
+    }
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(i) = rest.find(&key) {
+        let start = i + key.len();
+        let end = start + rest[start..].find('"').ok_or("unterminated value in the bench scene")?;
+        out.push_str(&rest[..start]);
+        out.push_str(value);
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    Ok(out)
+}
+
+/// The scene a configuration's instructions are counted in: its bench scene
+/// (`scenes/bench_*.xml`) rewritten so that the material is on the sphere
+/// only, on a floor of Mitsuba's `diffuse` (reflectance 0.5), the path
+/// tracer's depth is `max_depth`, the coat's and roughplastic's `int_ior` is
+/// `eta`, and the film writes PFM (Mitsuba 3.9.1's renderer hangs writing
+/// EXR when given `-t`: OpenEXR's thread pool waits on a semaphore). An
+/// error when the bench scene no longer has what this rewrites.
+pub fn instruction_scene(c: &Config, o: &InstructionOptions) -> Result<String, String> {
+    let path = render::scene(c.scene);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = set_value(&text, "max_depth", &o.max_depth.to_string(), 1, 1)?;
+    let text = set_value(&text, "int_ior", &o.eta.to_string(), 0, 1)?;
+    let film = r#"<string name="pixel_format" value="rgb"/>"#;
+    if text.matches(film).count() != 1 {
+        return Err(format!("{}: no single `{film}` to add the PFM format after", path.display()));
+    }
+    let text = text.replacen(film, &format!("{film}\n            <string name=\"file_format\" value=\"pfm\"/>"), 1);
+    let floor = text.find(r#"<shape type="rectangle">"#).ok_or_else(|| format!("{}: no floor", path.display()))?;
+    let reference = r#"<ref id="material"/>"#;
+    let at = floor
+        + text[floor..].find(reference).ok_or_else(|| format!("{}: the floor has no material", path.display()))?;
+    Ok(format!(
+        "{}<bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.5\"/></bsdf>{}",
+        &text[..at],
+        &text[at + reference.len()..]
+    ))
+}
+
+/// The renderer run under valgrind: the wheel's `mitsuba` executable (C++;
+/// under valgrind the Python launcher of [`render::mitsuba_command`] would
+/// also count the interpreter's start-up, though not inside render_block).
+pub fn renderer_binary() -> PathBuf {
+    let exe = crate::host::mitsuba_dir().join("mitsuba");
+    if exe.is_file() {
+        exe
+    } else {
+        render::mitsuba_command()
+    }
+}
+
+/// The instruction counts of one pair in one variant, distribution and alpha.
+#[derive(Clone, Debug)]
+pub struct InstructionCount {
+    pub a: Config,
+    pub b: Config,
+    pub variant: &'static str,
+    pub distribution: &'static str,
+    pub alpha: f32,
+    /// Inclusive Ir of render_block, A and B.
+    pub a_ir: u64,
+    pub b_ir: u64,
+}
+
+impl InstructionCount {
+    pub fn ratio(&self) -> f64 {
+        self.a_ir as f64 / self.b_ir as f64
+    }
+}
+
+/// Count one configuration: render it once under callgrind, one thread.
+pub fn count_config(
+    c: &Config,
+    variant: &str,
+    distribution: &str,
+    alpha: f32,
+    o: &InstructionOptions,
+) -> Result<callgrind::Run, String> {
+    let plugins = crate::host::plugin_dir().ok_or("lamina plugin folder not found (build first)")?;
+    std::fs::create_dir_all(&o.dir).map_err(|e| format!("{}: {e}", o.dir.display()))?;
+    let scene = o.dir.join(format!("instructions_{}", c.scene));
+    std::fs::write(&scene, instruction_scene(c, o)?).map_err(|e| format!("{}: {e}", scene.display()))?;
+    let tag: String = format!("{}_{variant}_{distribution}_{alpha}", c.label)
+        .chars()
+        .map(|ch| if ch.is_ascii_alphanumeric() || ch == '.' { ch } else { '_' })
+        .collect();
+    let mut args: Vec<std::ffi::OsString> = ["-m", variant, "-t", "1", "-a"].iter().map(Into::into).collect();
+    args.push(plugins.into());
+    args.push("-o".into());
+    args.push(o.dir.join(format!("{tag}.pfm")).into());
+    let mut d: Vec<(&str, String)> = c.params.iter().map(|&(k, v)| (k, v.to_string())).collect();
+    d.push(("distribution", distribution.to_string()));
+    d.push(("alpha", alpha.to_string()));
+    d.push(("res", o.res.to_string()));
+    d.push(("spp", o.spp.to_string()));
+    d.push(("seed", "0".to_string()));
+    for (k, v) in d {
+        args.push("-D".into());
+        args.push(format!("{k}={v}").into());
+    }
+    args.push(scene.into());
+    let run = callgrind::run(
+        &o.valgrind,
+        &renderer_binary(),
+        &args,
+        &o.dir.join(format!("{tag}.callgrind")),
+        &is_render_loop,
+    )?;
+    if run.profile.calls == 0 || !run.log.contains("Rendering finished") {
+        return Err(format!("{}: no render_block call under callgrind:\n{}", c.label, run.log));
+    }
+    Ok(run)
+}
+
+/// Count every pair of [`PAIRS`] in the options' variants, distributions
+/// and alphas (each configuration rendered once; roughplastic's count is
+/// shared by the coat's two sampling modes).
+pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCount>, String> {
+    let mut cache: HashMap<String, u64> = HashMap::new();
+    let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<u64, String> {
+        let key = format!("{}|{variant}|{dist}|{alpha}", c.label);
+        if let Some(&ir) = cache.get(&key) {
+            return Ok(ir);
+        }
+        let run = count_config(c, variant, dist, alpha, o)?;
+        if o.progress {
+            eprintln!(
+                "callgrind: {variant} {} {dist} {alpha}: {} Ir in render_block ({} calls; {} Ir in all), {:.1} s",
+                c.label, run.profile.inclusive, run.profile.calls, run.profile.total, run.seconds
+            );
+        }
+        cache.insert(key, run.profile.inclusive);
+        Ok(run.profile.inclusive)
+    };
+    let mut out = Vec::new();
+    for (a, b, variants) in PAIRS {
+        for &variant in variants.iter().filter(|v| o.variants.contains(v)) {
+            for &distribution in &o.distributions {
+                for &alpha in &o.alphas {
+                    let a_ir = count(a, variant, distribution, alpha)?;
+                    let b_ir = count(b, variant, distribution, alpha)?;
+                    out.push(InstructionCount { a: *a, b: *b, variant, distribution, alpha, a_ir, b_ir });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+pub fn instructions_table(counts: &[InstructionCount], o: &InstructionOptions, version: &str) -> String {
+    let mut s = format!(
+        "instructions inside Mitsuba ({version} callgrind; inclusive instruction count (Ir) of SamplingIntegrator::render_block: the render loop without start-up, scene loading, material construction or writing the image), {}×{} px, {} spp, path tracer depth {}, one thread (-t 1), the material on the sphere over a diffuse floor, constant and directional light, int_ior {}, seed 0; one render each (counts repeat to about 1e-6):\n",
+        o.res, o.res, o.spp, o.max_depth, o.eta
+    );
+    let _ = writeln!(
+        s,
+        "{:<16} {:<30} {:<15} {:<9} {:>5} {:>12} {:>12} {:>7}",
+        "variant", "A (lamina)", "B (Mitsuba)", "distrib.", "alpha", "A Ir [M]", "B Ir [M]", "A/B"
+    );
+    for c in counts {
+        let _ = writeln!(
+            s,
+            "{:<16} {:<30} {:<15} {:<9} {:>5} {:>12.3} {:>12.3} {:>7.4}",
+            c.variant,
+            c.a.label,
+            c.b.label,
+            c.distribution,
+            c.alpha,
+            c.a_ir as f64 * 1e-6,
+            c.b_ir as f64 * 1e-6,
+            c.ratio()
+        );
+    }
+    s
+}
+
+/// The instruction-count part: the table, or, where valgrind is missing,
+/// the message saying so and how to install it (not an error: the rest of
+/// the bench runs). Also returns the counts, when measured.
+pub fn instructions_part(o: &InstructionOptions) -> Result<(String, Option<Vec<InstructionCount>>), String> {
+    let version = match callgrind::valgrind_version(&o.valgrind) {
+        Ok(v) => v,
+        Err(e) => return Ok((format!("instruction counts skipped: {e}\n"), None)),
+    };
+    let t = Instant::now();
+    let counts = mitsuba_instructions(o)?;
+    let mut s = instructions_table(&counts, o, &version);
+    let _ = writeln!(s, "({} pairs counted in {:.0} s)", counts.len(), t.elapsed().as_secs_f64());
+    Ok((s, Some(counts)))
+}
+
+/// The speed goals (lamina no costlier than Mitsuba's built-in) of every
+/// pair at GGX 0.2 (the timing renders' material): the median CPU- and
+/// wall-time ratios of the timing renders where measured, and the
+/// instruction-count ratio where counted; the verdict follows the
+/// instruction count when there is one (the time ratios swing by ±15 % on a
+/// shared machine), else the CPU time.
+pub fn speed_goals(timings: Option<&[PairTiming]>, counts: Option<&[InstructionCount]>) -> String {
+    let mut rows: Vec<(&'static str, Config, Config)> = Vec::new();
+    for (a, b, variants) in PAIRS {
+        for &v in variants.iter() {
+            let timed = timings.is_some_and(|t| t.iter().any(|t| t.variant == v && t.a.label == a.label));
+            let counted = counts.is_some_and(|c| c.iter().any(|c| c.variant == v && c.a.label == a.label));
+            if (timed && a.label != COAT_GLOBAL.label) || counted {
+                rows.push((v, *a, *b));
+            }
+        }
+    }
+    let basis = if counts.is_some() { "instruction counts" } else { "median of the per-repetition CPU-time ratios" };
+    let mut s = format!("\nspeed goals (same run; verdict by the {basis}):\n");
+    for (v, a, b) in rows {
+        let mut figures = Vec::new();
+        let timing = timings.and_then(|t| t.iter().find(|t| t.variant == v && t.a.label == a.label));
+        if let Some(t) = timing {
+            figures.push(format!("CPU {:.3}, wall {:.3}", t.cpu_ratio(), t.wall_ratio()));
+        }
+        let count = counts.and_then(|c| {
+            c.iter().find(|c| c.variant == v && c.a.label == a.label && c.distribution == "ggx" && c.alpha == 0.2)
+        });
+        if let Some(c) = count {
+            figures.push(format!("instructions {:.4} (GGX 0.2)", c.ratio()));
+        }
+        let verdict = match (count, timing) {
+            (Some(c), _) => {
+                if c.ratio() <= 1.0 {
+                    "no more instructions: met"
+                } else {
+                    "more instructions: not met"
+                }
+            }
+            (None, Some(t)) => {
+                if t.cpu_ratio() <= 1.0 {
+                    "no slower: met"
+                } else {
+                    "slower: not met"
+                }
+            }
+            (None, None) => continue,
+        };
+        let _ = writeln!(s, "  {:<16} {} / {}: {} ({verdict})", v, a.label, b.label, figures.join(", "));
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------
 // The whole run.
 
 /// Run everything, printing as it goes; returns the full text printed.
@@ -1273,6 +1585,8 @@ pub struct Parts {
     /// The ladder's closed forms and the walk against the geometric slab
     /// (`lamina slab`) on the same stacks and incident angles.
     pub slab: bool,
+    /// Instruction counts of the Mitsuba pairs under callgrind.
+    pub instructions: bool,
 }
 
 /// The slab part: every closed-form rung and the walk (N = 16) measured
@@ -1328,6 +1642,7 @@ pub fn run(
     plot: &Path,
     parts: Parts,
     mitsuba: &MitsubaOptions,
+    instructions: &InstructionOptions,
 ) -> Result<String, String> {
     let mut text = String::new();
     let mut say = |s: &str| {
@@ -1365,6 +1680,7 @@ pub fn run(
         let tir = tir_term(o);
         say(&effects_table(&rows, &tir));
     }
+    let mut timings = None;
     if parts.mitsuba {
         let m = mitsuba;
         say("\n");
@@ -1375,19 +1691,17 @@ pub fn run(
         let e = mitsuba_efficiency(m, &t)?;
         say("\n");
         say(&efficiency_table(&e, m));
-        say("\nspeed goals (same run, median of the per-repetition CPU-time ratios):\n");
-        for t in t.iter().filter(|t| t.a.label != COAT_GLOBAL.label) {
-            let (c, w) = (t.cpu_ratio(), t.wall_ratio());
-            say(&format!(
-                "  {:<16} {} / {}: CPU {:.3}, wall {:.3} ({})\n",
-                t.variant,
-                t.a.label,
-                t.b.label,
-                c,
-                w,
-                if c <= 1.0 { "no slower: met" } else { "slower: not met" }
-            ));
-        }
+        timings = Some(t);
+    }
+    let mut counts = None;
+    if parts.instructions {
+        let (text, c) = instructions_part(instructions)?;
+        say("\n");
+        say(&text);
+        counts = c;
+    }
+    if timings.is_some() || counts.is_some() {
+        say(&speed_goals(timings.as_deref(), counts.as_deref()));
     }
     say(&format!("\ntotal {:.0} s\n", start.elapsed().as_secs_f64()));
     Ok(text)

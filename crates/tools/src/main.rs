@@ -90,10 +90,13 @@ enum Command {
         /// Interleaved timing rounds.
         #[arg(long, default_value_t = 9)]
         rounds: usize,
-        /// Parts to run: ladder, slab (the ladder against the geometric slab), effects, mitsuba (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "ladder,slab,effects,mitsuba")]
+        /// Parts to run: ladder, slab (the ladder against the geometric slab), effects, mitsuba,
+        /// instructions (instruction counts of the Mitsuba pairs under valgrind's callgrind;
+        /// skipped with a message where valgrind is missing) (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "ladder,slab,effects,mitsuba,instructions")]
         parts: Vec<String>,
-        /// A shorter run: reference N 2048, 5 timing rounds, 3 render repetitions, RGB only.
+        /// A shorter run: reference N 2048, 5 timing rounds, 3 render repetitions, RGB only,
+        /// instructions at GGX 0.2 only.
         #[arg(long)]
         quick: bool,
     },
@@ -312,13 +315,20 @@ fn sweeps(queries: u64, seed: u64) -> bool {
 }
 
 fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, parts: &[String], quick: bool) -> i32 {
-    use lamina_tools::bench::{self, MitsubaOptions, Options, Parts, STACKS};
-    if let Some(bad) = parts.iter().find(|p| !["ladder", "slab", "effects", "mitsuba"].contains(&p.as_str())) {
-        eprintln!("lamina bench: unknown part {bad:?} (parts: ladder, slab, effects, mitsuba)");
+    use lamina_tools::bench::{self, InstructionOptions, MitsubaOptions, Options, Parts, STACKS};
+    const PARTS: [&str; 5] = ["ladder", "slab", "effects", "mitsuba", "instructions"];
+    if let Some(bad) = parts.iter().find(|p| !PARTS.contains(&p.as_str())) {
+        eprintln!("lamina bench: unknown part {bad:?} (parts: {})", PARTS.join(", "));
         return 2;
     }
     let has = |p: &str| parts.iter().any(|x| x == p);
-    let parts = Parts { ladder: has("ladder"), effects: has("effects"), mitsuba: has("mitsuba"), slab: has("slab") };
+    let parts = Parts {
+        ladder: has("ladder"),
+        effects: has("effects"),
+        mitsuba: has("mitsuba"),
+        slab: has("slab"),
+        instructions: has("instructions"),
+    };
     let stacks: Vec<_> = if ids.is_empty() {
         STACKS.to_vec()
     } else {
@@ -347,7 +357,12 @@ fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, part
         m.reps = 3;
         m.variants = vec!["scalar_rgb"];
     }
-    match bench::run(&stacks, &opts, plot, parts, &m) {
+    let mut instructions = InstructionOptions::default();
+    if quick {
+        instructions.distributions = vec!["ggx"];
+        instructions.alphas = vec![0.2];
+    }
+    match bench::run(&stacks, &opts, plot, parts, &m, &instructions) {
         Ok(_) => 0,
         Err(e) => {
             eprintln!("lamina bench: {e}");

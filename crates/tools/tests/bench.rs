@@ -96,3 +96,144 @@ fn memory_and_walk_seeds() {
     assert_eq!(a.eval(&ctx, &q, wi, wo), a.eval(&ctx, &q, wi, wo), "deterministic per seed");
     assert_ne!(a.eval(&ctx, &q, wi, wo), b.eval(&ctx, &q, wi, wo), "independent seeds");
 }
+
+// ---------------------------------------------------------------------------
+// The instruction-count part (callgrind): its parsing, its scenes, and the
+// path where valgrind is missing. None of these runs valgrind.
+
+use lamina_tools::bench::callgrind;
+use lamina_tools::bench::{InstructionOptions, Parts};
+
+/// A callgrind profile in the form callgrind 3.19 writes (name and file
+/// compression, relative and repeated positions, an inlined-file switch, a
+/// change of object, a trailing event column left out, a recursive call
+/// written as `'2` under the default --separate-recs), small enough to sum
+/// by hand: main (self 10) calls render_block twice (inclusive 700) and
+/// load_scene once (200); render_block's own lines are 50 + 25 + 5, it calls
+/// the path tracer (600) and itself once more (render_block'2, self 20).
+const PROFILE: &str = "# callgrind format
+version: 1
+creator: callgrind-3.19.0
+pid: 4242
+cmd:  ./mitsuba -m scalar_rgb -t 1 scene.xml
+part: 1
+
+desc: I1 cache: 
+desc: Timerange: Basic block 0 - 1234
+desc: Trigger: Program termination
+
+positions: line
+events: Ir Dr
+summary: 910 333
+
+
+ob=(1) /wheel/mitsuba
+fl=(1) ???
+fn=(1) main
+0 10 3
+cob=(2) /wheel/libmitsuba.so
+cfi=(1)
+cfn=(2) mitsuba::SamplingIntegrator<float, mitsuba::Color<float, 3ul> >::render_block(mitsuba::Scene<float, mitsuba::Color<float, 3ul> > const*, unsigned int) const
+calls=2 0 
+0 700 300
+cfn=(3) mitsuba::xml::load_file(std::string const&)
+calls=1 0 
+0 200 20
+
+ob=(2)
+fl=(1)
+fn=(2)
+0 50 1
++1 25
+fi=(2) /usr/include/c++/12/bits/stl_vector.h
+* 5 2
+fe=(1)
+cob=(3) /wheel/plugins/path.so
+cfl=(1)
+cfn=(4) mitsuba::PathIntegrator<float, mitsuba::Color<float, 3ul> >::sample(int) const
+calls=100 0 
+-1 600 290
+cfn=(5) mitsuba::SamplingIntegrator<float, mitsuba::Color<float, 3ul> >::render_block(mitsuba::Scene<float, mitsuba::Color<float, 3ul> > const*, unsigned int) const'2
+calls=1 0 
+0 20 7
+
+fn=(5)
+0 20 7
+
+fn=(3)
+0 200 20
+
+ob=(3)
+fn=(4)
+0 600 290
+
+totals: 910 333
+";
+
+fn render_block(name: &str) -> bool {
+    bench::is_render_loop(name)
+}
+
+/// The inclusive count of render_block is its own lines plus its calls,
+/// its call to itself counted once: 80 + 600 + 20 = 700, what main's call
+/// line says; two calls from outside; the whole profile 910. The second
+/// event column is read where asked for.
+#[test]
+fn callgrind_inclusive_count_of_the_render_loop() {
+    let p = callgrind::inclusive(PROFILE, Some("Ir"), &render_block).unwrap();
+    assert_eq!(p.event, "Ir");
+    assert_eq!(p.inclusive, 700, "{p:?}");
+    assert_eq!(p.calls, 2, "{p:?}");
+    assert_eq!(p.total, 910, "{p:?}");
+    assert_eq!(p.functions.len(), 2, "render_block and its recursion: {p:?}");
+    assert!(p.functions[1].ends_with("'2"), "{p:?}");
+    // The first event by default; the Dr column, trailing zeros left out (+1 25).
+    assert_eq!(callgrind::inclusive(PROFILE, None, &render_block).unwrap().inclusive, 700);
+    let dr = callgrind::inclusive(PROFILE, Some("Dr"), &render_block).unwrap();
+    assert_eq!((dr.inclusive, dr.total), (1 + 2 + 290 + 7, 333), "{dr:?}");
+    // A leaf and a caller: the path tracer is its own 600; main is everything.
+    let sample = callgrind::inclusive(PROFILE, None, &|n: &str| n.contains("PathIntegrator")).unwrap();
+    assert_eq!((sample.inclusive, sample.calls), (600, 100));
+    assert_eq!(callgrind::inclusive(PROFILE, None, &|n: &str| n == "main").unwrap().inclusive, 910);
+    // What is not there is an error, not a zero.
+    assert!(callgrind::inclusive(PROFILE, None, &|n: &str| n.contains("render_film")).is_err());
+    assert!(callgrind::inclusive(PROFILE, Some("Bc"), &render_block).is_err());
+    assert!(callgrind::inclusive("Rendering finished.\n", None, &render_block).is_err());
+}
+
+/// Where valgrind is missing, the part prints why and how to install it,
+/// and the bench run goes on (no error).
+#[test]
+fn missing_valgrind_gives_the_message() {
+    let missing = std::path::PathBuf::from("/nonexistent/lamina-test/valgrind");
+    let e = callgrind::valgrind_version(&missing).unwrap_err();
+    assert!(e.contains("valgrind not found") && e.contains("apt-get install valgrind"), "{e}");
+    let o = InstructionOptions { valgrind: missing, progress: false, ..InstructionOptions::default() };
+    let (text, counts) = bench::instructions_part(&o).expect("a missing valgrind is not an error");
+    assert!(counts.is_none());
+    assert!(text.contains("instruction counts skipped") && text.contains("scripts/install-valgrind.sh"), "{text}");
+    let parts = Parts { ladder: false, effects: false, mitsuba: false, slab: false, instructions: true };
+    let dir = std::env::temp_dir().join(format!("lamina-bench-novalgrind-{}", std::process::id()));
+    let out = bench::run(&[], &reduced(), &dir.join("bench.svg"), parts, &bench::MitsubaOptions::default(), &o)
+        .expect("the bench runs on without valgrind");
+    assert!(out.contains("valgrind not found"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The counted scenes are the bench scenes with the material on the sphere
+/// only (a diffuse floor), path depth 6, int_ior 1.49 for the coat and
+/// roughplastic, PFM output.
+#[test]
+fn instruction_scenes() {
+    let o = InstructionOptions::default();
+    for c in [bench::COAT_LOCAL, bench::PLASTIC_MI, bench::TS] {
+        let s = bench::instruction_scene(&c, &o).unwrap();
+        assert!(s.contains(r#"<integer name="max_depth" value="6"/>"#), "{s}");
+        assert_eq!(s.matches(r#"<ref id="material"/>"#).count(), 1, "{s}");
+        assert_eq!(s.matches(r#"<bsdf type="diffuse">"#).count(), 1, "{s}");
+        assert!(s.contains(r#"<string name="file_format" value="pfm"/>"#), "{s}");
+        let has_ior = c.scene != "bench_conductor.xml";
+        assert_eq!(s.contains(r#"<float name="int_ior" value="1.49"/>"#), has_ior, "{s}");
+        assert!(!s.contains(r#"value="1.5""#), "{s}");
+    }
+}
