@@ -943,6 +943,24 @@ pub const PAIRS: &[(Config, Config, &[&str])] = &[
     (TS, RC, &["scalar_rgb", "scalar_spectral"]),
 ];
 
+/// The coat over Lambert in the physical form (the default; the bench
+/// scene's default form is lamina 0.1's lossless one, which the timing pairs
+/// measure), local sampling.
+pub const COAT_PHYSICAL: Config = Config {
+    label: "roughcoating/lambert (physical)",
+    scene: "bench_coating.xml",
+    params: &[("sampling", "local"), ("form", "physical")],
+};
+
+/// The pairs whose instructions are counted: every timing pair of [`PAIRS`]
+/// and the coat in its default (physical) form.
+pub const INSTRUCTION_PAIRS: &[(Config, Config, &[&str])] = &[
+    (COAT_LOCAL, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
+    (COAT_GLOBAL, PLASTIC_MI, &["scalar_rgb"]),
+    (COAT_PHYSICAL, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
+    (TS, RC, &["scalar_rgb", "scalar_spectral"]),
+];
+
 fn render_config(
     c: &Config,
     variant: &str,
@@ -1267,7 +1285,7 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
 #[path = "callgrind.rs"]
 pub mod callgrind;
 
-/// How the instruction-count part renders: the bench scenes of [`PAIRS`]
+/// How the instruction-count part renders: the bench scenes of [`INSTRUCTION_PAIRS`]
 /// (same camera, lights and materials as the timing renders) at a small
 /// size under callgrind, one render per configuration (the counts repeat
 /// to about 1e-6 from run to run, so one is enough).
@@ -1442,9 +1460,9 @@ pub fn count_config(
     Ok(run)
 }
 
-/// Count every pair of [`PAIRS`] in the options' variants, distributions
-/// and alphas (each configuration rendered once; roughplastic's count is
-/// shared by the coat's two sampling modes).
+/// Count every pair of [`INSTRUCTION_PAIRS`] in the options' variants,
+/// distributions and alphas (each configuration rendered once;
+/// roughplastic's count is shared by the coat's three configurations).
 pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCount>, String> {
     let mut cache: HashMap<String, u64> = HashMap::new();
     let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<u64, String> {
@@ -1463,7 +1481,7 @@ pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCou
         Ok(run.profile.inclusive)
     };
     let mut out = Vec::new();
-    for (a, b, variants) in PAIRS {
+    for (a, b, variants) in INSTRUCTION_PAIRS {
         for &variant in variants.iter().filter(|v| o.variants.contains(v)) {
             for &distribution in &o.distributions {
                 for &alpha in &o.alphas {
@@ -1484,13 +1502,13 @@ pub fn instructions_table(counts: &[InstructionCount], o: &InstructionOptions, v
     );
     let _ = writeln!(
         s,
-        "{:<16} {:<30} {:<15} {:<9} {:>5} {:>12} {:>12} {:>7}",
+        "{:<16} {:<32} {:<15} {:<9} {:>5} {:>12} {:>12} {:>7}",
         "variant", "A (lamina)", "B (Mitsuba)", "distrib.", "alpha", "A Ir [M]", "B Ir [M]", "A/B"
     );
     for c in counts {
         let _ = writeln!(
             s,
-            "{:<16} {:<30} {:<15} {:<9} {:>5} {:>12.3} {:>12.3} {:>7.4}",
+            "{:<16} {:<32} {:<15} {:<9} {:>5} {:>12.3} {:>12.3} {:>7.4}",
             c.variant,
             c.a.label,
             c.b.label,
@@ -1527,7 +1545,7 @@ pub fn instructions_part(o: &InstructionOptions) -> Result<(String, Option<Vec<I
 /// shared machine), else the CPU time.
 pub fn speed_goals(timings: Option<&[PairTiming]>, counts: Option<&[InstructionCount]>) -> String {
     let mut rows: Vec<(&'static str, Config, Config)> = Vec::new();
-    for (a, b, variants) in PAIRS {
+    for (a, b, variants) in INSTRUCTION_PAIRS {
         for &v in variants.iter() {
             let timed = timings.is_some_and(|t| t.iter().any(|t| t.variant == v && t.a.label == a.label));
             let counted = counts.is_some_and(|c| c.iter().any(|c| c.variant == v && c.a.label == a.label));
