@@ -1,6 +1,6 @@
 //! `lamina bench`: what accuracy costs in time.
 //!
-//! Three measurements, each printed as a table:
+//! Four measurements, each printed as a table:
 //!
 //! 1. **The accuracy ladder** of each stack of [`STACKS`]: the lecture's
 //!    closed form as published, lamina 0.1's lossless closed form, the
@@ -26,6 +26,12 @@
 //!    alternating A/B; and error × time (mean squared error against a high-spp
 //!    reference times render time) of the local and global sampling modes
 //!    against roughplastic.
+//! 4. **Instructions inside Mitsuba**: the same pairs (and the coat in its
+//!    physical form) rendered once each under valgrind's callgrind, one
+//!    thread, on a small scene; the inclusive instruction count of
+//!    `SamplingIntegrator::render_block` of A against B, a cost that does not
+//!    swing with the machine's load ([`callgrind`] reads the profiles). The
+//!    speed goals judge by it where valgrind is installed.
 //!
 //! Definitions (used by the tables, docs/bench.md and tests/bench.rs):
 //! - direction grid: per incident angle θi of the stack (φi = 0), outgoing
