@@ -369,12 +369,14 @@ impl Widened {
         let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z, &self.g);
         let pdf = if want_pdf {
             let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
-            let facet = if self.lobe.ggx {
-                Facet::at(&Ggx::new(su, sv), wi_in, h)
+            // The density of the sampler below, written as it computes it
+            // (visible normals from wi, reflected), so that sample and pdf
+            // agree to the bit.
+            if self.lobe.ggx {
+                Ggx::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
             } else {
-                Facet::at(&BeckmannExact::new(su, sv), wi_in, h)
-            };
-            facet.reflection_pdf(wi_in)
+                BeckmannExact::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
+            }
         } else {
             0.0
         };
