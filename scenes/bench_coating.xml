@@ -1,12 +1,12 @@
 <!-- lamina bench: roughcoating over lambert on every surface (sphere and floor),
      to time beside bench_plastic.xml (Mitsuba's roughplastic with the same alpha,
      IOR and reflectance). Parameters: distribution, alpha, sampling (local or
-     global), form (corrected or published), spp, res, seed. -->
+     global), form (physical, the default; lossless or published), spp, res, seed. -->
 <scene version="3.0.0">
     <default name="distribution" value="ggx"/>
     <default name="alpha" value="0.2"/>
     <default name="sampling" value="local"/>
-    <default name="form" value="corrected"/>
+    <default name="form" value="physical"/>
     <default name="spp" value="32"/>
     <default name="res" value="128"/>
     <default name="seed" value="0"/>

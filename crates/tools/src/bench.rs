@@ -949,21 +949,21 @@ pub const PAIRS: &[(Config, Config, &[&str])] = &[
     (TS, RC, &["scalar_rgb", "scalar_spectral"]),
 ];
 
-/// The coat over Lambert in the physical form (the default; the bench
-/// scene's default form is lamina 0.1's lossless one, which the timing pairs
+/// The coat over Lambert in lamina 0.1's lossless form, for comparison (the
+/// bench scene's default form is the physical one, which the timing pairs
 /// measure), local sampling.
-pub const COAT_PHYSICAL: Config = Config {
-    label: "roughcoating/lambert (physical)",
+pub const COAT_LOSSLESS: Config = Config {
+    label: "roughcoating/lambert (lossless)",
     scene: "bench_coating.xml",
-    params: &[("sampling", "local"), ("form", "physical")],
+    params: &[("sampling", "local"), ("form", "lossless")],
 };
 
 /// The pairs whose instructions are counted: every timing pair of [`PAIRS`]
-/// and the coat in its default (physical) form.
+/// and the coat in lamina 0.1's lossless form.
 pub const INSTRUCTION_PAIRS: &[(Config, Config, &[&str])] = &[
     (COAT_LOCAL, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
     (COAT_GLOBAL, PLASTIC_MI, &["scalar_rgb"]),
-    (COAT_PHYSICAL, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
+    (COAT_LOSSLESS, PLASTIC_MI, &["scalar_rgb", "scalar_spectral"]),
     (TS, RC, &["scalar_rgb", "scalar_spectral"]),
 ];
 
