@@ -30,7 +30,7 @@
 
 #[cfg(doc)]
 use crate::models::coating::Absorbed;
-use crate::models::coating::{Interface, Layer, TABLE_RES};
+use crate::models::coating::{fract, Interface, Layer, TABLE_RES};
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
 
@@ -121,11 +121,11 @@ fn add(a: &Matrix, b: &Matrix) -> Matrix {
 #[inline]
 fn r3(k: usize, seed: usize) -> [f32; 3] {
     const G: f64 = 1.220_744_084_605_759;
-    let shift = |d: usize| ((seed * 3 + d) as f64 * 0.618_033_988_749_895) % 1.0;
+    let shift = |d: usize| fract((seed * 3 + d) as f64 * 0.618_033_988_749_895);
     let mut a = 1.0;
     std::array::from_fn(|d| {
         a /= G;
-        ((shift(d) + a * k as f64) % 1.0) as f32
+        fract(shift(d) + a * k as f64) as f32
     })
 }
 

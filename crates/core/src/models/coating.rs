@@ -161,6 +161,14 @@ fn strata(interface: Interface, eta: f32, mu: f32, mut f: impl FnMut(f32, f32, f
     (K * K) as f32
 }
 
+/// The fractional part of `x` ≥ 0: `x % 1.0` to the bit (x − ⌊x⌋ is exact),
+/// without the software `fmod` it compiles to, which was a quarter of a
+/// coat's table construction (callgrind: 12 M of 48 M instructions).
+#[inline]
+pub(crate) fn fract(x: f64) -> f64 {
+    x - x.floor()
+}
+
 /// Point `k` of the Rd low-discrepancy sequence (Roberts 2018) in `D`
 /// dimensions, rotated by a shift drawn from `seed`.
 #[inline]
@@ -181,7 +189,7 @@ fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
     let mut a = 1.0;
     for (d, o) in out.iter_mut().enumerate() {
         a /= g;
-        *o = ((h(seed.wrapping_mul(D as u32) + d as u32) + a * k as f64) % 1.0) as f32;
+        *o = fract(h(seed.wrapping_mul(D as u32) + d as u32) + a * k as f64) as f32;
     }
     out
 }
@@ -215,7 +223,7 @@ pub(crate) fn strata_qmc(
     };
     let (o1, o2) = (h(2 * seed), h(2 * seed + 1));
     for k in 0..n {
-        let u = Vec2::new(((o1 + a1 * k as f64) % 1.0) as f32, ((o2 + a2 * k as f64) % 1.0) as f32);
+        let u = Vec2::new(fract(o1 + a1 * k as f64) as f32, fract(o2 + a2 * k as f64) as f32);
         if let Some((rw, rz, tw, tz)) = scatter(interface, eta, wi, u) {
             f(rw, rz, tw, tz);
         }

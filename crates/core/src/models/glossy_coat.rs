@@ -93,7 +93,7 @@
 use crate::fresnel;
 use crate::lobe::Facet;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
-use crate::models::coating::{strata_qmc, Interface, Tables, TABLE_RES};
+use crate::models::coating::{fract, strata_qmc, Interface, Tables, TABLE_RES};
 use crate::models::torrance_sparrow::FresnelTerm;
 use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3, Vec4};
@@ -616,8 +616,8 @@ impl Inner {
             let mut acc = 0.0f64;
             for k in 0..N {
                 let k = k as f64 + 0.5;
-                let u = Vec2::new(((a2 * k) % 1.0) as f32, ((a3 * k) % 1.0) as f32);
-                if let Some(x) = s.sample(&Context::default(), wi, ((a1 * k) % 1.0) as f32, u) {
+                let u = Vec2::new(fract(a2 * k) as f32, fract(a3 * k) as f32);
+                if let Some(x) = s.sample(&Context::default(), wi, fract(a1 * k) as f32, u) {
                     acc += x.weight.x as f64;
                 }
             }
