@@ -78,8 +78,11 @@ inline const std::vector<ModelSpec> &models() {
     static const std::vector<ModelSpec> table = [] {
         std::vector<ModelSpec> out;
         for (uint32_t i = 0, n = lamina_model_count(); i < n; ++i) {
+            const char *name = lamina_model_name(i);
+            if (!name)
+                continue;
             ModelSpec m;
-            m.name = lamina_model_name(i);
+            m.name = name;
             bool plugin = true;
             for (uint32_t j = 0, nf = lamina_model_field_count(i); j < nf; ++j) {
                 lamina_field_info f;
