@@ -5,32 +5,18 @@
 //! f·cos over a 5° cap at the mirror direction) equal the random walk's
 //! (576 cap points × 64 walks), by bisection in the logarithm.
 //! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
 use lamina_core::models::glossy_coat::{correction_mu, correction_row, CORR_ALPHA, CORR_ETA, CORR_MU, FIT_SCALE};
+use lamina_core::testkit;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
+/// Mean f·cos (first channel) over a cap of half-angle `deg` at the mirror direction.
 fn cap(mat: &Material, wi: Vec3, deg: f32, k: usize) -> f32 {
-    let ctx = Context::default();
-    let c = Vec3::new(-wi.x, -wi.y, wi.z);
-    let t = if c.z < 0.99 { Vec3::Z.cross(c).normalize() } else { Vec3::X };
-    let b = c.cross(t);
-    let ca = deg.to_radians().cos();
-    let mut acc = Vec4::ZERO;
-    for i in 0..k {
-        for j in 0..k {
-            let z = 1.0 - (1.0 - ca) * (i as f32 + 0.5) / k as f32;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = std::f32::consts::TAU * (j as f32 + 0.5) / k as f32;
-            let w = (c * z + t * (r * phi.cos()) + b * (r * phi.sin())).normalize();
-            if w.z > 0.0 {
-                acc += mat.eval(&ctx, &Query::RGB, wi, w);
-            }
-        }
-    }
-    acc.x / (k * k) as f32
+    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
+    testkit::cap_mean(f, Vec3::new(-wi.x, -wi.y, wi.z), deg, k).x
 }
 
 fn main() {

@@ -5,29 +5,13 @@
 use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::testkit;
 use rayon::prelude::*;
 
+/// Mean f·cos (over the three channels) over a cap of half-angle `deg` around `c`, rows in parallel.
 fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> f32 {
-    let ctx = Context::default();
-    let t = if c.z.abs() < 0.99 { Vec3::Z.cross(c).normalize() } else { Vec3::X };
-    let b = c.cross(t);
-    let ca = deg.to_radians().cos();
-    let rows: Vec<Vec4> = (0..k)
-        .into_par_iter()
-        .map(|i| {
-            let mut acc = Vec4::ZERO;
-            for j in 0..k {
-                let z = 1.0 - (1.0 - ca) * (i as f32 + 0.5) / k as f32;
-                let r = (1.0 - z * z).max(0.0).sqrt();
-                let phi = std::f32::consts::TAU * (j as f32 + 0.5) / k as f32;
-                let w = (c * z + t * (r * phi.cos()) + b * (r * phi.sin())).normalize();
-                if w.z > 0.0 {
-                    acc += mat.eval(&ctx, &Query::RGB, wi, w);
-                }
-            }
-            acc
-        })
-        .collect();
+    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
+    let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
     let s = rows.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32;
     (s.x + s.y + s.z) / 3.0
 }

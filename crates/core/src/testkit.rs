@@ -4,6 +4,7 @@
 //! tests use the same code; not part of the API lamina promises.
 
 use crate::bsdf::{Bsdf, Context};
+use crate::spectrum::Spectrum;
 use glam::{Vec2, Vec3};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::TAU;
@@ -27,6 +28,34 @@ pub fn hemisphere(n_mu: usize, n_phi: usize, mut g: impl FnMut(Vec3) -> f64) -> 
         }
     }
     sum * TAU / (n_mu * n_phi) as f64
+}
+
+/// Row `i` of `k` of the midpoint rule over a cap of half-angle `deg` about
+/// the unit vector `c` (k × k points of equal solid angle, k rows in cos θ
+/// about c): the sum of `f` over the row's points above the horizon.
+/// [`cap_mean`] sums the rows; callers that spread the rows over threads
+/// call this per row and sum them in order, for the same value.
+pub fn cap_row(f: impl Fn(Vec3) -> Spectrum, c: Vec3, deg: f32, k: usize, i: usize) -> Spectrum {
+    let t = if c.z.abs() < 0.99 { Vec3::Z.cross(c).normalize() } else { Vec3::X };
+    let b = c.cross(t);
+    let ca = deg.to_radians().cos();
+    let mut acc = Spectrum::ZERO;
+    for j in 0..k {
+        let z = 1.0 - (1.0 - ca) * (i as f32 + 0.5) / k as f32;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = std::f32::consts::TAU * (j as f32 + 0.5) / k as f32;
+        let w = (c * z + t * (r * phi.cos()) + b * (r * phi.sin())).normalize();
+        if w.z > 0.0 {
+            acc += f(w);
+        }
+    }
+    acc
+}
+
+/// The mean of `f` over the cap of [`cap_row`] (a lobe value when `f` is
+/// f·cos: points below the horizon count as zero).
+pub fn cap_mean(f: impl Fn(Vec3) -> Spectrum, c: Vec3, deg: f32, k: usize) -> Spectrum {
+    (0..k).fold(Spectrum::ZERO, |a, i| a + cap_row(&f, c, deg, k, i)) / (k * k) as f32
 }
 
 /// The histogram of a χ² test: `n_mu` × `n_phi` equal-area cells over the

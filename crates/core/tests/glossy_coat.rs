@@ -17,6 +17,7 @@
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::{flags, Context};
 use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::testkit;
 
 fn m(json: &str) -> Material {
     Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
@@ -46,25 +47,10 @@ fn albedo(mat: &Material, wi: Vec3, n: usize) -> Vec4 {
     acc / n as f32
 }
 
+/// Mean f·cos over a cap of half-angle `deg` at the mirror direction.
 fn cap(mat: &Material, wi: Vec3, deg: f32, k: usize) -> Vec4 {
-    let ctx = Context::default();
-    let c = Vec3::new(-wi.x, -wi.y, wi.z);
-    let t = if c.z < 0.99 { Vec3::Z.cross(c).normalize() } else { Vec3::X };
-    let b = c.cross(t);
-    let ca = deg.to_radians().cos();
-    let mut acc = Vec4::ZERO;
-    for i in 0..k {
-        for j in 0..k {
-            let z = 1.0 - (1.0 - ca) * (i as f32 + 0.5) / k as f32;
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            let phi = std::f32::consts::TAU * (j as f32 + 0.5) / k as f32;
-            let w = (c * z + t * (r * phi.cos()) + b * (r * phi.sin())).normalize();
-            if w.z > 0.0 {
-                acc += mat.eval(&ctx, &Query::RGB, wi, w);
-            }
-        }
-    }
-    acc / (k * k) as f32
+    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
+    testkit::cap_mean(f, Vec3::new(-wi.x, -wi.y, wi.z), deg, k)
 }
 
 fn sum(v: Vec4) -> f32 {
