@@ -24,6 +24,7 @@ fn main() {
     println!("cargo:rerun-if-env-changed=MITSUBA_PYTHON");
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=plugins.cpp");
+    println!("cargo:rerun-if-changed=packet_call.h");
     println!("cargo:rerun-if-changed=sdk.rs");
     println!("cargo:rerun-if-changed=../clib/include/lamina.h");
 

@@ -9,11 +9,16 @@
 // as slots; constant scalars are baked into the material (and re-baked by
 // parameters_changed after mi.traverse edits).
 //
-// Supported variants: scalar_rgb and scalar_spectral. Every other variant is
-// registered with a constructor that throws a message naming the supported
-// ones, so a user sees why the plugin cannot load.
+// Supported variants: scalar_rgb, scalar_spectral, llvm_ad_rgb and
+// llvm_ad_spectral. In the LLVM variants a query records a native call per
+// SIMD packet into Dr.Jit's kernel (packet_call.h), so the plugins work in
+// Mitsuba's default symbolic mode and in evaluated mode alike; the textures
+// are evaluated by Dr.Jit and passed in as slot values. Every other variant
+// is registered with a constructor that throws a message naming the
+// supported ones, so a user sees why the plugin cannot load.
 
 #include "lamina.h"
+#include "packet_call.h"
 
 #include <mitsuba/core/properties.h>
 #include <mitsuba/core/string.h>
@@ -23,6 +28,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <deque>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -138,7 +146,16 @@ inline std::string json_string(std::string_view s) {
     return out + "\"";
 }
 
-inline const char *supported_variants() { return "scalar_rgb, scalar_spectral"; }
+inline const char *supported_variants() { return "scalar_rgb, scalar_spectral, llvm_ad_rgb, llvm_ad_spectral"; }
+
+/// A number of a variant's array type as a double (its first lane in the
+/// LLVM variants: constants, read outside any symbolic region).
+template <typename T> double scalar_of(const T &x) {
+    if constexpr (drjit::is_jit_v<T>)
+        return (double) drjit::slice(x, 0);
+    else
+        return (double) x;
+}
 
 } // namespace lamina_shim
 
@@ -149,6 +166,13 @@ public:
     MI_IMPORT_TYPES(Texture)
 
     LaminaBSDF(const Properties &props, const lamina_shim::ModelSpec &spec) : Base(props), m_type(spec.name) {
+        if constexpr (Jit) {
+            try {
+                lamina_jit::self_test();
+            } catch (const std::exception &e) {
+                Throw("%s: %s", m_type, e.what());
+            }
+        }
         if (spec.coating)
             read_nested(props);
         else
@@ -179,44 +203,64 @@ public:
 
     std::pair<BSDFSample3f, Spectrum> sample(const BSDFContext &ctx, const SurfaceInteraction3f &si,
                                              Float sample1, const Point2f &sample2,
-                                             Mask /* active */) const override {
-        float slots[4 * lamina_shim::MaxSlots];
-        lamina_context c = context(ctx, si, slots);
-        lamina_bsdf_sample out;
-        if (lamina_sample(m_material, &c, vec(si.wi), sample1, sample2.x(), sample2.y(), &out) != LAMINA_OK)
-            return { dr::zeros<BSDFSample3f>(), 0.f };
-        return to_mitsuba(out);
+                                             Mask active) const override {
+        if constexpr (Jit) {
+            auto out = jit_query(OpSample, ctx, si, nullptr, &sample1, &sample2, active);
+            return jit_sample(out, 0);
+        } else {
+            float slots[4 * lamina_shim::MaxSlots];
+            lamina_context c = context(ctx, si, slots);
+            lamina_bsdf_sample out;
+            if (lamina_sample(m_material, &c, vec(si.wi), sample1, sample2.x(), sample2.y(), &out) != LAMINA_OK)
+                return { dr::zeros<BSDFSample3f>(), 0.f };
+            return to_mitsuba(out);
+        }
     }
 
     Spectrum eval(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
-                  Mask /* active */) const override {
-        float slots[4 * lamina_shim::MaxSlots];
-        lamina_context c = context(ctx, si, slots);
-        lamina_spectrum out;
-        if (lamina_eval(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
-            return 0.f;
-        return spectrum(out);
+                  Mask active) const override {
+        if constexpr (Jit) {
+            auto out = jit_query(OpEvalPdf, ctx, si, &wo, nullptr, nullptr, active);
+            return jit_spectrum(out, 0);
+        } else {
+            float slots[4 * lamina_shim::MaxSlots];
+            lamina_context c = context(ctx, si, slots);
+            lamina_spectrum out;
+            if (lamina_eval(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+                return 0.f;
+            return spectrum(out);
+        }
     }
 
     Float pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si, const Vector3f &wo,
-              Mask /* active */) const override {
-        float slots[4 * lamina_shim::MaxSlots];
-        lamina_context c = context(ctx, si, slots);
-        float out = 0.f;
-        if (lamina_pdf(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
-            return 0.f;
-        return out;
+              Mask active) const override {
+        if constexpr (Jit) {
+            auto out = jit_query(OpEvalPdf, ctx, si, &wo, nullptr, nullptr, active);
+            return jit_float(out[Channels]);
+        } else {
+            float slots[4 * lamina_shim::MaxSlots];
+            lamina_context c = context(ctx, si, slots);
+            float out = 0.f;
+            if (lamina_pdf(m_material, &c, vec(si.wi), vec(wo), &out) != LAMINA_OK)
+                return 0.f;
+            return out;
+        }
     }
 
     std::pair<Spectrum, Float> eval_pdf(const BSDFContext &ctx, const SurfaceInteraction3f &si,
-                                        const Vector3f &wo, Mask /* active */) const override {
-        float slots[4 * lamina_shim::MaxSlots];
-        lamina_context c = context(ctx, si, slots);
-        lamina_spectrum v;
-        float p = 0.f;
-        if (lamina_eval_pdf(m_material, &c, vec(si.wi), vec(wo), &v, &p) != LAMINA_OK)
-            return { 0.f, 0.f };
-        return { spectrum(v), p };
+                                        const Vector3f &wo, Mask active) const override {
+        if constexpr (Jit) {
+            auto out = jit_query(OpEvalPdf, ctx, si, &wo, nullptr, nullptr, active);
+            return { jit_spectrum(out, 0), jit_float(out[Channels]) };
+        } else {
+            float slots[4 * lamina_shim::MaxSlots];
+            lamina_context c = context(ctx, si, slots);
+            lamina_spectrum v;
+            float p = 0.f;
+            if (lamina_eval_pdf(m_material, &c, vec(si.wi), vec(wo), &v, &p) != LAMINA_OK)
+                return { 0.f, 0.f };
+            return { spectrum(v), p };
+        }
     }
 
     /// eval_pdf and sample at one shading point (what Mitsuba's path
@@ -226,17 +270,23 @@ public:
                                                                         const SurfaceInteraction3f &si,
                                                                         const Vector3f &wo, Float sample1,
                                                                         const Point2f &sample2,
-                                                                        Mask /* active */) const override {
-        float slots[4 * lamina_shim::MaxSlots];
-        lamina_context c = context(ctx, si, slots);
-        lamina_spectrum v;
-        float p = 0.f;
-        lamina_bsdf_sample out;
-        if (lamina_eval_pdf_sample(m_material, &c, vec(si.wi), vec(wo), sample1, sample2.x(), sample2.y(), &v, &p,
-                                   &out) != LAMINA_OK)
-            return { 0.f, 0.f, dr::zeros<BSDFSample3f>(), 0.f };
-        auto [bs, weight] = to_mitsuba(out);
-        return { spectrum(v), p, bs, weight };
+                                                                        Mask active) const override {
+        if constexpr (Jit) {
+            auto out = jit_query(OpEvalPdfSample, ctx, si, &wo, &sample1, &sample2, active);
+            auto [bs, weight] = jit_sample(out, Channels + 1);
+            return { jit_spectrum(out, 0), jit_float(out[Channels]), bs, weight };
+        } else {
+            float slots[4 * lamina_shim::MaxSlots];
+            lamina_context c = context(ctx, si, slots);
+            lamina_spectrum v;
+            float p = 0.f;
+            lamina_bsdf_sample out;
+            if (lamina_eval_pdf_sample(m_material, &c, vec(si.wi), vec(wo), sample1, sample2.x(), sample2.y(), &v,
+                                       &p, &out) != LAMINA_OK)
+                return { 0.f, 0.f, dr::zeros<BSDFSample3f>(), 0.f };
+            auto [bs, weight] = to_mitsuba(out);
+            return { spectrum(v), p, bs, weight };
+        }
     }
 
     std::string to_string() const override {
@@ -255,6 +305,186 @@ public:
     MI_DECLARE_CLASS(LaminaBSDF)
 
 private:
+    static constexpr bool Jit = dr::is_jit_v<Float>;
+    /// Channels of a query's spectrum: 3 (RGB) or 4 wavelengths.
+    static constexpr uint32_t Channels = (uint32_t) dr::size_v<UnpolarizedSpectrum>;
+
+    /// The queries of the LLVM variants' packet calls. Rows in: wi, [wo],
+    /// [u1, u2x, u2y], [wavelengths], slot values (one row for a scalar
+    /// slot, `Channels` otherwise). Rows out: eval_pdf gives the value
+    /// (`Channels`) and the pdf; sample gives wo, pdf, eta, sampled type and
+    /// component (uint32 bits), and the weight (`Channels`); the combined
+    /// query gives the first then the second.
+    enum Op : uint32_t { OpEvalPdf = 0, OpSample = 1, OpEvalPdfSample = 2 };
+    static constexpr uint32_t SampleRows = 7 + Channels;
+
+    static constexpr bool has_wo(uint32_t op) { return op != OpSample; }
+    static constexpr bool has_sample(uint32_t op) { return op != OpEvalPdf; }
+    static constexpr uint32_t out_rows(uint32_t op) {
+        return (has_wo(op) ? Channels + 1 : 0) + (has_sample(op) ? SampleRows : 0);
+    }
+
+    /// Record one query of the LLVM variants: the textures evaluated by
+    /// Dr.Jit at `si`, everything else by lamina per packet.
+    std::vector<lamina_jit::U32> jit_query(uint32_t op, const BSDFContext &ctx, const SurfaceInteraction3f &si,
+                                           const Vector3f *wo, const Float *s1, const Point2f *s2,
+                                           const Mask &active) const {
+        if constexpr (Jit) {
+            std::vector<lamina_jit::U32> in;
+            auto put = [&](const Float &x) {
+                in.push_back(dr::reinterpret_array<lamina_jit::U32>(lamina_jit::F32::borrow(x.index())));
+            };
+            put(si.wi.x()); put(si.wi.y()); put(si.wi.z());
+            if (wo) { put(wo->x()); put(wo->y()); put(wo->z()); }
+            if (s1) { put(*s1); put(s2->x()); put(s2->y()); }
+            if constexpr (is_spectral_v<Spectrum>)
+                for (size_t i = 0; i < 4; ++i)
+                    put(si.wavelengths[i]);
+            for (const auto &[tex, scalar] : m_slots) {
+                if (scalar) {
+                    put(tex->eval_1(si, active));
+                } else {
+                    UnpolarizedSpectrum v = tex->eval(si, active);
+                    for (uint32_t j = 0; j < Channels; ++j)
+                        put(v[j]);
+                }
+            }
+            const lamina_jit::Site &s = site(op, ctx, (uint32_t) in.size());
+            return lamina_jit::call(s, in, lamina_jit::B::borrow(active.index()));
+        } else {
+            return {};
+        }
+    }
+
+    /// The call site of a query kind and context (made once, kept with the
+    /// BSDF: kernels refer to it by address).
+    const lamina_jit::Site &site(uint32_t op, const BSDFContext &ctx, uint32_t n_in) const {
+        uint32_t mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
+        std::lock_guard<std::mutex> guard(m_sites_lock);
+        for (const lamina_jit::Site &s : m_sites)
+            if (s.op == op && s.mode == mode && s.type_mask == ctx.type_mask && s.component == ctx.component &&
+                s.n_in == n_in)
+                return s;
+        lamina_jit::Site s;
+        s.owner = this;
+        s.run = &LaminaBSDF::jit_run;
+        s.op = op;
+        s.mode = mode;
+        s.type_mask = ctx.type_mask;
+        s.component = ctx.component;
+        s.n_in = n_in;
+        s.n_out = out_rows(op);
+        m_sites.push_back(s);
+        return m_sites.back();
+    }
+
+    /// One packet of a query, on the thread of Dr.Jit's kernel.
+    static void jit_run(const lamina_jit::Site &s, uint32_t width, const int32_t *valid, const uint32_t *in,
+                        uint32_t *out) {
+        const LaminaBSDF *self = static_cast<const LaminaBSDF *>(s.owner);
+        auto get = [&](uint32_t row, uint32_t l) {
+            float x;
+            std::memcpy(&x, in + row * width + l, 4);
+            return x;
+        };
+        auto put = [&](uint32_t row, uint32_t l, float x) { std::memcpy(out + row * width + l, &x, 4); };
+        auto put_u = [&](uint32_t row, uint32_t l, uint32_t x) { out[row * width + l] = x; };
+        for (uint32_t l = 0; l < width; ++l) {
+            for (uint32_t r = 0; r < s.n_out; ++r)
+                out[r * width + l] = 0u;
+            if (valid && !valid[l])
+                continue;
+            uint32_t r = 0;
+            lamina_vec3 wi{ get(0, l), get(1, l), get(2, l) }, wo{ 0.f, 0.f, 1.f };
+            r = 3;
+            if (has_wo(s.op)) {
+                wo = lamina_vec3{ get(3, l), get(4, l), get(5, l) };
+                r = 6;
+            }
+            float u[3] = { 0.f, 0.f, 0.f };
+            if (has_sample(s.op)) {
+                for (int i = 0; i < 3; ++i)
+                    u[i] = get(r + i, l);
+                r += 3;
+            }
+            lamina_context c;
+            c.mode = s.mode;
+            c.type_mask = s.type_mask;
+            c.component = s.component;
+            for (int i = 0; i < 4; ++i)
+                c.wavelengths[i] = 0.f;
+            if constexpr (is_spectral_v<Spectrum>) {
+                c.n_channels = 4;
+                for (int i = 0; i < 4; ++i)
+                    c.wavelengths[i] = get(r++, l);
+            } else {
+                c.n_channels = 3;
+            }
+            float slots[4 * lamina_shim::MaxSlots];
+            for (size_t k = 0; k < self->m_slots.size(); ++k) {
+                float *v = slots + 4 * k;
+                v[0] = v[1] = v[2] = v[3] = 0.f;
+                uint32_t n = self->m_slots[k].second ? 1 : Channels;
+                for (uint32_t j = 0; j < n; ++j)
+                    v[j] = get(r++, l);
+            }
+            c.slots = slots;
+            c.user = nullptr;
+            lamina_spectrum value;
+            float pdf = 0.f;
+            lamina_bsdf_sample bs;
+            lamina_status st = LAMINA_ERROR_ARGUMENT;
+            switch (s.op) {
+                case OpEvalPdf: st = lamina_eval_pdf(self->m_material, &c, wi, wo, &value, &pdf); break;
+                case OpSample: st = lamina_sample(self->m_material, &c, wi, u[0], u[1], u[2], &bs); break;
+                case OpEvalPdfSample:
+                    st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
+                    break;
+            }
+            if (st != LAMINA_OK)
+                continue;
+            uint32_t o = 0;
+            if (has_wo(s.op)) {
+                for (uint32_t j = 0; j < Channels; ++j)
+                    put(o++, l, value.v[j]);
+                put(o++, l, pdf);
+            }
+            if (has_sample(s.op) && bs.pdf > 0.f) {
+                put(o + 0, l, bs.wo.x);
+                put(o + 1, l, bs.wo.y);
+                put(o + 2, l, bs.wo.z);
+                put(o + 3, l, bs.pdf);
+                put(o + 4, l, bs.eta);
+                put_u(o + 5, l, bs.sampled_type);
+                put_u(o + 6, l, bs.sampled_component);
+                for (uint32_t j = 0; j < Channels; ++j)
+                    put(o + 7 + j, l, bs.weight.v[j]);
+            }
+        }
+    }
+
+    static Float jit_float(const lamina_jit::U32 &bits) {
+        return Float(dr::reinterpret_array<lamina_jit::F32>(bits));
+    }
+
+    static Spectrum jit_spectrum(const std::vector<lamina_jit::U32> &out, size_t first) {
+        UnpolarizedSpectrum r;
+        for (uint32_t j = 0; j < Channels; ++j)
+            r[j] = jit_float(out[first + j]);
+        return r;
+    }
+
+    /// The sample rows from `first` as Mitsuba's record (pdf 0: no sample).
+    static std::pair<BSDFSample3f, Spectrum> jit_sample(const std::vector<lamina_jit::U32> &out, size_t first) {
+        BSDFSample3f bs = dr::zeros<BSDFSample3f>();
+        bs.wo = Vector3f(jit_float(out[first]), jit_float(out[first + 1]), jit_float(out[first + 2]));
+        bs.pdf = jit_float(out[first + 3]);
+        bs.eta = jit_float(out[first + 4]);
+        bs.sampled_type = UInt32(out[first + 5]);
+        bs.sampled_component = UInt32(out[first + 6]);
+        return { bs, jit_spectrum(out, first + 7) };
+    }
+
     /// Register a texture-valued parameter.
     void add_texture(const std::string &name, ref<Texture> tex, bool scalar) {
         m_names.push_back(name);
@@ -367,14 +597,14 @@ private:
             const Texture *tex = m_textures[i].get();
             bool constant = !tex->is_spatially_varying();
             if (m_scalar[i] && constant) {
-                json += ",\"" + m_names[i] + "\":" + number(m_names[i], tex->mean());
+                json += ",\"" + m_names[i] + "\":" + number(m_names[i], lamina_shim::scalar_of(tex->mean()));
                 continue;
             }
             if (slots.size() >= lamina_shim::MaxSlots)
                 Throw("%s: too many textured parameters in one material (at most %zu)", m_type, lamina_shim::MaxSlots);
             if (constant) {
                 // Validate constant spectra once (lamina clamps slot values).
-                double mean = tex->mean();
+                double mean = lamina_shim::scalar_of(tex->mean());
                 if (!std::isfinite(mean) || mean < 0.0)
                     Throw("%s: parameter '%s' must be a finite number >= 0 (got %f)", m_type, m_names[i], mean);
                 if constexpr (!is_spectral_v<Spectrum>) {
@@ -382,8 +612,9 @@ private:
                     // texture evaluation and no slot per query), where lamina
                     // validates and warns about it like any other constant.
                     UnpolarizedSpectrum v = tex->eval(dr::zeros<SurfaceInteraction3f>());
-                    json += ",\"" + m_names[i] + "\":[" + number(m_names[i], v[0]) + "," + number(m_names[i], v[1]) +
-                            "," + number(m_names[i], v[2]) + "]";
+                    json += ",\"" + m_names[i] + "\":[" + number(m_names[i], lamina_shim::scalar_of(v[0])) + "," +
+                            number(m_names[i], lamina_shim::scalar_of(v[1])) + "," +
+                            number(m_names[i], lamina_shim::scalar_of(v[2])) + "]";
                     continue;
                 } else {
                     // Spectral: the spectrum stays a slot (evaluated per
@@ -406,6 +637,10 @@ private:
             if (auto *lamina = dynamic_cast<const LaminaBSDF *>(m_nested.get())) {
                 json += ",\"base\":" + lamina->describe(slots, externals, warnings);
             } else {
+                if constexpr (Jit)
+                    Throw("%s: a nested Mitsuba BSDF (%s) under a coat works in the scalar variants only so far; in "
+                          "%s use a lamina base (e.g. lambert, torrancesparrow)",
+                          m_type, m_nested->class_name(), "the LLVM variants");
                 json += ",\"base\":{\"type\":\"external\",\"index\":" + std::to_string(externals.size()) + "}";
                 externals.push_back(m_nested.get());
             }
@@ -422,7 +657,8 @@ private:
 
         m_ext_flags.assign(externals.size(), {});
         std::vector<lamina_external_bsdf> table(externals.size());
-        for (size_t k = 0; k < externals.size(); ++k) {
+        // (The LLVM variants have no externals: describe() rejects them.)
+        if constexpr (!Jit) for (size_t k = 0; k < externals.size(); ++k) {
             const Base *b = externals[k];
             for (size_t c = 0; c < b->component_count(); ++c)
                 m_ext_flags[k].push_back((uint32_t) b->flags(c));
@@ -640,6 +876,9 @@ private:
     /// their component flags (lamina copies them; kept for clarity).
     std::vector<ref<Base>> m_externals;
     std::vector<std::vector<uint32_t>> m_ext_flags;
+    /// The LLVM variants' call sites (addresses stay valid as it grows).
+    mutable std::deque<lamina_jit::Site> m_sites;
+    mutable std::mutex m_sites_lock;
 
     MI_TRAVERSE_CB(Base, m_textures, m_nested)
 };
@@ -661,10 +900,13 @@ inline ref<Object> unsupported(void *, const Properties &props) {
 
 inline void register_model(std::string_view name, PluginRegisterFn fn) {
     using RGB = LaminaBSDF<float, Color<float, 3>>;
+    using LlvmFloat = dr::DiffArray<JitBackend::LLVM, float>;
     fn(name, "scalar_rgb", RGB::Type, create<float, Color<float, 3>>);
     fn(name, "scalar_spectral", RGB::Type, create<float, mitsuba::Spectrum<float, 4>>);
-    for (const char *v : { "scalar_spectral_polarized", "llvm_ad_rgb", "llvm_ad_mono",
-                           "llvm_ad_mono_polarized", "llvm_ad_spectral", "llvm_ad_spectral_polarized",
+    fn(name, "llvm_ad_rgb", RGB::Type, create<LlvmFloat, Color<LlvmFloat, 3>>);
+    fn(name, "llvm_ad_spectral", RGB::Type, create<LlvmFloat, mitsuba::Spectrum<LlvmFloat, 4>>);
+    for (const char *v : { "scalar_spectral_polarized", "llvm_ad_mono",
+                           "llvm_ad_mono_polarized", "llvm_ad_spectral_polarized",
                            "cuda_ad_rgb", "cuda_ad_mono", "cuda_ad_mono_polarized", "cuda_ad_spectral",
                            "cuda_ad_spectral_polarized" })
         fn(name, v, RGB::Type, unsupported);
