@@ -8,6 +8,12 @@
 //! 1. `MITSUBA_PYTHON`: a Python interpreter that imports the pinned mitsuba;
 //! 2. the workspace-local environment `.venv/` (gitignored, at the root);
 //! 3. otherwise `.venv/` is created with `python3 -m venv` and pip, once.
+//!
+//! Mitsuba's LLVM variants also need a libLLVM shared library (19 or newer)
+//! at run time: `scripts/install-llvm.sh` locates it or installs Debian's
+//! `libllvm19`, and its path is handed on as `DEP_LAMINA_MITSUBA_SDK_LIBLLVM`
+//! (empty, with a warning, where it cannot be had: the scalar variants work
+//! without it).
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -35,8 +41,36 @@ fn main() {
     sdk.configure(&mut cc::Build::new()).file("plugins.cpp").include("../clib/include").compile("lamina_shim");
     sdk.link();
     sdk.export();
+    println!("cargo:libllvm={}", provision_llvm(&root));
 
     lay_out_plugin_folder();
+}
+
+/// The libLLVM that Dr.Jit's LLVM back end loads (`DRJIT_LIBLLVM_PATH`), or
+/// an empty string when the project's script could not find or install one.
+fn provision_llvm(root: &Path) -> String {
+    println!("cargo:rerun-if-env-changed=DRJIT_LIBLLVM_PATH");
+    let script = root.join("scripts/install-llvm.sh");
+    println!("cargo:rerun-if-changed={}", script.display());
+    let found = Command::new("sh").arg(&script).output();
+    match found {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            let path = text.lines().last().unwrap_or("").trim().to_string();
+            if Path::new(&path).is_file() {
+                // Re-run when the library goes away (e.g. a new machine).
+                println!("cargo:rerun-if-changed={path}");
+                return path;
+            }
+            println!("cargo:warning=lamina: {} printed no library path", script.display());
+        }
+        Ok(o) => println!(
+            "cargo:warning=lamina: no libLLVM for Mitsuba's LLVM variants (the scalar variants work without it): {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => println!("cargo:warning=lamina: cannot run {}: {e}", script.display()),
+    }
+    String::new()
 }
 
 fn find_python(root: &Path) -> PathBuf {

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -57,11 +58,17 @@ struct Site;
 /// inactive lanes must be written too (zeros).
 using RunFn = void (*)(const Site &site, uint32_t width, const int32_t *valid, const uint32_t *in, uint32_t *out);
 
-/// What a chain computes: set up once by its owner (at trace time) and
-/// alive as long as any kernel that calls it can run.
+/// What a chain computes. `call` copies it into a record that Dr.Jit owns:
+/// freed (and `owner` released) when the last variable that refers to it
+/// is, so a kernel can run after the caller dropped the owner (as
+/// mi.chi2.BSDFAdapter does: it builds a plugin per call and evaluates the
+/// results later).
 struct Site {
     const void *owner = nullptr;
     RunFn run = nullptr;
+    /// Keep `owner` alive while a kernel may call it (may be NULL).
+    void (*retain)(const void *owner) = nullptr;
+    void (*release)(const void *owner) = nullptr;
     uint32_t op = 0, mode = 0, type_mask = 0, component = 0;
     uint32_t n_in = 0, n_out = 0;
 };
@@ -135,6 +142,45 @@ inline void node_single(void *site, void * /* context */, uint8_t *buf) {
     node(nullptr, static_cast<const Site *>(site), buf, 1);
 }
 
+/// Records whose variables are gone. Dr.Jit releases a kernel's variables
+/// when it launches the kernel, which then runs asynchronously: a record is
+/// freed only after a later synchronisation (reap), never in the callback.
+struct Graveyard {
+    std::mutex lock;
+    std::vector<Site *> dead;
+};
+inline Graveyard &graveyard() {
+    static Graveyard *g = new Graveyard(); // never destroyed: callbacks may come late at exit
+    return *g;
+}
+
+inline void free_site(uint32_t /* index */, int free, void *payload) {
+    if (!free)
+        return;
+    Graveyard &g = graveyard();
+    std::lock_guard<std::mutex> guard(g.lock);
+    g.dead.push_back(static_cast<Site *>(payload));
+}
+
+/// Free the records of variables gone since the last call, once every
+/// kernel launched so far has finished.
+inline void reap() {
+    std::vector<Site *> dead;
+    {
+        Graveyard &g = graveyard();
+        std::lock_guard<std::mutex> guard(g.lock);
+        dead.swap(g.dead);
+    }
+    if (dead.empty())
+        return;
+    jit_sync_all_devices();
+    for (Site *s : dead) {
+        if (s->release)
+            s->release(s->owner);
+        delete s;
+    }
+}
+
 inline uint32_t next_chain() {
     static std::atomic<uint32_t> counter{ 0 };
     return counter.fetch_add(1, std::memory_order_relaxed) & 0xFFFFFF;
@@ -145,8 +191,9 @@ inline uint32_t next_chain() {
 /// Record a call of `site` on the rows `in` (32-bit patterns, each of the
 /// call's size or a literal) for the lanes of `active`; returns `site.n_out`
 /// rows. Records nodes only: evaluation is Dr.Jit's (symbolic or not).
-inline std::vector<U32> call(const Site &site, const std::vector<U32> &in, const B &active) {
+inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, const B &active) {
     using namespace detail;
+    const Site &site = proto;
     uint32_t width = jit_llvm_vector_width();
     if (width > MaxWidth)
         throw std::runtime_error("lamina: Dr.Jit's LLVM packets of " + std::to_string(width) +
@@ -158,7 +205,17 @@ inline std::vector<U32> call(const Site &site, const std::vector<U32> &in, const
                                  std::to_string(MaxOut) + ")");
     void *entry_point = width > 1 ? (void *) &node_packet : (void *) &node_single;
     U64 func = U64::steal(jit_var_pointer(JitBackend::LLVM, entry_point, 0, 0));
-    U64 scene = U64::steal(jit_var_pointer(JitBackend::LLVM, &site, 0, 0));
+    // The record the kernel reads, owned by its pointer variable (a kernel
+    // parameter, so kernels stay cached), whose callback hands it to the
+    // graveyard once the nodes that refer to it are gone. (Unique: the
+    // record's address is not reused before it is reaped, so no other
+    // pointer variable merges with it.)
+    reap();
+    Site *record = new Site(proto);
+    if (record->retain)
+        record->retain(record->owner);
+    U64 scene = U64::steal(jit_var_pointer(JitBackend::LLVM, record, 0, 0));
+    jit_var_set_callback(scene.index(), &free_site, record);
     uint32_t chain = next_chain();
     uint32_t n_in_nodes = in_nodes(site.n_in), n_nodes = n_in_nodes + out_nodes(site.n_out) - 1;
     B coherent(false);
@@ -221,7 +278,7 @@ inline void self_test() {
     static std::atomic<int> state{ 0 }; // 0 untested, 1 passed
     if (state.load() == 1)
         return;
-    static Site site;
+    Site site;
     site.run = &detail::probe_run;
     site.n_in = 23;
     site.n_out = 12;

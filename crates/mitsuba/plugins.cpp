@@ -29,8 +29,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <deque>
-#include <mutex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -349,33 +347,28 @@ private:
                         put(v[j]);
                 }
             }
-            const lamina_jit::Site &s = site(op, ctx, (uint32_t) in.size());
+            lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
             return lamina_jit::call(s, in, lamina_jit::B::borrow(active.index()));
         } else {
             return {};
         }
     }
 
-    /// The call site of a query kind and context (made once, kept with the
-    /// BSDF: kernels refer to it by address).
-    const lamina_jit::Site &site(uint32_t op, const BSDFContext &ctx, uint32_t n_in) const {
-        uint32_t mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
-        std::lock_guard<std::mutex> guard(m_sites_lock);
-        for (const lamina_jit::Site &s : m_sites)
-            if (s.op == op && s.mode == mode && s.type_mask == ctx.type_mask && s.component == ctx.component &&
-                s.n_in == n_in)
-                return s;
+    /// What a query's packet calls compute (lamina_jit::call keeps this BSDF
+    /// alive until the kernels that call it have run).
+    lamina_jit::Site site(uint32_t op, const BSDFContext &ctx, uint32_t n_in) const {
         lamina_jit::Site s;
         s.owner = this;
         s.run = &LaminaBSDF::jit_run;
+        s.retain = [](const void *o) { static_cast<const Object *>(o)->inc_ref(); };
+        s.release = [](const void *o) { static_cast<const Object *>(o)->dec_ref(); };
         s.op = op;
-        s.mode = mode;
+        s.mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
         s.type_mask = ctx.type_mask;
         s.component = ctx.component;
         s.n_in = n_in;
         s.n_out = out_rows(op);
-        m_sites.push_back(s);
-        return m_sites.back();
+        return s;
     }
 
     /// One packet of a query, on the thread of Dr.Jit's kernel.
@@ -876,9 +869,6 @@ private:
     /// their component flags (lamina copies them; kept for clarity).
     std::vector<ref<Base>> m_externals;
     std::vector<std::vector<uint32_t>> m_ext_flags;
-    /// The LLVM variants' call sites (addresses stay valid as it grows).
-    mutable std::deque<lamina_jit::Site> m_sites;
-    mutable std::mutex m_sites_lock;
 
     MI_TRAVERSE_CB(Base, m_textures, m_nested)
 };

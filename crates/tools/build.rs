@@ -22,4 +22,6 @@ fn main() {
     println!("cargo:rustc-env=LAMINA_MITSUBA_PYTHON={}", sdk.python.display());
     println!("cargo:rustc-env=LAMINA_MITSUBA_DIR={}", sdk.mitsuba.display());
     println!("cargo:rustc-env=LAMINA_TARGET={}", env::var("TARGET").unwrap());
+    // The libLLVM of Mitsuba's LLVM variants (empty where none could be had).
+    println!("cargo:rustc-env=LAMINA_LIBLLVM={}", env::var("DEP_LAMINA_MITSUBA_SDK_LIBLLVM").unwrap_or_default());
 }

@@ -26,6 +26,21 @@ pub fn mitsuba_python() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("LAMINA_MITSUBA_PYTHON")))
 }
 
+/// The libLLVM for Mitsuba's LLVM variants: `DRJIT_LIBLLVM_PATH` if set,
+/// else the one the build located or installed (scripts/install-llvm.sh).
+pub fn libllvm() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("DRJIT_LIBLLVM_PATH").filter(|p| !p.is_empty()) {
+        return Ok(PathBuf::from(p));
+    }
+    let built = env!("LAMINA_LIBLLVM");
+    if built.is_empty() || !std::path::Path::new(built).is_file() {
+        return Err("no libLLVM 19 or newer for Mitsuba's LLVM variants: run scripts/install-llvm.sh (it installs \
+                    Debian's libllvm19) and rebuild, or set DRJIT_LIBLLVM_PATH"
+            .into());
+    }
+    Ok(PathBuf::from(built))
+}
+
 /// The wheel's folder (libmitsuba.so, plugins/, data/ and the renderer binary).
 pub fn mitsuba_dir() -> PathBuf {
     PathBuf::from(env!("LAMINA_MITSUBA_DIR"))
