@@ -203,6 +203,10 @@ inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, cons
                                  std::to_string(site.n_out) + " outputs (the site declares " +
                                  std::to_string(site.n_in) + "; at most " + std::to_string(MaxIn) + " and " +
                                  std::to_string(MaxOut) + ")");
+    if (jit_flag(JitFlag::FreezingScope))
+        throw std::runtime_error("lamina's plugins cannot be used inside a frozen function (dr.freeze): a frozen "
+                                 "kernel is replayed without the records of its native calls; call the function "
+                                 "without dr.freeze");
     void *entry_point = width > 1 ? (void *) &node_packet : (void *) &node_single;
     U64 func = U64::steal(jit_var_pointer(JitBackend::LLVM, entry_point, 0, 0));
     // The record the kernel reads, owned by its pointer variable (a kernel

@@ -1597,6 +1597,109 @@ pub fn speed_goals(timings: Option<&[PairTiming]>, counts: Option<&[InstructionC
 }
 
 // ---------------------------------------------------------------------------
+// The LLVM variants.
+
+/// One row of the LLVM part: a lamina material and its built-in twin, each
+/// in a scalar variant and the matching LLVM one.
+#[derive(Clone, Debug)]
+pub struct LlvmTiming {
+    pub a: Config,
+    pub b: Config,
+    pub scalar: &'static str,
+    pub llvm: &'static str,
+    /// Median render seconds (Mitsuba's own "Rendering finished" figure):
+    /// A in the scalar variant, A and B in the LLVM variant's symbolic
+    /// (default) mode and in its evaluated mode.
+    pub a_scalar: f64,
+    pub a_llvm: f64,
+    pub b_llvm: f64,
+    pub a_evaluated: f64,
+    pub b_evaluated: f64,
+}
+
+/// Render times in Mitsuba's LLVM variants beside the scalar ones: each
+/// pair of [`PAIRS`] with a default-mode row, in `o.res`² at `o.spp`,
+/// `o.reps` repetitions (the configurations interleaved), after one warm-up
+/// render of each that fills Dr.Jit's kernel cache, so that the figures are
+/// the render and not the compilation of its kernels.
+pub fn llvm_timings(o: &MitsubaOptions) -> Result<Vec<LlvmTiming>, String> {
+    use render::EVALUATED;
+    let mut out = Vec::new();
+    let pairs = [(COAT_LOCAL, PLASTIC_MI), (TS, RC)];
+    for (a, b) in pairs {
+        for (scalar, llvm) in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")] {
+            if !o.variants.contains(&scalar) {
+                continue;
+            }
+            let evaluated = format!("{llvm}{EVALUATED}");
+            let runs: [(&Config, &str); 5] =
+                [(&a, scalar), (&a, llvm), (&b, llvm), (&a, evaluated.as_str()), (&b, evaluated.as_str())];
+            let mut times: Vec<Vec<f64>> = vec![Vec::new(); runs.len()];
+            // Warm-up at the measured size: Dr.Jit's kernels depend on it.
+            for (c, v) in runs {
+                render_config(c, v, o.res, o.spp, 0, &o.dir)?;
+            }
+            for rep in 0..o.reps {
+                for (k, (c, v)) in runs.iter().enumerate() {
+                    let (_, t) = render_config(c, v, o.res, o.spp, rep as u32, &o.dir)?;
+                    times[k].push(t.render.as_secs_f64());
+                }
+            }
+            let m: Vec<f64> = times.into_iter().map(median).collect();
+            out.push(LlvmTiming {
+                a,
+                b,
+                scalar,
+                llvm,
+                a_scalar: m[0],
+                a_llvm: m[1],
+                b_llvm: m[2],
+                a_evaluated: m[3],
+                b_evaluated: m[4],
+            });
+        }
+    }
+    Ok(out)
+}
+
+pub fn llvm_table(ts: &[LlvmTiming], o: &MitsubaOptions) -> String {
+    let mut s = format!(
+        "LLVM variants, {}×{} px, {} spp, path tracer depth 5, median render seconds over {} repetitions after a warm-up \
+         render (kernels cached); symbolic: Mitsuba's default mode, evaluated: `mitsuba -W -W`; targets: lamina in the \
+         LLVM variant's default mode no slower than in the scalar one, and within 2× of the built-in in the same mode:\n",
+        o.res, o.res, o.spp, o.reps
+    );
+    let _ = writeln!(
+        s,
+        "{:<18} {:<32} {:<15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>10} {:>10} {:>12}",
+        "variant", "A (lamina)", "B (Mitsuba)", "A scalar", "A llvm", "B llvm", "A eval.", "B eval.", "llvm/scal.",
+        "A/B llvm", "A/B eval."
+    );
+    for t in ts {
+        let (r1, r2) = (t.a_llvm / t.a_scalar, t.a_llvm / t.b_llvm);
+        let verdict = |x: f64, bound: f64| if x <= bound { "met" } else { "MISSED" };
+        let _ = writeln!(
+            s,
+            "{:<18} {:<32} {:<15} {:>8.3} {:>8.3} {:>8.3} {:>9.3} {:>9.3} {:>5.2} {:<4} {:>5.2} {:<6} {:>7.2}",
+            t.llvm,
+            t.a.label,
+            t.b.label,
+            t.a_scalar,
+            t.a_llvm,
+            t.b_llvm,
+            t.a_evaluated,
+            t.b_evaluated,
+            r1,
+            verdict(r1, 1.0),
+            r2,
+            verdict(r2, 2.0),
+            t.a_evaluated / t.b_evaluated
+        );
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------
 // The whole run.
 
 /// Run everything, printing as it goes; returns the full text printed.
@@ -1611,6 +1714,8 @@ pub struct Parts {
     pub slab: bool,
     /// Instruction counts of the Mitsuba pairs under callgrind.
     pub instructions: bool,
+    /// Render times in Mitsuba's LLVM variants (issue #14).
+    pub llvm: bool,
 }
 
 /// The slab part: every closed-form rung and the walk (N = 16) measured
@@ -1716,6 +1821,10 @@ pub fn run(
         say("\n");
         say(&efficiency_table(&e, m));
         timings = Some(t);
+    }
+    if parts.llvm {
+        say("\n");
+        say(&llvm_table(&llvm_timings(mitsuba)?, mitsuba));
     }
     let mut counts = None;
     if parts.instructions {

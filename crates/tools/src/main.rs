@@ -92,8 +92,9 @@ enum Command {
         rounds: usize,
         /// Parts to run: ladder, slab (the ladder against the geometric slab), effects, mitsuba,
         /// instructions (instruction counts of the Mitsuba pairs under valgrind's callgrind;
-        /// skipped with a message where valgrind is missing) (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "ladder,slab,effects,mitsuba,instructions")]
+        /// skipped with a message where valgrind is missing), llvm (render times in Mitsuba's
+        /// LLVM variants beside the scalar ones and the built-ins) (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "ladder,slab,effects,mitsuba,instructions,llvm")]
         parts: Vec<String>,
         /// A shorter run: reference N 2048, 5 timing rounds, 3 render repetitions, RGB only,
         /// instructions at GGX 0.2 only.
@@ -316,7 +317,7 @@ fn sweeps(queries: u64, seed: u64) -> bool {
 
 fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, parts: &[String], quick: bool) -> i32 {
     use lamina_tools::bench::{self, InstructionOptions, MitsubaOptions, Options, Parts, STACKS};
-    const PARTS: [&str; 5] = ["ladder", "slab", "effects", "mitsuba", "instructions"];
+    const PARTS: [&str; 6] = ["ladder", "slab", "effects", "mitsuba", "instructions", "llvm"];
     if let Some(bad) = parts.iter().find(|p| !PARTS.contains(&p.as_str())) {
         eprintln!("lamina bench: unknown part {bad:?} (parts: {})", PARTS.join(", "));
         return 2;
@@ -328,6 +329,7 @@ fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, part
         mitsuba: has("mitsuba"),
         slab: has("slab"),
         instructions: has("instructions"),
+        llvm: has("llvm"),
     };
     let stacks: Vec<_> = if ids.is_empty() {
         STACKS.to_vec()

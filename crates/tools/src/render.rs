@@ -87,6 +87,11 @@ fn children_cpu_time() -> Option<std::time::Duration> {
     Some(std::time::Duration::from_millis(ticks * 10))
 }
 
+/// Suffix of a variant name that renders it in Dr.Jit's evaluated
+/// (wavefront) mode: `mitsuba -W -W` turns off symbolic loops and calls.
+/// Without it a JIT variant renders in Mitsuba's default symbolic mode.
+pub const EVALUATED: &str = "/evaluated";
+
 /// Run the renderer: the image, its log (stdout) and the process's wall time.
 fn run_mitsuba(
     scene: &Path,
@@ -99,7 +104,17 @@ fn run_mitsuba(
         std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
     }
     let mut cmd = Command::new(mitsuba_command());
+    let (variant, evaluated) = match variant.strip_suffix(EVALUATED) {
+        Some(v) => (v, true),
+        None => (variant, false),
+    };
     cmd.arg("-m").arg(variant).arg("-a").arg(&plugins).arg("-o").arg(out);
+    if evaluated {
+        cmd.arg("-W").arg("-W");
+    }
+    if variant.starts_with("llvm_") {
+        cmd.env("DRJIT_LIBLLVM_PATH", host::libllvm()?);
+    }
     for (k, v) in defines {
         cmd.arg("-D").arg(format!("{k}={v}"));
     }

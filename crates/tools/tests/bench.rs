@@ -212,7 +212,7 @@ fn missing_valgrind_gives_the_message() {
     let (text, counts) = bench::instructions_part(&o).expect("a missing valgrind is not an error");
     assert!(counts.is_none());
     assert!(text.contains("instruction counts skipped") && text.contains("scripts/install-valgrind.sh"), "{text}");
-    let parts = Parts { ladder: false, effects: false, mitsuba: false, slab: false, instructions: true };
+    let parts = Parts { ladder: false, effects: false, mitsuba: false, slab: false, instructions: true, llvm: false };
     let dir = std::env::temp_dir().join(format!("lamina-bench-novalgrind-{}", std::process::id()));
     let out = bench::run(&[], &reduced(), &dir.join("bench.svg"), parts, &bench::MitsubaOptions::default(), &o)
         .expect("the bench runs on without valgrind");

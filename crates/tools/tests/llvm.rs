@@ -1,0 +1,201 @@
+//! lamina's plugins in Mitsuba's LLVM variants (llvm_ad_rgb, llvm_ad_spectral),
+//! which record one native call per SIMD packet into Dr.Jit's kernels
+//! (crates/mitsuba/packet_call.h):
+//! - per query (tests/llvm/queries.py): `lambert` equals `diffuse` to 1e-6 and
+//!   `torrancesparrow` equals `roughconductor` to 1e-4, as in the scalar
+//!   variants (tests/builtin.rs); every plugin of the harness's table (and a
+//!   textured coat) gives in the LLVM variants what it gives in the scalar
+//!   ones to 1e-5;
+//! - renders: the report's comparison scenes, ours beside the built-in in
+//!   llvm_ad_rgb, in Mitsuba's default symbolic mode and in evaluated mode
+//!   (the statistics of tests/scenes.rs), a coat over Lambert in llvm_ad_rgb
+//!   against scalar_rgb (independent random numbers: the seed-independent
+//!   statistics) and symbolic against evaluated (the same random numbers:
+//!   same-seed error below 1 % of the noise);
+//! - Mitsuba's own chi-square test (`mi.chi2.ChiSquareTest` with
+//!   `mi.chi2.BSDFAdapter`, tests/llvm/chi2.py) on every plugin of the
+//!   harness's table and on the built-ins lamina's models equal: a lamina
+//!   plugin must pass wherever its built-in twin does (docs/llvm.md lists
+//!   where Mitsuba's test rejects both, and why).
+
+use lamina_tools::harness::PLUGIN_TABLE;
+use lamina_tools::host;
+use lamina_tools::render::{self, Comparison, EVALUATED};
+use lamina_tools::report::{run_comparison, COMPARISONS};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lamina-llvm-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run a script of tests/llvm with the plugin folder and a JSON file.
+fn python(script: &str, json: &serde_json::Value, dir: &std::path::Path) -> String {
+    let input = dir.join("input.json");
+    std::fs::write(&input, json.to_string()).unwrap();
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/llvm").join(script);
+    let llvm = host::libllvm().unwrap_or_else(|e| panic!("{e}"));
+    let out = Command::new(host::mitsuba_python())
+        .arg(&path)
+        .arg(host::plugin_dir().expect("plugin folder (build first)"))
+        .arg(&input)
+        .env("DRJIT_LIBLLVM_PATH", llvm)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{script} failed ({}):\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    stdout
+}
+
+#[test]
+fn queries_equal_the_builtins_and_the_scalar_variants() {
+    let dir = scratch("queries");
+    let table: Vec<&str> = PLUGIN_TABLE.iter().map(|(xml, _)| *xml).collect();
+    let out = python("queries.py", &serde_json::json!(table), &dir);
+    eprintln!("{out}");
+    // Every twin in both variants and every table entry in both pairs of variants.
+    assert_eq!(out.lines().filter(|l| l.starts_with("twin ")).count(), 8, "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (table.len() + 1), "{out}");
+    assert!(out.lines().last() == Some("ok"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn comparison_scenes_render_like_the_builtins_in_both_modes() {
+    let dir = scratch("scenes");
+    for c in COMPARISONS {
+        for variant in ["llvm_ad_rgb", "llvm_ad_rgb/evaluated"] {
+            let r = run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{} {variant}: {e}", c.id));
+            let f = &r.figures;
+            eprintln!("{} {variant}: {f:?}", c.id);
+            assert!(f.bias_z <= Comparison::MAX_BIAS_Z, "{} {variant}: bias {:.2} standard errors", c.id, f.bias_z);
+            assert!(f.noise_ratio <= Comparison::MAX_NOISE_RATIO, "{} {variant}: noise ratio {:.3}", c.id, f.noise_ratio);
+            assert!(
+                f.passes_identical(),
+                "{} {variant}: same-seed error {:.2e} vs noise {:.2e}",
+                c.id,
+                f.relative_error,
+                f.relative_noise
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_coat_renders_in_llvm_as_in_scalar() {
+    let dir = scratch("coat");
+    let scene = render::scene("compare_coating.xml");
+    let r = |variant: &str, seed: u32, tag: &str| {
+        let d = [
+            ("distribution", "ggx".to_string()),
+            ("alpha", "0.2".to_string()),
+            ("seed", render::independent_seed(seed)),
+            ("spp", "32".to_string()),
+        ];
+        render::render(&scene, variant, &d, &dir.join(format!("{tag}.exr")))
+            .unwrap_or_else(|e| panic!("{variant}: {e}"))
+    };
+    let (s0, s1) = (r("scalar_rgb", 0, "s0"), r("scalar_rgb", 1, "s1"));
+    let (l0, l1) = (r("llvm_ad_rgb", 0, "l0"), r("llvm_ad_rgb", 1, "l1"));
+    let (e0, e1) = (r(&format!("llvm_ad_rgb{EVALUATED}"), 0, "e0"), r(&format!("llvm_ad_rgb{EVALUATED}"), 1, "e1"));
+    // The variants draw different random numbers: seed-independent statistics.
+    let f = Comparison::new(&l0, &l1, &s0, &s1);
+    eprintln!("llvm vs scalar: {f:?}");
+    assert!(f.passes(), "the coat in llvm_ad_rgb differs from scalar_rgb: {f:?}");
+    // Symbolic and evaluated mode draw the same numbers: the same image.
+    let g = Comparison::new(&e0, &e1, &l0, &l1);
+    eprintln!("evaluated vs symbolic: {g:?}");
+    assert!(g.passes_identical(), "evaluated and symbolic mode differ: {g:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The built-in that a table entry equals, if any: `lambert` is `diffuse`;
+/// `torrancesparrow` with Smith masking and conductor Fresnel is
+/// `roughconductor` (same parameters).
+fn twin(xml: &str) -> Option<String> {
+    if xml.starts_with(r#"<bsdf type="lambert""#) {
+        return Some(xml.replacen("lambert", "diffuse", 1));
+    }
+    if xml.starts_with(r#"<bsdf type="torrancesparrow""#) && !xml.contains("vcavity") && !xml.contains("int_ior") {
+        return Some(xml.replacen("torrancesparrow", "roughconductor", 1));
+    }
+    None
+}
+
+/// The harness's table less the random walk (`mode="reference"`), whose pdf
+/// is an estimate that costs a walk per point: Mitsuba's test integrates
+/// 101 × 202 × 16 points (2.5 minutes per angle at ires 4); `lamina check`
+/// covers it (tests/harness.rs).
+fn chi2_cases() -> Vec<(String, Vec<f32>)> {
+    let mut cases: Vec<(String, Vec<f32>)> = Vec::new();
+    for (xml, angles) in PLUGIN_TABLE.iter().filter(|(xml, _)| !xml.contains(r#"value="reference""#)) {
+        cases.push((xml.to_string(), angles.to_vec()));
+        if let Some(t) = twin(xml) {
+            cases.push((t, angles.to_vec()));
+        }
+    }
+    cases
+}
+
+/// Negative controls (Python BSDFs of tests/llvm/chi2.py): Mitsuba's test
+/// must reject them at every quadrature it is given.
+const WRONG: [&str; 2] = [
+    r#"<bsdf type="lamina_test_mismatched"><string name="kind" value="pdf_high"/></bsdf>"#,
+    r#"<bsdf type="lamina_test_mismatched"><string name="kind" value="roughness"/></bsdf>"#,
+];
+
+#[test]
+fn mitsubas_chi_square_passes_every_plugin_where_its_twin_passes() {
+    let dir = scratch("chi2");
+    let mut cases = chi2_cases();
+    for w in WRONG {
+        cases.push((w.to_string(), vec![30.0]));
+    }
+    let out = python("chi2.py", &serde_json::json!(cases), &dir);
+    let results: Vec<serde_json::Value> =
+        out.lines().filter(|l| l.starts_with('{')).map(|l| serde_json::from_str(l).unwrap()).collect();
+    // The quadrature (ires) at which a case passed, None where every one rejects it.
+    let verdicts = |xml: &str, angle: f64| -> Vec<(serde_json::Value, Option<u64>)> {
+        let v: Vec<_> = results
+            .iter()
+            .filter(|r| r["xml"] == xml && (r["angle"].as_f64().unwrap() - angle).abs() < 1e-3)
+            .map(|r| {
+                let tiers = r["tiers"].as_array().unwrap();
+                let passed = tiers.iter().find(|t| t[1].as_bool().unwrap()).map(|t| t[0].as_u64().unwrap());
+                (r["component"].clone(), passed)
+            })
+            .collect();
+        assert!(!v.is_empty(), "no result for {xml} at {angle}:\n{out}");
+        v
+    };
+    let mut failures = Vec::new();
+    let mut summary = String::new();
+    for (xml, angles) in PLUGIN_TABLE.iter().filter(|(xml, _)| !xml.contains(r#"value="reference""#)) {
+        for &a in angles.iter() {
+            let a = f64::from(a);
+            for (component, passed) in verdicts(xml, a) {
+                let theirs = twin(xml).map(|t| {
+                    verdicts(&t, a).into_iter().find(|(c, _)| *c == component).map(|(_, p)| p).unwrap_or(None)
+                });
+                summary += &format!("{a:>4}° component {component}: ires {passed:?} (twin: {theirs:?}) {xml}\n");
+                match (passed, theirs) {
+                    (Some(_), _) => {}
+                    (None, Some(None)) => {}
+                    (None, Some(Some(t))) => failures.push(format!("{xml} at {a}°: rejected, its twin passes at ires {t}")),
+                    (None, None) => failures.push(format!("{xml} at {a}°: rejected at every quadrature (no twin)")),
+                }
+            }
+        }
+    }
+    eprintln!("{summary}");
+    for w in WRONG {
+        for (_, passed) in verdicts(w, 30.0) {
+            assert!(passed.is_none(), "Mitsuba's test accepted a wrong BSDF ({w}) at ires {passed:?}");
+        }
+    }
+    assert!(failures.is_empty(), "Mitsuba's chi-square test:\n{}", failures.join("\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
