@@ -56,8 +56,8 @@ fn queries_equal_the_builtins_and_the_scalar_variants() {
     let out = python("queries.py", &serde_json::json!(table), &dir);
     eprintln!("{out}");
     // Every twin in both variants and every table entry in both pairs of variants.
-    assert_eq!(out.lines().filter(|l| l.starts_with("twin ")).count(), 8, "{out}");
-    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (table.len() + 1), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("twin ")).count(), 10, "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (table.len() + 3), "{out}");
     assert!(out.lines().last() == Some("ok"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }

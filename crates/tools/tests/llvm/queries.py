@@ -209,7 +209,23 @@ for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
         print(f"twin {variant} {ours}: worst {worst:.2e} (tolerance {tol:.0e})", flush=True)
 
 # Every plugin of the harness's table (plus textured parameters): llvm = scalar.
+# Bitmaps (4x4 texels, bilinear): a reflectance and a roughness.
+import os
+import tempfile
+
+TEX_DIR = tempfile.mkdtemp(prefix="lamina-llvm-tex-")
+mi.set_variant("scalar_rgb")
+COLOR_EXR = os.path.join(TEX_DIR, "color.exr")
+ALPHA_EXR = os.path.join(TEX_DIR, "alpha.exr")
+mi.Bitmap(mi.TensorXf([((i * 7) % 10) / 10 * 0.8 + 0.1 for i in range(48)], shape=(4, 4, 3))).write(COLOR_EXR)
+mi.Bitmap(mi.TensorXf([((i * 3) % 10) / 10 * 0.5 + 0.02 for i in range(16)], shape=(4, 4, 1))).write(ALPHA_EXR)
 EXTRA = [
+    f'<bsdf type="roughcoating"><texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/>'
+    f'<boolean name="raw" value="true"/></texture><bsdf type="torrancesparrow"><string name="material" value="Cu"/>'
+    f'<texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/><boolean name="raw" value="true"/>'
+    f'</texture></bsdf></bsdf>',
+    f'<bsdf type="lambert"><texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/>'
+    f'</texture></bsdf>',
     '<bsdf type="roughcoating"><string name="distribution" value="ggx"/><texture type="checkerboard" name="alpha">'
     '<float name="color0" value="0.05"/><float name="color1" value="0.4"/></texture>'
     '<bsdf type="lambert"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
@@ -221,4 +237,19 @@ for xml in TABLE + EXTRA:
         # The same code on both sides: the samples are compared as they are.
         worst = compare(queries(llvm, load(llvm, xml)), queries(scalar, b), 1e-5, f"{llvm} {xml}", None)
         print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
+TWIN_BITMAP = f'<texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/></texture>'
+for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
+    b = load(variant, f'<bsdf type="diffuse">{TWIN_BITMAP}</bsdf>')
+    worst = compare(queries(variant, load(variant, f'<bsdf type="lambert">{TWIN_BITMAP}</bsdf>')), queries(variant, b),
+                    1e-6, f"{variant} bitmap lambert", lambda wis, wos: at(variant, b, wis, wos))
+    print(f"twin {variant} bitmap lambert vs diffuse: worst {worst:.2e} (tolerance 1e-06)", flush=True)
+# Any other variant: a clear error naming the supported ones.
+try:
+    load("llvm_ad_mono", '<bsdf type="lambert"/>')
+    raise AssertionError("lambert loaded in llvm_ad_mono")
+except RuntimeError as e:
+    assert "llvm_ad_rgb" in str(e) and "scalar_spectral" in str(e), e
+    print("unsupported:", str(e).splitlines()[-1], flush=True)
+import shutil
+shutil.rmtree(TEX_DIR, ignore_errors=True)
 print("ok")
