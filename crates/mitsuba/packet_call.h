@@ -18,8 +18,10 @@
 // as its `id` input, so Dr.Jit emits them in order; the inputs are staged and
 // the outputs kept between the nodes of a chain in a thread-local table
 // keyed by the chain's number (a packet runs its whole chain on one thread
-// before the next packet starts). The node's `flags` input carries the chain
-// number and the node's index. Each node depends on the previous one through
+// before the next packet starts). The node's `flags` input carries the
+// node's index, the `scene` pointer the chain's record (a kernel parameter:
+// nothing that changes between traces is a literal of the kernel, so Dr.Jit
+// compiles a render's kernel once and finds it in its cache afterwards). Each node depends on the previous one through
 // geomID, which no caller sees, so evaluating some outputs early (a kernel
 // split) makes Dr.Jit record the chain again rather than run half of it.
 
@@ -71,6 +73,8 @@ struct Site {
     void (*release)(const void *owner) = nullptr;
     uint32_t op = 0, mode = 0, type_mask = 0, component = 0;
     uint32_t n_in = 0, n_out = 0;
+    /// The chain's number (set by `call`): its entry in the staging table.
+    uint32_t chain = 0;
 };
 
 namespace detail {
@@ -106,11 +110,14 @@ inline Entry &entry(uint32_t chain) {
     return table[chain & 255];
 }
 
-/// One node of a chain, for one packet.
-inline void node(const int32_t *valid, const Site *site, uint8_t *buf, uint32_t width) {
-    uint32_t header = field(buf, RayFlags, width)[0];
-    uint32_t chain = header >> 8, k = header & 255;
-    Entry &e = entry(chain);
+/// One node of a chain, for one packet (`width` a template parameter for
+/// the usual packet widths, so that the row copies compile to a few vector
+/// moves instead of calls to memcpy).
+template <uint32_t W>
+inline void node_w(const int32_t *valid, const Site *site, uint8_t *buf, uint32_t width_) {
+    const uint32_t width = W ? W : width_;
+    uint32_t k = field(buf, RayFlags, width)[0];
+    Entry &e = entry(site->chain); // one thread-local look-up per node
     uint32_t n_in_nodes = in_nodes(site->n_in);
     if (k < n_in_nodes) {
         for (uint32_t j = 0; j < InPerNode; ++j) {
@@ -136,10 +143,16 @@ inline void node(const int32_t *valid, const Site *site, uint8_t *buf, uint32_t 
 /// The entry points Dr.Jit calls: packets of more than one lane get the
 /// valid mask first; one-lane kernels pass no mask.
 inline void node_packet(const int32_t *valid, void *site, void * /* context */, uint8_t *buf) {
-    node(valid, static_cast<const Site *>(site), buf, jit_llvm_vector_width());
+    const Site *s = static_cast<const Site *>(site);
+    switch (uint32_t w = jit_llvm_vector_width()) {
+        case 4: node_w<4>(valid, s, buf, w); break;
+        case 8: node_w<8>(valid, s, buf, w); break;
+        case 16: node_w<16>(valid, s, buf, w); break;
+        default: node_w<0>(valid, s, buf, w); break;
+    }
 }
 inline void node_single(void *site, void * /* context */, uint8_t *buf) {
-    node(nullptr, static_cast<const Site *>(site), buf, 1);
+    node_w<1>(nullptr, static_cast<const Site *>(site), buf, 1);
 }
 
 /// Records whose variables are gone. Dr.Jit releases a kernel's variables
@@ -220,7 +233,7 @@ inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, cons
         record->retain(record->owner);
     U64 scene = U64::steal(jit_var_pointer(JitBackend::LLVM, record, 0, 0));
     jit_var_set_callback(scene.index(), &free_site, record);
-    uint32_t chain = next_chain();
+    record->chain = next_chain();
     uint32_t n_in_nodes = in_nodes(site.n_in), n_nodes = n_in_nodes + out_nodes(site.n_out) - 1;
     B coherent(false);
     U32 dep(0u), zero(0u);
@@ -239,7 +252,10 @@ inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, cons
             else
                 mask_slot = in[row];
         }
-        U32 header((chain << 8) | k);
+        // The node's index: a literal, the same in every trace, so that the
+        // kernel's IR (and Dr.Jit's cache of compiled kernels) does not change
+        // from one trace to the next; the chain's number is in the record.
+        U32 header(k);
         uint32_t args[14] = { coherent.index(), active.index(), f[0].index(), f[1].index(), f[2].index(),
                               f[3].index(), f[4].index(), f[5].index(), f[6].index(), f[7].index(),
                               f[8].index(), mask_slot.index(), dep.index(), header.index() };

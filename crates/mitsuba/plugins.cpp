@@ -359,7 +359,9 @@ private:
     lamina_jit::Site site(uint32_t op, const BSDFContext &ctx, uint32_t n_in) const {
         lamina_jit::Site s;
         s.owner = this;
-        s.run = &LaminaBSDF::jit_run;
+        s.run = op == OpEvalPdf ? &LaminaBSDF::jit_run<OpEvalPdf>
+              : op == OpSample  ? &LaminaBSDF::jit_run<OpSample>
+                                : &LaminaBSDF::jit_run<OpEvalPdfSample>;
         s.retain = [](const void *o) { static_cast<const Object *>(o)->inc_ref(); };
         s.release = [](const void *o) { static_cast<const Object *>(o)->dec_ref(); };
         s.op = op;
@@ -371,87 +373,83 @@ private:
         return s;
     }
 
-    /// One packet of a query, on the thread of Dr.Jit's kernel.
+    /// One packet of a query, on the thread of Dr.Jit's kernel. The query
+    /// kind is a template parameter and everything that does not vary per
+    /// lane is set up once per packet: this loop is the per-lane overhead of
+    /// the LLVM variants over the scalar ones (docs/llvm.md#speed).
+    template <uint32_t OpK>
     static void jit_run(const lamina_jit::Site &s, uint32_t width, const int32_t *valid, const uint32_t *in,
                         uint32_t *out) {
+        constexpr bool Wo = has_wo(OpK), Smp = has_sample(OpK);
         const LaminaBSDF *self = static_cast<const LaminaBSDF *>(s.owner);
+        std::memset(out, 0, sizeof(uint32_t) * s.n_out * width);
         auto get = [&](uint32_t row, uint32_t l) {
             float x;
             std::memcpy(&x, in + row * width + l, 4);
             return x;
         };
         auto put = [&](uint32_t row, uint32_t l, float x) { std::memcpy(out + row * width + l, &x, 4); };
-        auto put_u = [&](uint32_t row, uint32_t l, uint32_t x) { out[row * width + l] = x; };
+        lamina_context c;
+        c.mode = s.mode;
+        c.type_mask = s.type_mask;
+        c.component = s.component;
+        c.n_channels = is_spectral_v<Spectrum> ? 4 : 3;
+        for (int i = 0; i < 4; ++i)
+            c.wavelengths[i] = 0.f;
+        float slots[4 * lamina_shim::MaxSlots] = {};
+        c.slots = slots;
+        c.user = nullptr;
+        constexpr uint32_t First = 3 + (Wo ? 3 : 0) + (Smp ? 3 : 0); // wavelengths, then slots
+        const size_t n_slots = self->m_slots.size();
         for (uint32_t l = 0; l < width; ++l) {
-            for (uint32_t r = 0; r < s.n_out; ++r)
-                out[r * width + l] = 0u;
             if (valid && !valid[l])
                 continue;
-            uint32_t r = 0;
             lamina_vec3 wi{ get(0, l), get(1, l), get(2, l) }, wo{ 0.f, 0.f, 1.f };
-            r = 3;
-            if (has_wo(s.op)) {
+            if constexpr (Wo)
                 wo = lamina_vec3{ get(3, l), get(4, l), get(5, l) };
-                r = 6;
-            }
             float u[3] = { 0.f, 0.f, 0.f };
-            if (has_sample(s.op)) {
-                for (int i = 0; i < 3; ++i)
-                    u[i] = get(r + i, l);
-                r += 3;
-            }
-            lamina_context c;
-            c.mode = s.mode;
-            c.type_mask = s.type_mask;
-            c.component = s.component;
-            for (int i = 0; i < 4; ++i)
-                c.wavelengths[i] = 0.f;
-            if constexpr (is_spectral_v<Spectrum>) {
-                c.n_channels = 4;
+            if constexpr (Smp)
+                for (uint32_t i = 0; i < 3; ++i)
+                    u[i] = get((Wo ? 6 : 3) + i, l);
+            uint32_t r = First;
+            if constexpr (is_spectral_v<Spectrum>)
                 for (int i = 0; i < 4; ++i)
                     c.wavelengths[i] = get(r++, l);
-            } else {
-                c.n_channels = 3;
-            }
-            float slots[4 * lamina_shim::MaxSlots];
-            for (size_t k = 0; k < self->m_slots.size(); ++k) {
-                float *v = slots + 4 * k;
-                v[0] = v[1] = v[2] = v[3] = 0.f;
+            for (size_t k = 0; k < n_slots; ++k) {
                 uint32_t n = self->m_slots[k].second ? 1 : Channels;
                 for (uint32_t j = 0; j < n; ++j)
-                    v[j] = get(r++, l);
+                    slots[4 * k + j] = get(r++, l);
             }
-            c.slots = slots;
-            c.user = nullptr;
             lamina_spectrum value;
             float pdf = 0.f;
             lamina_bsdf_sample bs;
-            lamina_status st = LAMINA_ERROR_ARGUMENT;
-            switch (s.op) {
-                case OpEvalPdf: st = lamina_eval_pdf(self->m_material, &c, wi, wo, &value, &pdf); break;
-                case OpSample: st = lamina_sample(self->m_material, &c, wi, u[0], u[1], u[2], &bs); break;
-                case OpEvalPdfSample:
-                    st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
-                    break;
-            }
+            lamina_status st;
+            if constexpr (OpK == OpEvalPdf)
+                st = lamina_eval_pdf(self->m_material, &c, wi, wo, &value, &pdf);
+            else if constexpr (OpK == OpSample)
+                st = lamina_sample(self->m_material, &c, wi, u[0], u[1], u[2], &bs);
+            else
+                st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
             if (st != LAMINA_OK)
                 continue;
             uint32_t o = 0;
-            if (has_wo(s.op)) {
+            if constexpr (Wo) {
                 for (uint32_t j = 0; j < Channels; ++j)
                     put(o++, l, value.v[j]);
                 put(o++, l, pdf);
             }
-            if (has_sample(s.op) && bs.pdf > 0.f) {
-                put(o + 0, l, bs.wo.x);
-                put(o + 1, l, bs.wo.y);
-                put(o + 2, l, bs.wo.z);
-                put(o + 3, l, bs.pdf);
-                put(o + 4, l, bs.eta);
-                put_u(o + 5, l, bs.sampled_type);
-                put_u(o + 6, l, bs.sampled_component);
-                for (uint32_t j = 0; j < Channels; ++j)
-                    put(o + 7 + j, l, bs.weight.v[j]);
+            if constexpr (Smp) {
+                if (bs.pdf > 0.f) {
+                    put(o + 0, l, bs.wo.x);
+                    put(o + 1, l, bs.wo.y);
+                    put(o + 2, l, bs.wo.z);
+                    put(o + 3, l, bs.pdf);
+                    put(o + 4, l, bs.eta);
+                    out[(o + 5) * width + l] = bs.sampled_type;
+                    out[(o + 6) * width + l] = bs.sampled_component;
+                    for (uint32_t j = 0; j < Channels; ++j)
+                        put(o + 7 + j, l, bs.weight.v[j]);
+                }
             }
         }
     }

@@ -119,7 +119,8 @@ fn twin(xml: &str) -> Option<String> {
     if xml.starts_with(r#"<bsdf type="lambert""#) {
         return Some(xml.replacen("lambert", "diffuse", 1));
     }
-    if xml.starts_with(r#"<bsdf type="torrancesparrow""#) && !xml.contains("vcavity") && !xml.contains("int_ior") {
+    let builtin_options = !xml.contains("vcavity") && !xml.contains("int_ior") && !xml.contains(r#"value="gaussian""#);
+    if xml.starts_with(r#"<bsdf type="torrancesparrow""#) && builtin_options {
         return Some(xml.replacen("torrancesparrow", "roughconductor", 1));
     }
     None
