@@ -158,12 +158,16 @@ fn mitsubas_chi_square_passes_every_plugin_where_its_twin_passes() {
     let out = python("chi2.py", &serde_json::json!(cases), &dir);
     let results: Vec<serde_json::Value> =
         out.lines().filter(|l| l.starts_with('{')).map(|l| serde_json::from_str(l).unwrap()).collect();
-    // The quadrature (ires) at which a case passed, None where every one rejects it.
+    // The quadrature (ires) at which a case passed, None where every one
+    // rejects it (Some(0): only delta lobes, nothing for the test to do).
     let verdicts = |xml: &str, angle: f64| -> Vec<(serde_json::Value, Option<u64>)> {
         let v: Vec<_> = results
             .iter()
             .filter(|r| r["xml"] == xml && (r["angle"].as_f64().unwrap() - angle).abs() < 1e-3)
             .map(|r| {
+                if r["delta_only"].as_bool() == Some(true) {
+                    return (r["component"].clone(), Some(0));
+                }
                 let tiers = r["tiers"].as_array().unwrap();
                 let passed = tiers.iter().find(|t| t[1].as_bool().unwrap()).map(|t| t[0].as_u64().unwrap());
                 (r["component"].clone(), passed)

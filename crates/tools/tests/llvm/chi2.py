@@ -80,6 +80,12 @@ for xml, angles in cases:
                     for i in range(n) if not bsdf.flags(i) & DELTA]
     else:
         contexts = [(None, mi.BSDFContext())]
+    if not contexts:
+        # Only delta lobes (smoothconductor, smoothdielectric): no density.
+        for angle in angles:
+            print(json.dumps({"xml": xml, "angle": angle, "component": None, "tiers": [], "delta_only": True}),
+                  flush=True)
+        continue
     for angle in angles:
         t = math.radians(angle)
         wi = [math.sin(t), 0.0, math.cos(t)]
