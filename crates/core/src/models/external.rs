@@ -115,3 +115,33 @@ impl AlbedoEstimate for BoundExternal<'_> {
         self.desc.diffuse_fraction
     }
 }
+
+// The material description (see docs/architecture.md, "Adding a model"):
+// `Model::External` holds the host's `External` itself, and binds it into
+// `Leaf::External` (a `BoundExternal` borrows the material), both part of
+// the registry's fixed frame; this declaration registers the parser.
+
+use crate::material::registry::Declared;
+use crate::material::{err, field, ErrorKind, Fields, Host, ModelDoc, ParamError, Parser};
+use crate::models::Model;
+use serde_json::Value;
+
+impl Declared for External {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "external",
+        summary: "A BSDF of the host renderer (C ABI: `lamina_material_create_with_externals`; in Mitsuba, any nested non-lamina BSDF), usable as a base.",
+        fields: &[field(Host::Index, "index", "integer", "required", "index into the host's list of external BSDFs")],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        let path = f.path("index");
+        let i = f.get("index").and_then(Value::as_u64).ok_or_else(|| ParamError {
+            field: path.clone(),
+            message: "an external base needs an integer index into the host's BSDF list".into(),
+            kind: ErrorKind::Value,
+        })? as usize;
+        match p.externals.get(i) {
+            Some(e) => Ok(Model::External(e.clone())),
+            None => err(&path, format!("no external BSDF {i} (the host supplied {})", p.externals.len())),
+        }
+    }
+}

@@ -399,6 +399,126 @@ pub fn parse_lobes(s: &str) -> Result<Vec<(Vec3, f32)>, String> {
     Ok(out)
 }
 
+// The material description (see docs/architecture.md, "Adding a model").
+
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{err, field, FieldDoc, Fields, Host, ModelDoc, ParamError, Parser, Query, SpecParam};
+use crate::models::{Leaf, Model};
+use glam::Vec4;
+use serde_json::Value;
+
+/// `lafortune` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LafortuneDesc {
+    diffuse: SpecParam,
+    specular: SpecParam,
+    /// (C, exponent, reflectance) per lobe.
+    lobes: Vec<(Vec3, f32, SpecParam)>,
+}
+
+/// The fields of one lobe of the array form (not a model: not in `MODELS`).
+const LOBE_FIELDS: [FieldDoc; 5] = [
+    field(Host::Number, "cx", "float", "-1", "coefficient Cx"),
+    field(Host::Number, "cy", "float", "-1", "coefficient Cy"),
+    field(Host::Number, "cz", "float", "1", "coefficient Cz"),
+    field(Host::Number, "exponent", "float", "20", "exponent n ≥ 0"),
+    field(Host::Texture, "reflectance", "spectrum", "1", "the lobe's reflectance"),
+];
+
+impl Declared for LafortuneDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "lafortune",
+        summary: "Lafortune et al. 1997: generalised cosine lobes [Cx ux vx + Cy uy vy + Cz uz vz]^n plus a diffuse term.",
+        fields: &[
+            field(Host::Texture, "diffuse_reflectance", "spectrum", "0.5", "Lambertian albedo ρd"),
+            field(Host::Text, "lobes", "array or string", "one lobe (-1, -1, 1, 20)", "up to 8 lobes: [{\"cx\", \"cy\", \"cz\", \"exponent\", \"reflectance\"}, ...] or (Mitsuba) \"cx cy cz n; ...\"; Cx = Cy = -1, Cz = 1 is a Phong lobe"),
+            field(Host::Texture, "specular_reflectance", "spectrum", "1", "scale factor on every lobe (colours them)"),
+        ],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        Ok(Self {
+            diffuse: p.spectrum(f, "diffuse_reflectance")?,
+            specular: p.spectrum(f, "specular_reflectance")?,
+            lobes: lobes(p, f)?,
+        }
+        .into())
+    }
+}
+
+/// The lobes: an array of {"cx", "cy", "cz", "exponent", "reflectance"}
+/// objects, or Mitsuba's string form "cx cy cz n; ...". By default one
+/// lobe of [`LOBE_FIELDS`]' defaults.
+fn lobes(p: &mut Parser, f: &Fields) -> Result<Vec<(Vec3, f32, SpecParam)>, ParamError> {
+    let path = f.path("lobes");
+    let lobes = match f.get("lobes") {
+        None => {
+            let none = serde_json::Map::new();
+            let lf = Fields::new(&none, String::new(), &LOBE_FIELDS, "a lobe", false)?;
+            let c = Vec3::new(lf.default("cx"), lf.default("cy"), lf.default("cz"));
+            vec![(c, lf.default("exponent"), SpecParam::Const(Vec4::splat(lf.default("reflectance"))))]
+        }
+        Some(Value::String(text)) => parse_lobes(text)
+            .map_err(|m| ParamError { field: path.clone(), message: m, kind: crate::material::ErrorKind::Value })?
+            .into_iter()
+            .map(|(c, n)| (c, n, SpecParam::Const(Vec4::ONE)))
+            .collect(),
+        Some(Value::Array(items)) => {
+            let mut lobes = Vec::new();
+            for (i, item) in items.iter().enumerate() {
+                let Value::Object(obj) = item else {
+                    return err(
+                        &format!("{path}[{i}]"),
+                        "a lobe must be an object {\"cx\", \"cy\", \"cz\", \"exponent\"}",
+                    );
+                };
+                let lf = Fields::new(obj, format!("{path}[{i}]."), &LOBE_FIELDS, "a lobe", false)?;
+                let num = |k: &str| -> Result<f32, ParamError> {
+                    match lf.get(k) {
+                        None => Ok(lf.default(k)),
+                        Some(v) => v.as_f64().map(|x| x as f32).filter(|x| x.is_finite()).ok_or_else(|| ParamError {
+                            field: lf.path(k),
+                            message: format!("expected a finite number, got {v}"),
+                            kind: crate::material::ErrorKind::Value,
+                        }),
+                    }
+                };
+                let c = Vec3::new(num("cx")?, num("cy")?, num("cz")?);
+                let n = num("exponent")?;
+                lf.range("exponent").check(&lf.path("exponent"), n)?;
+                lobes.push((c, n, p.spectrum(&lf, "reflectance")?));
+            }
+            lobes
+        }
+        Some(v) => return err(&path, format!("expected an array of lobes or a string \"cx cy cz n; ...\", got {v}")),
+    };
+    if lobes.len() > MAX_LOBES {
+        return err(&path, format!("at most {MAX_LOBES} lobes (got {})", lobes.len()));
+    }
+    Ok(lobes)
+}
+
+impl LeafModel for LafortuneDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        let scale = self.specular.get(q);
+        let mut bound = [LafortuneLobe::new(Vec3::ZERO, 0.0, Vec4::ZERO); MAX_LOBES];
+        for (b, (c, n, r)) in bound.iter_mut().zip(&self.lobes) {
+            *b = LafortuneLobe::new(*c, *n, r.get(q) * scale);
+        }
+        Leaf::Lafortune(Lafortune::new(self.diffuse.get(q), &bound[..self.lobes.len().min(MAX_LOBES)]))
+    }
+    fn components(&self) -> Vec<u32> {
+        let aniso = if self.lobes.iter().any(|(c, ..)| c.x != c.y) { flags::ANISOTROPIC } else { 0 };
+        vec![flags::DIFFUSE_REFLECTION | flags::FRONT_SIDE, flags::GLOSSY_REFLECTION | flags::FRONT_SIDE | aniso]
+    }
+    fn heap_bytes(&self) -> usize {
+        self.diffuse.heap_bytes()
+            + self.specular.heap_bytes()
+            + self.lobes.capacity() * std::mem::size_of::<(Vec3, f32, SpecParam)>()
+            + self.lobes.iter().map(|(_, _, r)| r.heap_bytes()).sum::<usize>()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,6 +7,9 @@
 //! same directions as Mitsuba's `diffuse` for the same random numbers).
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{field, Fields, Host, ModelDoc, ParamError, Parser, Query, SpecParam};
+use crate::models::{Leaf, Model};
 use crate::spectrum::Spectrum;
 use crate::warp;
 use glam::{Vec2, Vec3};
@@ -58,6 +61,38 @@ impl crate::models::coating::AlbedoEstimate for Lambert {
     }
     fn diffuse_fraction(&self) -> f32 {
         1.0
+    }
+}
+
+// The material description (see docs/architecture.md, "Adding a model").
+
+/// `lambert` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LambertDesc {
+    pub(crate) reflectance: SpecParam,
+}
+
+impl Declared for LambertDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "lambert",
+        summary: "Ideal diffuse reflection, f = ρ/π (equals Mitsuba's `diffuse`).",
+        fields: &[field(Host::Texture, "reflectance", "spectrum", "0.5", "diffuse albedo ρ, ≥ 0 per channel")],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        Ok(Self { reflectance: p.spectrum(f, "reflectance")? }.into())
+    }
+}
+
+impl LeafModel for LambertDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        Leaf::Lambert(Lambert { reflectance: self.reflectance.get(q) })
+    }
+    fn components(&self) -> Vec<u32> {
+        vec![Lambert::FLAGS]
+    }
+    fn heap_bytes(&self) -> usize {
+        self.reflectance.heap_bytes()
     }
 }
 

@@ -263,6 +263,69 @@ impl AlbedoEstimate for OrenNayar {
     }
 }
 
+// The material description (see docs/architecture.md, "Adding a model").
+
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{
+    err, field, sane_nonneg, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam,
+};
+use crate::models::{Leaf, Model};
+
+/// `orennayar` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct OrenNayarDesc {
+    reflectance: SpecParam,
+    /// σ in radians, or the RMS slope α when `from_alpha`.
+    roughness: FloatParam,
+    from_alpha: bool,
+    form: OrenNayarForm,
+}
+
+impl Declared for OrenNayarDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "orennayar",
+        summary: "Oren–Nayar 1994 rough diffuse reflection: the lecture's qualitative A/B form or the full model with interreflection.",
+        fields: &[
+            field(Host::Texture, "reflectance", "spectrum", "0.5", "albedo ρ of the facets"),
+            field(Host::ScalarTexture, "alpha", "float", "0.2", "RMS slope; σ = α/√2 (Mitsuba 0.6 `roughdiffuse`'s convention)"),
+            field(Host::ScalarTexture, "sigma", "float", "—", "instead of alpha: standard deviation of the facet angle, radians (0 is Lambert)"),
+            field(Host::Choice, "form", "string", "\"full\"", "full (C1, C2, C3 and the ρ² interreflection term) or qualitative (A + B max(0, cos Δφ) sin α tan β)"),
+        ],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        if f.has("sigma") && f.has("alpha") {
+            return err(&f.path("sigma"), "give either sigma (radians) or alpha (RMS slope), not both");
+        }
+        let from_alpha = !f.has("sigma");
+        Ok(Self {
+            reflectance: p.spectrum(f, "reflectance")?,
+            // sigma is read only when given (its default is alpha's).
+            roughness: if from_alpha { p.float(f, "alpha")? } else { p.float_or(f, "sigma", 0.0)? },
+            from_alpha,
+            form: match f.choice("form", &["full", "qualitative"])?.as_str() {
+                "full" => OrenNayarForm::Full,
+                _ => OrenNayarForm::Qualitative,
+            },
+        }
+        .into())
+    }
+}
+
+impl LeafModel for OrenNayarDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        let r = sane_nonneg(self.roughness.get(q));
+        let sigma = if self.from_alpha { sigma_from_alpha(r) } else { r };
+        Leaf::OrenNayar(OrenNayar::new(self.reflectance.get(q), sigma, self.form))
+    }
+    fn components(&self) -> Vec<u32> {
+        OrenNayar::COMPONENTS.to_vec()
+    }
+    fn heap_bytes(&self) -> usize {
+        self.reflectance.heap_bytes()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -277,6 +277,87 @@ impl Phong {
     }
 }
 
+// The material description (see docs/architecture.md, "Adding a model").
+
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{
+    field, sane_nonneg, FieldDoc, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam,
+};
+use crate::models::{Leaf, Model};
+
+/// `phong` and `blinnphong` as a material holds them.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PhongDesc {
+    lobe: PhongLobe,
+    diffuse: SpecParam,
+    specular: SpecParam,
+    exponent: FloatParam,
+    normalized: bool,
+}
+
+const PHONG_FIELDS: [FieldDoc; 4] = [
+    field(Host::Texture, "diffuse_reflectance", "spectrum", "0.5", "Lambertian albedo ρd"),
+    field(Host::Texture, "specular_reflectance", "spectrum", "0.2", "lobe scale k_s"),
+    field(Host::ScalarTexture, "exponent", "float", "30", "n ≥ 0 (clamped to 1e5)"),
+    field(
+        Host::Bool,
+        "normalized",
+        "bool",
+        "false",
+        "true: scale the lobe so its albedo at normal incidence is k_s exactly",
+    ),
+];
+
+impl Declared for PhongDesc {
+    const DOCS: &'static [ModelDoc] = &[
+        ModelDoc {
+            name: "phong",
+            summary: "Phong's empirical lobe k_s cos^n(R, wo) plus a diffuse term (the lecture's form; reciprocal, not energy conserving unless normalized).",
+            fields: &PHONG_FIELDS,
+        },
+        ModelDoc {
+            name: "blinnphong",
+            summary: "Blinn–Phong: k_s cos^n(n, h) plus a diffuse term (reciprocal, not energy conserving unless normalized).",
+            fields: &PHONG_FIELDS,
+        },
+    ];
+    fn parse(p: &mut Parser, f: &Fields, ty: &str) -> Result<Model, ParamError> {
+        Ok(Self {
+            lobe: if ty == "phong" { PhongLobe::Phong } else { PhongLobe::BlinnPhong },
+            diffuse: p.spectrum(f, "diffuse_reflectance")?,
+            specular: p.spectrum(f, "specular_reflectance")?,
+            exponent: p.float(f, "exponent")?,
+            normalized: f.bool("normalized")?,
+        }
+        .into())
+    }
+}
+
+impl LeafModel for PhongDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        Leaf::Phong(Phong::new(
+            self.lobe,
+            self.diffuse.get(q),
+            self.specular.get(q),
+            sane_nonneg(self.exponent.get(q)),
+            self.normalized,
+        ))
+    }
+    fn components(&self) -> Vec<u32> {
+        Phong::COMPONENTS.to_vec()
+    }
+    fn heap_bytes(&self) -> usize {
+        self.diffuse.heap_bytes() + self.specular.heap_bytes()
+    }
+    fn type_name(&self) -> &'static str {
+        match self.lobe {
+            PhongLobe::Phong => "phong",
+            PhongLobe::BlinnPhong => "blinnphong",
+        }
+    }
+}
+
 #[cfg(test)]
 impl Phong {
     fn albedo_estimate_parts(&self) -> (Spectrum, Spectrum) {

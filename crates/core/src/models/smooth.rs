@@ -276,6 +276,92 @@ impl AlbedoEstimate for SmoothDielectric {
     }
 }
 
+// The material descriptions (see docs/architecture.md, "Adding a model").
+
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{field, Fields, Host, ModelDoc, ParamError, Parser, Query, SpecParam};
+use crate::models::{Leaf, Model};
+
+/// `smoothconductor` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SmoothConductorDesc {
+    eta: SpecParam,
+    k: SpecParam,
+    specular: SpecParam,
+}
+
+impl Declared for SmoothConductorDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "smoothconductor",
+        summary: "Ideal mirror reflection with conductor Fresnel: one delta lobe (equals Mitsuba's `conductor`); usable as a base.",
+        fields: &[
+            field(Host::Conductor, "eta", "spectrum", "0", "conductor IOR, real part (≥ 0)"),
+            field(Host::Conductor, "k", "spectrum", "1", "conductor IOR, imaginary part (≥ 0); eta 0, k 1 is a perfect mirror"),
+            field(Host::Conductor, "material", "string", "\"none\"", "named conductor (the Mitsuba plugin resolves every Mitsuba name; the C ABI knows \"none\")"),
+            field(Host::Texture, "specular_reflectance", "spectrum", "1", "scale factor on the reflection"),
+        ],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        let (eta, k) = p.conductor(f)?;
+        Ok(Self { eta, k, specular: p.spectrum(f, "specular_reflectance")? }.into())
+    }
+}
+
+impl LeafModel for SmoothConductorDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        Leaf::SmoothConductor(SmoothConductor::new(self.eta.get(q), self.k.get(q), self.specular.get(q)))
+    }
+    fn components(&self) -> Vec<u32> {
+        SmoothConductor::COMPONENTS.to_vec()
+    }
+    fn heap_bytes(&self) -> usize {
+        self.eta.heap_bytes() + self.k.heap_bytes() + self.specular.heap_bytes()
+    }
+}
+
+/// `smoothdielectric` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SmoothDielectricDesc {
+    eta: f32,
+    reflectance: SpecParam,
+    transmittance: SpecParam,
+}
+
+impl Declared for SmoothDielectricDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "smoothdielectric",
+        summary: "Ideal reflection and Snell refraction with dielectric Fresnel: two delta lobes (equals Mitsuba's `dielectric`). Under a coating only its reflection is seen.",
+        fields: &[
+            field(Host::Ior, "int_ior", "float or name", "\"bk7\"", "interior IOR"),
+            field(Host::Ior, "ext_ior", "float or name", "\"air\"", "exterior IOR"),
+            field(Host::Texture, "specular_reflectance", "spectrum", "1", "scale factor on the reflection"),
+            field(Host::Texture, "specular_transmittance", "spectrum", "1", "scale factor on the transmission"),
+        ],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        Ok(Self {
+            eta: f.ior("int_ior")? / f.ior("ext_ior")?,
+            reflectance: p.spectrum(f, "specular_reflectance")?,
+            transmittance: p.spectrum(f, "specular_transmittance")?,
+        }
+        .into())
+    }
+}
+
+impl LeafModel for SmoothDielectricDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        Leaf::SmoothDielectric(SmoothDielectric::new(self.eta, self.reflectance.get(q), self.transmittance.get(q)))
+    }
+    fn components(&self) -> Vec<u32> {
+        SmoothDielectric::COMPONENTS.to_vec()
+    }
+    fn heap_bytes(&self) -> usize {
+        self.reflectance.heap_bytes() + self.transmittance.heap_bytes()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -371,6 +371,83 @@ impl crate::models::coating::AlbedoEstimate for Strauss {
     }
 }
 
+// The material description (see docs/architecture.md, "Adding a model").
+
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{field, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam};
+use crate::models::{Leaf, Model};
+
+/// `strauss` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct StraussDesc {
+    color: SpecParam,
+    smoothness: FloatParam,
+    metalness: FloatParam,
+    transparency: FloatParam,
+}
+
+impl Declared for StraussDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "strauss",
+        summary: "Strauss 1990: smoothness, metalness and transparency in [0, 1] (empirical, not reciprocal).",
+        fields: &[
+            field(
+                Host::Texture,
+                "color",
+                "spectrum",
+                "0.5",
+                "surface colour c in [0, 1]: the diffuse colour and the tint of metallic highlights",
+            )
+            .unit(),
+            field(
+                Host::ScalarTexture,
+                "smoothness",
+                "float",
+                "0.5",
+                "s in [0, 1] (capped at 0.999): specular exponent 3/(1 − s)",
+            )
+            .unit(),
+            field(Host::ScalarTexture, "metalness", "float", "0", "m in [0, 1]: less diffuse, highlight tinted by c")
+                .unit(),
+            field(
+                Host::ScalarTexture,
+                "transparency",
+                "float",
+                "0",
+                "t in [0, 1]: reduces reflection (no transmission lobe)",
+            )
+            .unit(),
+        ],
+    }];
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        Ok(Self {
+            color: p.spectrum(f, "color")?,
+            smoothness: p.float(f, "smoothness")?,
+            metalness: p.float(f, "metalness")?,
+            transparency: p.float(f, "transparency")?,
+        }
+        .into())
+    }
+}
+
+impl LeafModel for StraussDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        Leaf::Strauss(Strauss::new(
+            self.color.get(q),
+            self.smoothness.get(q),
+            self.metalness.get(q),
+            self.transparency.get(q),
+        ))
+    }
+    fn components(&self) -> Vec<u32> {
+        Strauss::COMPONENTS.to_vec()
+    }
+    fn heap_bytes(&self) -> usize {
+        self.color.heap_bytes()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

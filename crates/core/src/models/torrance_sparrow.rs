@@ -217,6 +217,140 @@ impl<D: Distribution> crate::models::coating::AlbedoEstimate for TorranceSparrow
     }
 }
 
+// The material description (see docs/architecture.md, "Adding a model").
+
+use crate::gaussian::Gaussian;
+use crate::material::registry::{Declared, LeafModel};
+use crate::material::{
+    err, field, sane_nonneg, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam,
+};
+use crate::microfacet::{Beckmann, Ggx};
+use crate::models::{Leaf, Model};
+use glam::Vec4;
+
+/// The microfacet distribution of `torrancesparrow`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum MicrofacetKind {
+    Beckmann,
+    Ggx,
+    Gaussian,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum FresnelDesc {
+    Conductor { eta: SpecParam, k: SpecParam },
+    Dielectric { eta: f32 },
+}
+
+/// `torrancesparrow` as a material holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct TorranceSparrowDesc {
+    pub(crate) distribution: MicrofacetKind,
+    pub(crate) alpha_u: FloatParam,
+    pub(crate) alpha_v: FloatParam,
+    pub(crate) masking: Masking,
+    pub(crate) sample_visible: bool,
+    pub(crate) fresnel: FresnelDesc,
+    pub(crate) specular: SpecParam,
+}
+
+impl Declared for TorranceSparrowDesc {
+    const DOCS: &'static [ModelDoc] = &[ModelDoc {
+        name: "torrancesparrow",
+        summary: "Microfacet reflection f = F·D·G / (4 cosθi cosθo) (equals Mitsuba's `roughconductor` with Smith masking and conductor Fresnel).",
+        fields: &[
+            field(Host::Choice, "distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann, ggx or gaussian (the lecture's D = c·exp(−(θm/α)²), isotropic)"),
+            field(Host::ScalarTexture, "alpha", "float", "0.1", "isotropic roughness α ≥ 0 (clamped to 1e-4)"),
+            field(Host::ScalarTexture, "alpha_u", "float", "—", "roughness along the tangent; give with alpha_v instead of alpha"),
+            field(Host::ScalarTexture, "alpha_v", "float", "—", "roughness along the bitangent"),
+            field(Host::Choice, "masking", "string", "\"smith\"", "shadowing-masking: smith or vcavity (the lecture's Torrance–Sparrow form)"),
+            field(Host::Bool, "sample_visible", "bool", "true", "sample visible normals (else all normals)"),
+            field(Host::Conductor, "eta", "spectrum", "0", "conductor IOR, real part (≥ 0)"),
+            field(Host::Conductor, "k", "spectrum", "1", "conductor IOR, imaginary part (≥ 0)"),
+            field(Host::Conductor, "material", "string", "\"none\"", "named conductor; through the C ABI only \"none\" (eta 0, k 1: a perfect mirror) — the Mitsuba plugin resolves every Mitsuba name"),
+            field(Host::Ior, "int_ior", "float or name", "—", "interior IOR: makes the Fresnel term dielectric (e.g. 1.5 or \"bk7\")"),
+            field(Host::Ior, "ext_ior", "float or name", "\"air\" if int_ior is given", "exterior IOR of the dielectric Fresnel term"),
+            field(Host::Texture, "specular_reflectance", "spectrum", "1", "scale factor on the specular lobe"),
+        ],
+    }];
+
+    fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
+        let distribution = match f.choice("distribution", &["beckmann", "ggx", "gaussian"])?.as_str() {
+            "ggx" => MicrofacetKind::Ggx,
+            "gaussian" => MicrofacetKind::Gaussian,
+            _ => MicrofacetKind::Beckmann,
+        };
+        let (alpha_u, alpha_v) = p.roughness(f)?;
+        if distribution == MicrofacetKind::Gaussian && alpha_u != alpha_v {
+            return err(&f.path("alpha_u"), "the gaussian distribution is isotropic: give alpha");
+        }
+        let masking =
+            if f.choice("masking", &["smith", "vcavity"])? == "smith" { Masking::Smith } else { Masking::VCavity };
+        let sample_visible = f.bool("sample_visible")?;
+        let dielectric = f.has("int_ior") || f.has("ext_ior");
+        let conductor_keys = ["eta", "k", "material"].into_iter().filter(|k| f.has(k)).collect::<Vec<_>>();
+        let fresnel = if dielectric {
+            if let Some(k) = conductor_keys.first() {
+                return err(
+                    &f.path(k),
+                    "give either a conductor (eta/k/material) or a dielectric (int_ior/ext_ior), not both",
+                );
+            }
+            // Declared in words (the Fresnel term is a conductor's unless
+            // one of them is given): bk7 inside, air outside.
+            let int_ior = f.ior_or("int_ior", 1.5046)?;
+            let ext_ior = f.ior_or("ext_ior", 1.000277)?;
+            FresnelDesc::Dielectric { eta: int_ior / ext_ior }
+        } else {
+            let (eta, k) = p.conductor(f)?;
+            FresnelDesc::Conductor { eta, k }
+        };
+        let specular = p.spectrum(f, "specular_reflectance")?;
+        Ok(Self { distribution, alpha_u, alpha_v, masking, sample_visible, fresnel, specular }.into())
+    }
+}
+
+impl LeafModel for TorranceSparrowDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
+        let au = sane_nonneg(self.alpha_u.get(q));
+        let av = sane_nonneg(self.alpha_v.get(q));
+        let fresnel = match &self.fresnel {
+            FresnelDesc::Conductor { eta, k } => {
+                FresnelTerm::Conductor { eta: eta.get(q).max(Vec4::ZERO), k: k.get(q).max(Vec4::ZERO) }
+            }
+            FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
+        };
+        let specular = self.specular.get(q);
+        macro_rules! ts {
+            ($d:ty) => {
+                TorranceSparrow {
+                    distribution: <$d>::new(au, av),
+                    fresnel,
+                    masking: self.masking,
+                    sample_visible: self.sample_visible,
+                    specular,
+                }
+            };
+        }
+        match self.distribution {
+            MicrofacetKind::Beckmann => Leaf::TsBeckmann(ts!(Beckmann)),
+            MicrofacetKind::Ggx => Leaf::TsGgx(ts!(Ggx)),
+            MicrofacetKind::Gaussian => Leaf::TsGaussian(ts!(Gaussian)),
+        }
+    }
+    fn components(&self) -> Vec<u32> {
+        vec![TorranceSparrow::<Ggx>::flags(self.alpha_u != self.alpha_v)]
+    }
+    fn heap_bytes(&self) -> usize {
+        self.specular.heap_bytes()
+            + match &self.fresnel {
+                FresnelDesc::Conductor { eta, k } => eta.heap_bytes() + k.heap_bytes(),
+                FresnelDesc::Dielectric { .. } => 0,
+            }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
