@@ -609,8 +609,8 @@ pub(crate) struct Fields<'a> {
 
 impl<'a> Fields<'a> {
     /// The fields `obj` (at path `prefix`) declared by `decl`: rejects any
-    /// other field, naming `what` and the declared ones.
-    /// (`typed`: a material, whose `type` is not a field.)
+    /// other field, naming `what` and the declared ones. `typed`: `obj` is
+    /// a material, `what` its type, and `type` is not a field.
     pub(crate) fn new(
         obj: &'a Map<String, Value>,
         prefix: String,
@@ -624,7 +624,8 @@ impl<'a> Fields<'a> {
                 return structure_err(
                     &format!("{prefix}{key}"),
                     format!(
-                        "unknown field of {what} (fields: {})",
+                        "unknown field of {} (fields: {})",
+                        if typed { format!("\"{what}\"") } else { what.to_string() },
                         decl.iter().map(|f| f.name).collect::<Vec<_>>().join(", ")
                     ),
                 );
@@ -644,12 +645,18 @@ impl<'a> Fields<'a> {
     fn decl(&self, name: &str) -> &'static FieldDoc {
         self.decl.iter().find(|f| f.name == name).unwrap_or_else(|| panic!("field {name} is not declared"))
     }
-    /// The declared default of `name`, parsed (a quoted name without its quotes).
-    pub(crate) fn default<T: std::str::FromStr>(&self, name: &str) -> T {
+    /// The declared default of `name` as text (a quoted name without its quotes).
+    fn default_str(&self, name: &str) -> &'static str {
         let d = self.decl(name).default;
-        let text = d.strip_prefix('"').and_then(|d| d.strip_suffix('"')).unwrap_or(d);
-        text.parse().unwrap_or_else(|_| {
-            panic!("the declared default of {name} ({d}) is not a value: read it with an _or accessor")
+        d.strip_prefix('"').and_then(|d| d.strip_suffix('"')).unwrap_or(d)
+    }
+    /// The declared default of `name`, parsed.
+    pub(crate) fn default<T: std::str::FromStr>(&self, name: &str) -> T {
+        self.default_str(name).parse().unwrap_or_else(|_| {
+            panic!(
+                "the declared default of {name} ({}) is not a value: read it with an _or accessor",
+                self.decl(name).default
+            )
         })
     }
     /// The declared range of `name`.
@@ -658,7 +665,7 @@ impl<'a> Fields<'a> {
     }
     /// A string (lower-cased), by default the declared one.
     pub(crate) fn string(&self, name: &str) -> Result<String, ParamError> {
-        self.string_or(name, &self.default::<String>(name))
+        self.string_or(name, self.default_str(name))
     }
     pub(crate) fn string_or(&self, name: &str, default: &str) -> Result<String, ParamError> {
         match self.get(name) {
@@ -669,7 +676,7 @@ impl<'a> Fields<'a> {
     }
     /// A string field that must be one of `allowed` (lower-cased).
     pub(crate) fn choice(&self, name: &str, allowed: &[&str]) -> Result<String, ParamError> {
-        self.choice_or(name, &self.default::<String>(name), allowed)
+        self.choice_or(name, self.default_str(name), allowed)
     }
     pub(crate) fn choice_or(&self, name: &str, default: &str, allowed: &[&str]) -> Result<String, ParamError> {
         let v = self.string_or(name, default)?;
@@ -714,8 +721,8 @@ impl<'a> Fields<'a> {
     /// A refractive index: a positive number or a name from [`ior`]; by
     /// default the declared one (a name).
     pub(crate) fn ior(&self, name: &str) -> Result<f32, ParamError> {
-        let d = self.default::<String>(name);
-        let default = ior::lookup(&d).unwrap_or_else(|| panic!("the declared default of {name} ({d}) is not an IOR"));
+        let d = self.default_str(name);
+        let default = ior::lookup(d).unwrap_or_else(|| panic!("the declared default of {name} ({d}) is not an IOR"));
         self.ior_or(name, default)
     }
     pub(crate) fn ior_or(&self, name: &str, default: f32) -> Result<f32, ParamError> {
@@ -756,7 +763,7 @@ impl Parser<'_> {
             ),
             kind: ErrorKind::Structure,
         })?;
-        let f = Fields::new(obj, prefix.to_string(), doc.fields, &format!("\"{ty}\""), true)?;
+        let f = Fields::new(obj, prefix.to_string(), doc.fields, ty, true)?;
         crate::models::parse(self, &f, ty)
     }
 
