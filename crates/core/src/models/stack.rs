@@ -139,6 +139,17 @@ pub(crate) enum LayerTables {
     ByAlpha(AlphaTables),
 }
 
+/// A layer's interface at roughness `alpha`: smooth, or isotropic
+/// Beckmann or GGX.
+#[inline]
+fn interface(smooth: bool, ggx: bool, alpha: f32) -> Interface {
+    match (smooth, ggx) {
+        (true, _) => Interface::Smooth,
+        (false, false) => Interface::Beckmann(BeckmannExact::new(alpha, alpha)),
+        (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
+    }
+}
+
 const EMPTY_LAYER: Layer<'static> =
     Layer { interface: Interface::Smooth, eta: 1.0, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: None };
 
@@ -214,11 +225,7 @@ fn coating(p: &mut Parser, f: &Fields, smooth: bool) -> Result<Model, ParamError
     };
     let tables = (eta != 1.0).then(|| match alpha {
         FloatParam::Const(a) => {
-            let interface = match (smooth, ggx) {
-                (true, _) => Interface::Smooth,
-                (false, false) => Interface::Beckmann(BeckmannExact::new(a, a)),
-                (false, true) => Interface::Ggx(Ggx::new(a, a)),
-            };
+            let interface = interface(smooth, ggx, a);
             let t = Tables::with_absorption(interface, eta, &taus);
             LayerTables::Fixed(Arc::new(match (glossy_base, base_alpha) {
                 (true, Some((g, a))) if !smooth || a > 0.0 => t.with_glossy_base(interface, eta, g, a),
@@ -270,11 +277,7 @@ impl StackDesc {
             };
             let alpha = sane_nonneg(alpha);
             bound.push(Layer {
-                interface: match (l.smooth, l.ggx) {
-                    (true, _) => Interface::Smooth,
-                    (false, false) => Interface::Beckmann(BeckmannExact::new(alpha, alpha)),
-                    (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
-                },
+                interface: interface(l.smooth, l.ggx, alpha),
                 eta: l.eta,
                 sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
                 specular: Vec4::ONE,
@@ -299,11 +302,7 @@ impl StackDesc {
         for (b, l) in bound.iter_mut().zip(&self.layers) {
             let alpha = sane_nonneg(l.alpha.get(q));
             *b = Layer {
-                interface: match (l.smooth, l.ggx) {
-                    (true, _) => Interface::Smooth,
-                    (false, false) => Interface::Beckmann(BeckmannExact::new(alpha, alpha)),
-                    (false, true) => Interface::Ggx(Ggx::new(alpha, alpha)),
-                },
+                interface: interface(l.smooth, l.ggx, alpha),
                 eta: l.eta,
                 sigma_d: l.sigma_a.get(q).max(Vec4::ZERO) * l.thickness,
                 specular: l.specular.get(q).max(Vec4::ZERO),
@@ -350,11 +349,7 @@ impl StackDesc {
             return None;
         }
         let alpha = sane_nonneg(alpha);
-        let interface = if l.ggx {
-            Interface::Ggx(Ggx::new(alpha, alpha))
-        } else {
-            Interface::Beckmann(BeckmannExact::new(alpha, alpha))
-        };
+        let interface = interface(false, l.ggx, alpha);
         let sigma_d = sigma_a.max(Vec4::ZERO) * l.thickness;
         CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), *rho, *sampling, *form)
     }
