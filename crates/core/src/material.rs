@@ -190,6 +190,8 @@ pub struct FieldDoc {
     pub doc: &'static str,
     /// The values a number (or each channel of a spectrum) may take.
     pub range: Range,
+    /// The names an option (`Host::Choice`) accepts, lower-case.
+    pub options: &'static [&'static str],
 }
 
 /// How a host renderer passes a field (the C ABI's `lamina_field_kind`).
@@ -248,13 +250,17 @@ pub(crate) const fn field(
     default: &'static str,
     doc: &'static str,
 ) -> FieldDoc {
-    FieldDoc { name, host, ty, default, doc, range: Range::NonNeg }
+    FieldDoc { name, host, ty, default, doc, range: Range::NonNeg, options: &[] }
 }
 
 impl FieldDoc {
     /// The same field with values in [0, 1].
     pub(crate) const fn unit(self) -> FieldDoc {
         FieldDoc { range: Range::Unit, ..self }
+    }
+    /// The same field accepting the names `options` (an option's).
+    pub(crate) const fn options(self, options: &'static [&'static str]) -> FieldDoc {
+        FieldDoc { options, ..self }
     }
 }
 
@@ -674,11 +680,14 @@ impl<'a> Fields<'a> {
             Some(v) => err(&self.path(name), format!("expected a string, got {v}")),
         }
     }
-    /// A string field that must be one of `allowed` (lower-cased).
-    pub(crate) fn choice(&self, name: &str, allowed: &[&str]) -> Result<String, ParamError> {
-        self.choice_or(name, self.default_str(name), allowed)
+    /// An option: a string (lower-cased) that must be one of the field's
+    /// declared options; by default the declared one.
+    pub(crate) fn choice(&self, name: &str) -> Result<String, ParamError> {
+        self.choice_or(name, self.default_str(name))
     }
-    pub(crate) fn choice_or(&self, name: &str, default: &str, allowed: &[&str]) -> Result<String, ParamError> {
+    pub(crate) fn choice_or(&self, name: &str, default: &str) -> Result<String, ParamError> {
+        let allowed = self.decl(name).options;
+        assert!(!allowed.is_empty(), "option {name} declares no options");
         let v = self.string_or(name, default)?;
         if allowed.contains(&v.as_str()) {
             Ok(v)
@@ -1052,6 +1061,23 @@ mod tests {
         // eta and k are not albedos.
         let ts = r#"{"type":"torrancesparrow","eta":2.5,"k":3}"#;
         assert!(Material::from_json(ts, ColorMode::Rgb).unwrap().warnings().is_empty());
+    }
+
+    /// Every option declares the names it accepts, and its declared
+    /// default (where it is a name) is one of them.
+    #[test]
+    fn options_are_declared() {
+        for m in MODELS {
+            for f in m.fields.iter().filter(|f| f.host == Host::Choice) {
+                assert!(!f.options.is_empty(), "{}.{} declares no options", m.name, f.name);
+                if let Some(d) = f.default.strip_prefix('"').and_then(|d| d.strip_suffix('"')) {
+                    assert!(f.options.contains(&d), "{}.{}: default {d} is not an option", m.name, f.name);
+                }
+            }
+            for f in m.fields.iter().filter(|f| f.host != Host::Choice) {
+                assert!(f.options.is_empty(), "{}.{} is not an option", m.name, f.name);
+            }
+        }
     }
 
     #[test]

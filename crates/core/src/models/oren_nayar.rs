@@ -289,7 +289,8 @@ impl Declared for OrenNayarDesc {
             field(Host::Texture, "reflectance", "spectrum", "0.5", "albedo ρ of the facets"),
             field(Host::ScalarTexture, "alpha", "float", "0.2", "RMS slope; σ = α/√2 (Mitsuba 0.6 `roughdiffuse`'s convention)"),
             field(Host::ScalarTexture, "sigma", "float", "—", "instead of alpha: standard deviation of the facet angle, radians (0 is Lambert)"),
-            field(Host::Choice, "form", "string", "\"full\"", "full (C1, C2, C3 and the ρ² interreflection term) or qualitative (A + B max(0, cos Δφ) sin α tan β)"),
+            field(Host::Choice, "form", "string", "\"full\"", "full (C1, C2, C3 and the ρ² interreflection term) or qualitative (A + B max(0, cos Δφ) sin α tan β)")
+                .options(&["full", "qualitative"]),
         ],
     }];
     fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
@@ -302,7 +303,7 @@ impl Declared for OrenNayarDesc {
             // sigma is read only when given (its default is alpha's).
             roughness: if from_alpha { p.float(f, "alpha")? } else { p.float_or(f, "sigma", 0.0)? },
             from_alpha,
-            form: match f.choice("form", &["full", "qualitative"])?.as_str() {
+            form: match f.choice("form")?.as_str() {
                 "full" => OrenNayarForm::Full,
                 _ => OrenNayarForm::Qualitative,
             },

@@ -57,16 +57,20 @@ impl Declared for SmoothCoating {
 
 const COATING_FIELDS: [FieldDoc; 13] = [
     field(Host::Base, "base", "material", "required", "the coated material: any lamina model or another roughcoating (stacks of any depth); in Mitsuba the nested BSDF"),
-    field(Host::Choice, "distribution", "string", "\"beckmann\"", "microfacet distribution of the interface: beckmann or ggx"),
+    field(Host::Choice, "distribution", "string", "\"beckmann\"", "microfacet distribution of the interface: beckmann or ggx")
+        .options(&["beckmann", "ggx"]),
     field(Host::ScalarTexture, "alpha", "float", "0.1", "roughness of the interface, ≥ 0 (0: smooth); may be textured"),
     field(Host::CoatIor, "int_ior", "float or name", "\"bk7\"", "IOR of the coating"),
     field(Host::CoatIor, "ext_ior", "float or name", "\"air\"", "IOR above the coating (in a stack: the outer coating's int_ior)"),
     field(Host::UnboundedTexture, "sigma_a", "spectrum", "0", "absorption coefficient of the layer, ≥ 0, per unit thickness"),
     field(Host::Number, "thickness", "float", "1", "layer thickness, ≥ 0"),
     field(Host::Texture, "specular_reflectance", "spectrum", "1", "scale on the interface's reflection lobe"),
-    field(Host::Choice, "sampling", "string", "\"local\"", "global (per layer, by Fresnel) or local (mixture weighted by Fresnel, absorption and albedo)"),
-    field(Host::Choice, "form", "string", "\"physical\"", "physical (the closed form that agrees with the geometric slab), lossless (lamina 0.1's corrected form; \"corrected\" is accepted for it) or published (the lecture's form), the last two for comparison"),
-    field(Host::Choice, "mode", "string", "\"closed\"", "closed (the closed form) or reference (an unbiased random walk through the stack: noisy, slow; pdf and sampling stay the closed form's)"),
+    field(Host::Choice, "sampling", "string", "\"local\"", "global (per layer, by Fresnel) or local (mixture weighted by Fresnel, absorption and albedo)")
+        .options(&["local", "global"]),
+    field(Host::Choice, "form", "string", "\"physical\"", "physical (the closed form that agrees with the geometric slab), lossless (lamina 0.1's corrected form; \"corrected\" is accepted for it) or published (the lecture's form), the last two for comparison")
+        .options(&["physical", "lossless", "corrected", "published"]),
+    field(Host::Choice, "mode", "string", "\"closed\"", "closed (the closed form) or reference (an unbiased random walk through the stack: noisy, slow; pdf and sampling stay the closed form's)")
+        .options(&["closed", "reference"]),
     field(Host::Number, "nsamples", "integer", "16", "reference mode: walks per evaluation, 1 to 2^20"),
     field(Host::Number, "max_depth", "integer", "64", "reference mode: scattering events per walk, 1 to 2^16 (Russian roulette after 3)"),
 ];
@@ -89,7 +93,8 @@ const SMOOTH_COATING_FIELDS: [FieldDoc; 12] = [
         "string",
         "—",
         "not used (accepted for Mitsuba 0.6 scenes): the interface is smooth",
-    ),
+    )
+    .options(&["beckmann", "ggx"]),
 ];
 
 /// Coatings (outermost first) over a base that is not a coating: the
@@ -157,22 +162,21 @@ const EMPTY_LAYER: Layer<'static> =
 fn coating(p: &mut Parser, f: &Fields, smooth: bool) -> Result<Model, ParamError> {
     let alpha = if smooth { FloatParam::Const(0.0) } else { p.float(f, "alpha")? };
     // `coating` declares its distribution without a default (not used).
-    let ggx = f.choice_or("distribution", "beckmann", &["beckmann", "ggx"])? == "ggx";
+    let ggx = f.choice_or("distribution", "beckmann")? == "ggx";
     let int_ior = f.ior("int_ior")?;
     let ext_ior = f.ior("ext_ior")?;
     let eta = int_ior / ext_ior;
     let sigma_a = p.spectrum(f, "sigma_a")?;
     let thickness = f.number("thickness")?;
     let specular = p.spectrum(f, "specular_reflectance")?;
-    let sampling =
-        if f.choice("sampling", &["local", "global"])? == "local" { Sampling::Local } else { Sampling::Global };
-    let form = match f.choice("form", &["physical", "lossless", "corrected", "published"])?.as_str() {
+    let sampling = if f.choice("sampling")? == "local" { Sampling::Local } else { Sampling::Global };
+    let form = match f.choice("form")?.as_str() {
         "physical" => Form::Physical,
         "published" => Form::Published,
         // "corrected" was lamina 0.1's name of the lossless form.
         _ => Form::Lossless,
     };
-    let reference = match f.choice("mode", &["closed", "reference"])?.as_str() {
+    let reference = match f.choice("mode")?.as_str() {
         "reference" => Some(Reference {
             nsamples: f.count("nsamples", 1 << 20)?,
             max_depth: f.count("max_depth", 1 << 16)?,

@@ -259,11 +259,13 @@ impl Declared for TorranceSparrowDesc {
         name: "torrancesparrow",
         summary: "Microfacet reflection f = F·D·G / (4 cosθi cosθo) (equals Mitsuba's `roughconductor` with Smith masking and conductor Fresnel).",
         fields: &[
-            field(Host::Choice, "distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann, ggx or gaussian (the lecture's D = c·exp(−(θm/α)²), isotropic)"),
+            field(Host::Choice, "distribution", "string", "\"beckmann\"", "microfacet distribution: beckmann, ggx or gaussian (the lecture's D = c·exp(−(θm/α)²), isotropic)")
+                .options(&["beckmann", "ggx", "gaussian"]),
             field(Host::ScalarTexture, "alpha", "float", "0.1", "isotropic roughness α ≥ 0 (clamped to 1e-4)"),
             field(Host::ScalarTexture, "alpha_u", "float", "—", "roughness along the tangent; give with alpha_v instead of alpha"),
             field(Host::ScalarTexture, "alpha_v", "float", "—", "roughness along the bitangent"),
-            field(Host::Choice, "masking", "string", "\"smith\"", "shadowing-masking: smith or vcavity (the lecture's Torrance–Sparrow form)"),
+            field(Host::Choice, "masking", "string", "\"smith\"", "shadowing-masking: smith or vcavity (the lecture's Torrance–Sparrow form)")
+                .options(&["smith", "vcavity"]),
             field(Host::Bool, "sample_visible", "bool", "true", "sample visible normals (else all normals)"),
             field(Host::Conductor, "eta", "spectrum", "0", "conductor IOR, real part (≥ 0)"),
             field(Host::Conductor, "k", "spectrum", "1", "conductor IOR, imaginary part (≥ 0)"),
@@ -275,7 +277,7 @@ impl Declared for TorranceSparrowDesc {
     }];
 
     fn parse(p: &mut Parser, f: &Fields, _: &str) -> Result<Model, ParamError> {
-        let distribution = match f.choice("distribution", &["beckmann", "ggx", "gaussian"])?.as_str() {
+        let distribution = match f.choice("distribution")?.as_str() {
             "ggx" => MicrofacetKind::Ggx,
             "gaussian" => MicrofacetKind::Gaussian,
             _ => MicrofacetKind::Beckmann,
@@ -284,8 +286,7 @@ impl Declared for TorranceSparrowDesc {
         if distribution == MicrofacetKind::Gaussian && alpha_u != alpha_v {
             return err(&f.path("alpha_u"), "the gaussian distribution is isotropic: give alpha");
         }
-        let masking =
-            if f.choice("masking", &["smith", "vcavity"])? == "smith" { Masking::Smith } else { Masking::VCavity };
+        let masking = if f.choice("masking")? == "smith" { Masking::Smith } else { Masking::VCavity };
         let sample_visible = f.bool("sample_visible")?;
         let dielectric = f.has("int_ior") || f.has("ext_ior");
         let conductor_keys = ["eta", "k", "material"].into_iter().filter(|k| f.has(k)).collect::<Vec<_>>();
