@@ -42,6 +42,8 @@ fn python(script: &str, json: &serde_json::Value, dir: &std::path::Path) -> Stri
         .arg(host::plugin_dir().expect("plugin folder (build first)"))
         .arg(&input)
         .env("DRJIT_LIBLLVM_PATH", llvm)
+        // mi.chi2 writes chi2_data.py into the working folder on a rejection.
+        .current_dir(dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
