@@ -30,6 +30,8 @@
 #include <drjit-core/jit.h>
 #include <drjit/jit.h>
 
+#include <immintrin.h>
+
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -143,6 +145,11 @@ inline void node_w(const int32_t *valid, const Site *site, uint8_t *buf, uint32_
 /// The entry points Dr.Jit calls: packets of more than one lane get the
 /// valid mask first; one-lane kernels pass no mask.
 inline void node_packet(const int32_t *valid, void *site, void * /* context */, uint8_t *buf) {
+    // Dr.Jit's kernels are AVX-512/AVX code and call us with the vector
+    // registers' upper halves dirty; lamina's Rust code is SSE-encoded, and
+    // every SSE instruction then pays for the dirty state (measured with
+    // perf: three quarters of the shim's time on one instruction). Clear it.
+    _mm256_zeroupper();
     const Site *s = static_cast<const Site *>(site);
     switch (uint32_t w = jit_llvm_vector_width()) {
         case 4: node_w<4>(valid, s, buf, w); break;
@@ -152,6 +159,7 @@ inline void node_packet(const int32_t *valid, void *site, void * /* context */, 
     }
 }
 inline void node_single(void *site, void * /* context */, uint8_t *buf) {
+    _mm256_zeroupper();
     node_w<1>(nullptr, static_cast<const Site *>(site), buf, 1);
 }
 
