@@ -1285,7 +1285,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 // half vector (symmetric in wi, wo), at cos 0.5 where the
                 // lobe was not evaluated.
                 let f = if fresnel != Vec4::ZERO { fresnel } else { w.lobe.fresnel_at(0.5) * w.lobe.specular };
-                value += c.colour(f) * l.mean_round_trip() * c.value(wi.z, wo.z);
+                value += c.colour(f) * l.mean_round_trip() * c.value(wi, wo);
             }
             return (value, pdf);
         }

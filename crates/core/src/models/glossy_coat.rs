@@ -468,6 +468,23 @@ const COMP_RES: usize = 32;
 /// a mirror, rising over a Beckmann base with its roughness to 0.68, see
 /// [`kappa0`]). Over a white base, with κ ≤ 1, the albedo stays ≤ 1.
 ///
+/// The trapped light keeps its forward momentum (a glossy base reflects it
+/// on along the way it came, total internal reflection sends it on): in
+/// the walk it leaves on the mirror side, where the separable lobe is even
+/// in azimuth. So the lobe is multiplied by (1 + β x s)² / (1 + β² s⁴ / 2),
+/// x = s cos φ = −(wi·wo in the tangent plane), s = sin θi sin θo, whose
+/// mean over the azimuth is 1 at every θo (the albedo, the ring energies
+/// and the sampling density's support unchanged; symmetric: reciprocal;
+/// no effect at normal incidence). β = 2.5 sqrt(α_c α_b) (coat and base
+/// roughness, 0 over a smooth conductor), fitted to the walk's in-plane
+/// 10° caps on the slab's glossy stacks by
+/// `cargo run --release --example glossy_azimuth -p lamina-core`: rough over
+/// rough (Beckmann 0.5 over 0.5) asks for 1.25, the GGX 0.05–0.1 coats over
+/// GGX 0.25–0.3 metals for 0.25–0.5, a coat over a mirror for 0 (the
+/// exponent 2 of s, and not 1, because the walk's bias grows faster than s
+/// from 45° to 70°: at exponent 1 rough over rough asks for 0.75 at 45° and
+/// over 1 at 70°).
+///
 /// Why κ0 rises over a rough Beckmann base (measured, not derived): the κ0
 /// at which the closed form's albedo equals the slab's
 /// (`examples/glossy_kappa.rs`, linear in κ0) is 0.31–0.43 over GGX bases of
@@ -479,16 +496,24 @@ const COMP_RES: usize = 32;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Compensation {
     e: [f32; COMP_RES],
-    /// What the interface masks on the light's first arrival from outside,
-    /// 1 − R(μ) − T(μ): lost, not trapped, so not given back.
-    lost: [f32; COMP_RES],
+    /// The deficit before clamping, 1 − E(μ) − (1 − R(μ) − T(μ)): what the
+    /// interface masks on the light's first arrival from outside is lost,
+    /// not trapped, so not given back.
+    d: [f32; COMP_RES],
     pub e_avg: f32,
-    /// 2 ∫ (1 − E) μ dμ (1 − Ē up to the table's interpolation).
+    /// d̄ = 2 ∫ d μ dμ.
     pub d_avg: f32,
+    /// 1 / (π d̄), the separable lobe's normalisation.
+    scale: f32,
+    /// Whether E exceeds 1 anywhere in the table (else the guard is 1).
+    over: bool,
     /// κ for this interface: κ0 t̄ / (t̄ + m), with t̄ the fraction of diffuse
     /// light from inside that leaves and m the fraction the microsurface
     /// masks (1 − r̄ − t̄): trapped light meets the interface many times.
     pub kappa: f32,
+    /// The forward bias of the trapped light's azimuth (see
+    /// [`Compensation::value`]; 0: even about the normal).
+    pub beta: f32,
 }
 
 /// κ0 of a GGX base or a mirror (fitted to the walk).
@@ -516,6 +541,23 @@ pub fn kappa0(ggx: bool, alpha: f32) -> f32 {
     KAPPA + KAPPA_BECKMANN * (1.0 - (-x * x).exp())
 }
 
+/// β for every base while non-negative (−1 unless an example measures
+/// which β the walk asks for).
+pub static BETA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
+
+/// β = BETA sqrt(α_c α_b) (fitted to the walk, see [`Compensation::value`]).
+pub const BETA: f32 = 2.5;
+
+/// The forward bias β of the light trapped between a coat of roughness
+/// `coat_alpha` and a base lobe of roughness `alpha`.
+pub fn beta(coat_alpha: f32, alpha: f32) -> f32 {
+    let forced = f32::from_bits(BETA_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+    if forced >= 0.0 {
+        return forced;
+    }
+    BETA * (coat_alpha.max(0.0) * alpha.max(0.0)).sqrt()
+}
+
 impl Compensation {
     #[inline]
     fn e(&self, mu: f32) -> f32 {
@@ -528,7 +570,7 @@ impl Compensation {
     /// (1 − E(μ)) clamped to [0, 1].
     #[inline]
     pub fn deficit(&self, mu: f32) -> f32 {
-        (1.0 - self.e(mu) - Self::lerp(&self.lost, mu)).clamp(0.0, 1.0)
+        Self::lerp(&self.d, mu).clamp(0.0, 1.0)
     }
 
     #[inline]
@@ -545,6 +587,9 @@ impl Compensation {
     /// to 1, reciprocally (the product over μi and μo).
     #[inline]
     pub fn guard(&self, mu: f32) -> f32 {
+        if !self.over {
+            return 1.0;
+        }
         let e = self.e(mu);
         if e > 1.0 {
             e.sqrt().recip()
@@ -553,10 +598,24 @@ impl Compensation {
         }
     }
 
-    /// f_c cos θo without the colour κ F_ms.
+    /// f_c cos θo without the colour κ F_ms, for wi, wo outside: the
+    /// separable lobe times the azimuthal factor
+    /// (1 + β x)² / (1 + β² s² / 2), x = −(wi·wo in the tangent plane) =
+    /// s cos φ, s = sin θi sin θo, φ the azimuth of wo from the mirror
+    /// direction: its mean over φ is 1 at every θo, so the albedo and the
+    /// ring energies are the separable lobe's, moved forward; symmetric in
+    /// (wi, wo), so reciprocal.
     #[inline]
-    pub fn value(&self, mu_i: f32, mu_o: f32) -> f32 {
-        self.deficit(mu_i) * self.deficit(mu_o) * mu_o / (std::f32::consts::PI * self.d_avg.max(1e-3))
+    pub fn value(&self, wi: Vec3, wo: Vec3) -> f32 {
+        let v = self.deficit(wi.z) * self.deficit(wo.z) * wo.z;
+        let b = self.beta;
+        if b == 0.0 {
+            return v * self.scale;
+        }
+        let x = -(wi.x * wo.x + wi.y * wo.y);
+        let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
+        let a = 1.0 + b * x * s2.sqrt();
+        v * a * a / ((1.0 + 0.5 * b * b * s2 * s2) * (std::f32::consts::PI * self.d_avg))
     }
 
     /// κ F_ms for the base's Fresnel at cos 0.5.
@@ -651,12 +710,12 @@ impl Inner {
         const M: usize = 256;
         let mut avg = 0.0f64;
         let mut davg = 0.0f64;
-        let mut lost = [0.0f32; COMP_RES];
-        for (i, v) in lost.iter_mut().enumerate() {
+        let mut d = [0.0f32; COMP_RES];
+        for (i, v) in d.iter_mut().enumerate() {
             let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
-            *v = (1.0 - tables.r(mu) - tables.t(mu)).clamp(0.0, 1.0);
+            *v = 1.0 - e[i] - (1.0 - tables.r(mu) - tables.t(mu)).clamp(0.0, 1.0);
         }
-        let c = Compensation { e, lost, e_avg: 0.0, d_avg: 0.0, kappa: 0.0 };
+        let c = Compensation { e, d, e_avg: 0.0, d_avg: 0.0, scale: 0.0, over: true, kappa: 0.0, beta: 0.0 };
         let (r_bar, t_bar) = (tables.absorbed.r_bar[0], tables.absorbed.t_bar[0]);
         let masked = (1.0 - r_bar - t_bar).max(0.0);
         for k in 0..M {
@@ -664,12 +723,24 @@ impl Inner {
             avg += (c.e(mu).min(1.0) * mu) as f64;
             davg += (c.deficit(mu) * mu) as f64;
         }
+        let d_avg = (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32;
         self.comp = Some(Compensation {
             e,
-            lost,
+            d,
             e_avg: (2.0 * avg / M as f64).clamp(0.0, 0.999) as f32,
-            d_avg: (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32,
+            d_avg,
+            scale: (std::f32::consts::PI * d_avg).recip(),
+            // (linear interpolation between entries ≤ 1 stays ≤ 1)
+            over: e.iter().any(|&v| v > 1.0),
             kappa: kappa0(ggx, alpha) * t_bar / (t_bar + masked).max(1e-3),
+            beta: beta(
+                match interface {
+                    Interface::Smooth => 0.0,
+                    Interface::Beckmann(d) => d.alpha_u(),
+                    Interface::Ggx(d) => d.alpha_u(),
+                },
+                alpha,
+            ),
         });
         self
     }
@@ -680,5 +751,90 @@ impl Inner {
     #[inline]
     pub fn r_in(&self, mu: f32) -> f32 {
         Tables::lookup(&self.r_in, mu)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::Context;
+    use crate::material::{ColorMode, Material, Query};
+
+    fn dir(deg: f32, phi_deg: f32) -> Vec3 {
+        let (t, p) = (deg.to_radians(), phi_deg.to_radians());
+        Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+    }
+
+    /// A compensation with a made-up white-base albedo (the factor does
+    /// not depend on it).
+    fn comp(beta: f32) -> Compensation {
+        let e = std::array::from_fn(|i| 0.6 + 0.3 * i as f32 / (COMP_RES - 1) as f32);
+        let d = std::array::from_fn(|i| 1.0 - e[i] - 0.02);
+        Compensation {
+            e,
+            d,
+            e_avg: 0.8,
+            d_avg: 0.2,
+            scale: (std::f32::consts::PI * 0.2).recip(),
+            over: false,
+            kappa: 0.3,
+            beta,
+        }
+    }
+
+    /// The azimuthal factor moves light forward without changing the ring
+    /// energies (so the albedo is the separable lobe's), and stays
+    /// reciprocal and non-negative. The mean over 720 azimuths of
+    /// (1 + b cos φ)² is exactly 1 + b²/2 (the midpoint rule integrates
+    /// cos and cos² exactly); 1e-5 is float rounding.
+    #[test]
+    fn azimuthal_factor_keeps_ring_energy_and_reciprocity() {
+        let (even, fwd) = (comp(0.0), comp(1.5));
+        for ti in [10.0f32, 45.0, 70.0, 85.0] {
+            let wi = dir(ti, 0.0);
+            for to in [5.0f32, 30.0, 60.0, 80.0] {
+                const N: usize = 720;
+                let mean =
+                    (0..N).map(|k| fwd.value(wi, dir(to, 360.0 * (k as f32 + 0.5) / N as f32))).sum::<f32>() / N as f32;
+                let sep = even.value(wi, dir(to, 0.0));
+                assert!((mean / sep - 1.0).abs() < 1e-5, "θi {ti} θo {to}: ring mean {mean} against {sep}");
+                // Forward (φ = 180°: the mirror side) above behind.
+                assert!(fwd.value(wi, dir(to, 180.0)) > fwd.value(wi, dir(to, 0.0)));
+                for phi in [0.0f32, 50.0, 130.0, 180.0] {
+                    let wo = dir(to, phi);
+                    let (a, b) = (fwd.value(wi, wo) / wo.z, fwd.value(wo, wi) / wi.z);
+                    assert!(a >= 0.0 && (a - b).abs() <= 1e-5 * a.max(b), "{a} against {b}");
+                }
+            }
+        }
+    }
+
+    /// Beckmann 0.5 over Beckmann 0.5 copper (the slab's rough-over-rough)
+    /// at 70°: the light trapped under the coat leaves forward. The mean of
+    /// f·cos over the slab's 10° caps at the mirror direction and 30° off it
+    /// towards the normal, against the walk: −4 % and −3 % with the forward
+    /// bias, −13 % and −17 % with the even lobe (β = 0, what the slab
+    /// measured as its misses). The walk's noise here (two seeds) is under
+    /// 1 %; the bound 8 % fails the even lobe by more than 5 points.
+    #[test]
+    fn trapped_light_leaves_forward_over_a_rough_base() {
+        let json = r#"{"type": "roughcoating", "alpha": 0.5, "int_ior": 1.5, "base": {"type": "torrancesparrow", "alpha": 0.5, "eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}}"#;
+        let closed = Material::from_json(json, ColorMode::Rgb).unwrap();
+        let walk = Material::from_json(
+            &json.replacen('{', r#"{"mode": "reference", "nsamples": 32, "max_depth": 256, "#, 1),
+            ColorMode::Rgb,
+        )
+        .unwrap();
+        let wi = dir(70.0, 0.0);
+        for (zenith, what) in [(-70.0f32, "mirror"), (-40.0, "off")] {
+            let c = dir(zenith.abs(), 180.0);
+            let cap = |m: &Material| {
+                let v = crate::testkit::cap_mean(|w| m.eval(&Context::default(), &Query::RGB, wi, w), c, 10.0, 16);
+                v.x + v.y + v.z
+            };
+            let d = cap(&closed) / cap(&walk) - 1.0;
+            eprintln!("{what} cap at 70°: {:+.1} %", 100.0 * d);
+            assert!(d.abs() < 0.08, "{what} cap at 70°: {:+.1} % against the walk", 100.0 * d);
+        }
     }
 }
