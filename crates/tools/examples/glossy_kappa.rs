@@ -1,7 +1,10 @@
 //! The compensation's κ0 each glossy built-in slab stack asks for: the
 //! closed form's albedo at κ0 = 0 and at κ0 = KAPPA (linear in κ0) against
-//! the slab's albedo from a `lamina slab --json` file.
+//! the slab's albedo from a `lamina slab --json` file; then the least-squares
+//! fit of `glossy_coat::KAPPA_GGX` over the stacks with one coat over a GGX
+//! base or a smooth conductor (every view one equation).
 //! `cargo run --release --example glossy_kappa -- slab.json [material json ...]`
+//! (docs/layered.md has the command that measures the stacks it was fitted to).
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
@@ -68,7 +71,10 @@ fn main() {
         let id = if extra.len() == 1 { "custom".to_string() } else { format!("custom{}", k + 1) };
         stacks.push(lamina_tools::slab::StackSpec::new(&id, m, m));
     }
+    // (α_coat, α_base, κ0 needed) over GGX bases and mirrors.
+    let mut ggx_rows: Vec<(f32, f32, f32)> = Vec::new();
     for s in stacks {
+        let coat_base = ggx_coat_base(&s.json);
         let mut mats = None;
         for r in d["rows"].as_array().unwrap() {
             if r["stack"] != s.id.as_str() || r["measure"] != "albedo" || r["base"] == "lambert" {
@@ -80,6 +86,11 @@ fn main() {
             let (a0, a1) = (albedo(m0, v), albedo(m1, v));
             let need = k * (slab - a0) / (a1 - a0);
             let w = albedo(&material(&white(&s.json), 0.0), v);
+            if let Some((c, b)) = coat_base {
+                if need.is_finite() {
+                    ggx_rows.push((c, b, need));
+                }
+            }
             println!(
                 "{:<22} {v:>3}: slab {slab:.4}  κ0=0 {a0:.4} ({:+5.1} %)  κ0={k} {a1:.4} ({:+5.1} %)  needs κ0 {need:.3}  white E {w:.3}",
                 s.id,
@@ -88,4 +99,62 @@ fn main() {
             );
         }
     }
+    if ggx_rows.len() >= 4 {
+        let f = |c: f32, b: f32| [1.0, b * c, -b * b, -c];
+        let k = least_squares(&ggx_rows.iter().map(|&(c, b, n)| (f(c.min(0.6), b.min(0.5)), n)).collect::<Vec<_>>());
+        let worst = ggx_rows
+            .iter()
+            .map(|&(c, b, n)| (f(c.min(0.6), b.min(0.5)).iter().zip(&k).map(|(x, y)| x * y).sum::<f32>() - n).abs())
+            .fold(0.0f32, f32::max);
+        println!(
+            "KAPPA_GGX over {} GGX-base rows (κ0 = K0 + K1 α_b α_c − K2 α_b² − K3 α_c): [{:.3}, {:.3}, {:.3}, {:.3}], worst residual {worst:.3}",
+            ggx_rows.len(),
+            k[0],
+            k[1],
+            k[2],
+            k[3]
+        );
+    }
+}
+
+/// (coat α, base α) of one rough coat over a GGX `torrancesparrow` or a
+/// `smoothconductor` (α 0); None for other stacks.
+fn ggx_coat_base(json: &str) -> Option<(f32, f32)> {
+    let v: serde_json::Value = serde_json::from_str(json).ok()?;
+    if v["type"] != "roughcoating" {
+        return None;
+    }
+    let coat = v.get("alpha").and_then(|a| a.as_f64()).unwrap_or(0.1) as f32;
+    let b = &v["base"];
+    match b["type"].as_str()? {
+        "smoothconductor" => Some((coat, 0.0)),
+        "torrancesparrow" if b["distribution"] == "ggx" => Some((coat, b["alpha"].as_f64()? as f32)),
+        _ => None,
+    }
+}
+
+/// The least-squares solution of rows (x, y) ≈ x · k, by the normal equations.
+fn least_squares(rows: &[([f32; 4], f32)]) -> [f32; 4] {
+    let mut m = [[0.0f64; 5]; 4];
+    for (x, y) in rows {
+        for i in 0..4 {
+            for j in 0..4 {
+                m[i][j] += (x[i] * x[j]) as f64;
+            }
+            m[i][4] += (x[i] * y) as f64;
+        }
+    }
+    for i in 0..4 {
+        let p = (i..4).max_by(|&a, &b| m[a][i].abs().total_cmp(&m[b][i].abs())).unwrap();
+        m.swap(i, p);
+        for r in 0..4 {
+            if r != i {
+                let f = m[r][i] / m[i][i];
+                for c in 0..5 {
+                    m[r][c] -= f * m[i][c];
+                }
+            }
+        }
+    }
+    std::array::from_fn(|i| (m[i][4] / m[i][i]) as f32)
 }

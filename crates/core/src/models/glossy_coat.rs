@@ -527,15 +527,24 @@ pub const KAPPA_BECKMANN_ALPHA: f32 = 0.3;
 /// `examples/glossy_kappa.rs` measures which κ0 each slab stack asks for).
 pub static KAPPA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
-/// κ0 of a base lobe: [`KAPPA`], and over a Beckmann base of roughness α
-/// KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)).
-pub fn kappa0(ggx: bool, alpha: f32) -> f32 {
+/// κ0 over a GGX base (or a mirror) of roughness α_b under a coat of
+/// roughness α_c: K0 + K1 α_b α_c − K2 α_b² − K3 α_c, α_b clamped to 0.5
+/// and α_c to 0.6 (the fitted range), fitted to the slab by least squares
+/// (`examples/glossy_kappa.rs`, which prints these four numbers).
+pub const KAPPA_GGX: [f32; 4] = [0.467, 1.979, 1.129, 0.299];
+
+/// κ0 of a base lobe of roughness `alpha` under a coat of roughness
+/// `coat_alpha`: over a GGX base or a mirror [`KAPPA_GGX`]; over a Beckmann
+/// base KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)).
+pub fn kappa0(ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
     let forced = f32::from_bits(KAPPA_FORCED.load(std::sync::atomic::Ordering::Relaxed));
     if forced >= 0.0 {
         return forced;
     }
     if ggx {
-        return KAPPA;
+        let (b, c) = (alpha.clamp(0.0, 0.5), coat_alpha.clamp(0.0, 0.6));
+        let [k0, k1, k2, k3] = KAPPA_GGX;
+        return (k0 + k1 * b * c - k2 * b * b - k3 * c).clamp(0.2, 0.7);
     }
     let x = alpha / KAPPA_BECKMANN_ALPHA;
     KAPPA + KAPPA_BECKMANN * (1.0 - (-x * x).exp())
@@ -724,6 +733,11 @@ impl Inner {
             davg += (c.deficit(mu) * mu) as f64;
         }
         let d_avg = (2.0 * davg / M as f64).clamp(1e-3, 1.0) as f32;
+        let coat_alpha = match interface {
+            Interface::Smooth => 0.0,
+            Interface::Beckmann(d) => d.alpha_u(),
+            Interface::Ggx(d) => d.alpha_u(),
+        };
         self.comp = Some(Compensation {
             e,
             d,
@@ -732,15 +746,8 @@ impl Inner {
             scale: (std::f32::consts::PI * d_avg).recip(),
             // (linear interpolation between entries ≤ 1 stays ≤ 1)
             over: e.iter().any(|&v| v > 1.0),
-            kappa: kappa0(ggx, alpha) * t_bar / (t_bar + masked).max(1e-3),
-            beta: beta(
-                match interface {
-                    Interface::Smooth => 0.0,
-                    Interface::Beckmann(d) => d.alpha_u(),
-                    Interface::Ggx(d) => d.alpha_u(),
-                },
-                alpha,
-            ),
+            kappa: kappa0(ggx, alpha, coat_alpha) * t_bar / (t_bar + masked).max(1e-3),
+            beta: beta(coat_alpha, alpha),
         });
         self
     }
