@@ -192,27 +192,48 @@ fn default_form_meets_the_targets_over_a_smooth_conductor() {
     show(&rows);
     assert_eq!(rows.len(), 9);
     // One row misses, and is held to where it stands instead: the off-mirror
-    // cap at 70° (+12.9 ± 0.4 % against the 10 % target; the lobe's tail
-    // towards the normal is too heavy there, `lamina slab --stacks
-    // ggx0.5-mirror`). A bound of 15 % catches it growing worse.
+    // cap at 70° (+12.5 ± 0.4 % against the 10 % target at 4096 spp, +12.9 %
+    // before κ0 depended on the coat's roughness; the lobe's tail towards the
+    // normal is too heavy there, `lamina slab --stacks ggx0.5-mirror`). A
+    // bound of 13.5 % (+12.3 ± 0.3 % at this spp: 4 se above it) catches it
+    // growing worse; it does not tell +12.5 % from the old +12.9 %.
     let known = |r: &Row| r.view == 70.0 && r.measure == "lobe-off";
     let (miss, rest): (Vec<Row>, Vec<Row>) = rows.into_iter().partition(known);
     check_targets(&rest);
     assert_eq!(miss.len(), 1);
     let d = miss[0].diff("physical").unwrap();
-    assert!(d.rel.abs() < 0.15, "70° off cap: {:+.2} % (known +12.9 %, bound 15 %)", 100.0 * d.rel);
+    assert!(d.rel.abs() < 0.135, "70° off cap: {:+.2} % (known +12.5 %, bound 13.5 %)", 100.0 * d.rel);
 }
 
-/// The default closed form's albedo against the slab at a rough coat over a
-/// rough conductor (Beckmann 0.5, η 1.5, over Beckmann 0.5 copper): within
-/// the glossy target of 5 % beyond 2 se at 0, 45 and 70° (se ≈ 0.2–0.3 % at
-/// this spp). Before κ0 rose with a Beckmann base's roughness it missed by
-/// 14–16 %. Its lobe values still miss (the mirror caps at 45 and 70° −13 %,
-/// the off cap at 70° −17 %) and are not tested here.
+/// The default closed form against the slab at a rough coat over a rough
+/// conductor (Beckmann 0.5, η 1.5, over Beckmann 0.5 copper): every measure
+/// within the glossy targets (albedo 5 %, lobe 10 %) beyond 2 se at 0, 45
+/// and 70° (se ≈ 0.2–0.3 % in albedo, 0.3–0.9 % in the caps at 4096 spp).
+/// Before κ0 rose with a Beckmann base's roughness the albedo missed by
+/// 14–16 %; before the compensation leaned forward in azimuth the mirror
+/// caps at 45° and 70° missed by −13 % and the off cap at 70° by −17 %
+/// (now −0.4, −4.1 and −3.6 %).
 #[test]
-fn default_form_meets_the_albedo_target_over_a_rough_conductor() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], &["albedo"]) };
+fn default_form_meets_the_targets_over_a_rough_conductor() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&["rough-over-rough"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 9);
+    check_targets(&rows);
+}
+
+/// The default closed form's albedo against the slab at a rough GGX coat
+/// over a rough GGX conductor (GGX 0.5, η 1.5, over GGX 0.5 copper, beyond
+/// the built-in stacks): within the glossy target of 5 % beyond 2 se at 0,
+/// 45 and 70° (se ≈ 0.3–0.4 % at 4096 spp). With κ0 = 0.35 for every GGX
+/// base it missed by −7.8 / −9.1 / −7.9 %; now +2.3 / +1.4 / +1.7 %.
+#[test]
+fn default_form_meets_the_albedo_target_over_rough_ggx() {
+    let json = r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.5, "int_ior": 1.5,
+        "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.5, "material": "Cu"}}"#;
+    let stack = StackSpec::new("ggx0.5-copper0.5", "GGX 0.5 coat over GGX 0.5 copper", json);
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], &["albedo"]) };
+    let rows = slab::measure(&[stack], &o).unwrap();
     show(&rows);
     assert_eq!(rows.len(), 3);
     check_targets(&rows);
