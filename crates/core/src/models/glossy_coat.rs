@@ -55,7 +55,8 @@
 //! - the light the base sends beyond the escape cone is trapped and leaves
 //!   later, spread: a Kulla–Conty-style separable compensation
 //!   ([`Compensation`]) from the albedo E(μ) of this closed form over a white
-//!   base, computed once per material;
+//!   base, computed once per material, leaning forward in azimuth (as the
+//!   walk's trapped light does) by a factor whose azimuthal mean is 1;
 //! - a guard 1/sqrt(max(1, E(μi)) max(1, E(μo))) on the direct lobe where
 //!   that white-base albedo exceeds 1.
 //!
@@ -71,24 +72,25 @@
 //! unknown here. A textured base roughness gets the widening and the inside
 //! tables but no compensation.
 //!
-//! Measured (`lamina slab --renderers physical`, 4096 spp × 4 seeds, caps
-//! of 10°; docs/slab-*.txt): every glossy built-in stack within the targets
+//! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
+//! docs/slab-d3a6f99.txt): every glossy built-in stack within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70° (coated gold, copper, silver,
-//! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper, the
-//! mirrors) but four rows: GGX 0.5 over a gold mirror at 70°, off cap
-//! +12.9 % (the lobe too wide there: 40° from the normal on the mirror
-//! side +16 % against the walk, +11 % with the direct lobe alone,
-//! `examples/glossy_plane.rs`), and Beckmann 0.5 over
-//! Beckmann 0.5 copper, mirror caps at 45 and 70° −13 %, off cap at 70°
-//! −17 % (albedo within 2.4 %: the light the trapped-light compensation
-//! gives back is shaped like the direct lobe in the walk, forward, where
-//! the separable lobe here spreads it evenly in azimuth). Known misses
-//! beyond the built-in stacks: rough GGX coats over rough GGX bases (GGX
-//! 0.5 over GGX 0.5 copper −8 to −9 % albedo, GGX 0.6 / η 2 over GGX 0.5
-//! gold −11 to −15 %; GGX 0.1 over GGX 0.5 copper +4 to +6 %), the mirror
-//! cap of a Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium at 70°
-//! (−20 %), Beckmann 0.5 over Beckmann 0.7 copper at 0° (albedo +7 %).
-//! Cost: 205 ns per eval over the bench's coated conductor (lossless 145).
+//! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper,
+//! Beckmann 0.5 over Beckmann 0.5 copper, the mirrors) but one row: GGX 0.5
+//! over a gold mirror at 70°, off cap +12.5 % (the lobe too wide there: 40°
+//! from the normal on the mirror side +16 % against the walk, +11 % with
+//! the direct lobe alone, `examples/glossy_plane.rs`). Rough over rough
+//! missed its mirror caps at 45 and 70° by −13 % and its off cap at 70° by
+//! −17 % while the compensation was even in azimuth (now −0.4, −4.1,
+//! −3.6 %). Known misses beyond the built-in stacks: the mirror caps of
+//! GGX 0.5 coats over GGX 0.1–0.3 bases (−11 to −20 %, at normal incidence
+//! too: the direct lobe's widening), the mirror cap of a Beckmann 0.4 /
+//! η 1.3 coat over Beckmann 0.2 aluminium at 70° (−16 % against the walk),
+//! Beckmann 0.5 over Beckmann 0.7 copper at 0° (albedo +7 %, which neither
+//! change here touches). Rough GGX coats over rough GGX bases are within
+//! 2.7 % in albedo since κ0 depends on both roughnesses (−8 to −15 % before).
+//! Cost: `lamina bench --parts ladder`, coated conductor: 202 ns per eval,
+//! lossless 136 (1.48×; 1.54× on the parent commit under the same load).
 
 use crate::fresnel;
 use crate::lobe::Facet;
@@ -463,10 +465,11 @@ const COMP_RES: usize = 32;
 /// dμ, F̄ the base's Fresnel (at the half vector), κ = κ0 t̄ / (t̄ + m)
 /// the fraction of it that leaves rather than being lost on the
 /// microsurface (t̄, r̄ the interface's diffuse transmittance and
-/// reflectance from inside, m = 1 − r̄ − t̄ what it masks; κ0 = 0.35 fitted
-/// to the walk on the stacks of `examples/glossy_probe.rs` for a GGX base or
-/// a mirror, rising over a Beckmann base with its roughness to 0.68, see
-/// [`kappa0`]). Over a white base, with κ ≤ 1, the albedo stays ≤ 1.
+/// reflectance from inside, m = 1 − r̄ − t̄ what it masks; κ0 over a GGX
+/// base or a mirror a quadratic in the coat's and the base's roughness
+/// ([`KAPPA_GGX`], 0.2–0.7), over a Beckmann base rising with its roughness
+/// from 0.35 to 0.68, see [`kappa0`]). Over a white base, with κ ≤ 1, the
+/// albedo stays ≤ 1.
 ///
 /// The trapped light keeps its forward momentum (a glossy base reflects it
 /// on along the way it came, total internal reflection sends it on): in
@@ -491,8 +494,14 @@ const COMP_RES: usize = 32;
 /// α 0–0.4 under GGX coats, but 0.41–0.47 over Beckmann 0.2, 0.46–0.63 over
 /// 0.3, 0.62–0.72 over 0.5 and 0.57–0.72 over 0.7 under Beckmann coats of
 /// 0.2–0.5 (the same at 0, 45 and 70°). Over GGX 0.5 bases it depends on the
-/// coat instead (0.27 under GGX 0.1, 0.50 under 0.5, 0.62 under 0.6 of η 2):
-/// not modelled, those stacks miss.
+/// coat instead (0.27 under GGX 0.1, 0.50 under 0.5, 0.62 under 0.6 of η 2).
+/// Over GGX bases (and mirrors) κ0 is therefore fitted over both
+/// roughnesses: on a slab run of the built-in GGX stacks and a grid of GGX
+/// 0.1 / 0.3 / 0.5 coats over GGX 0.1 / 0.3 / 0.5 copper and GGX 0.6 (η 2)
+/// over GGX 0.5 gold (docs/layered.md has the command), glossy_kappa's
+/// least squares over the 51 albedo rows gives [`KAPPA_GGX`] with a worst
+/// residual of 0.061 in κ0 (about 3 % in albedo). The coat's IOR is not a
+/// variable of the fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Compensation {
     e: [f32; COMP_RES],
@@ -516,7 +525,9 @@ pub struct Compensation {
     pub beta: f32,
 }
 
-/// κ0 of a GGX base or a mirror (fitted to the walk).
+/// κ0 of a smooth Beckmann base (fitted to the walk; it was every GGX
+/// base's before [`KAPPA_GGX`]); `examples/glossy_kappa.rs` also probes the
+/// albedo's slope in κ0 with it.
 pub const KAPPA: f32 = 0.35;
 /// What a rough Beckmann base adds to κ0 at saturation, and the roughness
 /// of its onset (fitted to the slab).
