@@ -43,7 +43,8 @@ fn main() {
     let coat = |d: &str, a: f32, eta: f32, base: String| {
         format!(r#"{{"type": "roughcoating", "distribution": "{d}", "alpha": {a}, "int_ior": {eta}, "base": {base}}}"#)
     };
-    // The slab's glossy stacks, then the misses beyond them.
+    // Six of the slab's glossy stacks (the fit of BETA below), then
+    // the misses beyond them.
     let stacks = [
         ("coated-conductor", coat("ggx", 0.05, 1.5, metal("ggx", 0.25, 0))),
         ("rough-over-rough", coat("beckmann", 0.5, 1.5, metal("beckmann", 0.5, 1))),
@@ -60,7 +61,9 @@ fn main() {
         .map_or(vec![-1.0, 0.0, 0.5, 1.0, 1.5], |v| v.split(',').map(|x| x.parse().unwrap()).collect());
     // β < 0: the model's own (glossy_coat::beta).
     let m = |j: &str| Material::from_json(j, ColorMode::Rgb).unwrap();
-    for (id, json) in &stacks {
+    // Per (stack, view) of the fit: the caps' zeniths' walk values and sqrt(α_c α_b).
+    let mut fit_rows: Vec<(String, f32, Vec<f32>, f32)> = Vec::new();
+    for (n, (id, json)) in stacks.iter().enumerate() {
         if only.as_ref().is_some_and(|o| !id.contains(o.as_str())) {
             continue;
         }
@@ -94,6 +97,46 @@ fn main() {
             }
             BETA_FORCED.store((-1.0f32).to_bits(), Ordering::Relaxed);
             println!("{line} best β {}", best.1);
+            if n < 6 {
+                fit_rows.push((json.clone(), view, w, roughness_product(json).sqrt()));
+            }
         }
     }
+    // BETA in β = BETA sqrt(α_c α_b): the value on a grid of 0.25 whose
+    // summed squared error over the four caps, in units of the walk's
+    // mirror cap, is least (relative errors would let the dim caps behind
+    // outweigh the rest).
+    let mut best = (f32::INFINITY, 0.0);
+    for k in 0..=16 {
+        let b = 0.25 * k as f32;
+        let mut sq = 0.0;
+        for (json, view, w, r) in &fit_rows {
+            BETA_FORCED.store((b * r).to_bits(), Ordering::Relaxed);
+            let closed = m(json);
+            let wi = Vec3::new(view.to_radians().sin(), 0.0, view.to_radians().cos());
+            for (i, d) in [-view, -(view - 30.0), view - 30.0, *view].iter().enumerate() {
+                let t = d.to_radians();
+                let e = 100.0 * (cap(&closed, wi, Vec3::new(t.sin(), 0.0, t.cos()), 10.0, 16) - w[i]) / w[0];
+                sq += e * e;
+            }
+        }
+        if sq < best.0 {
+            best = (sq, b);
+        }
+    }
+    BETA_FORCED.store((-1.0f32).to_bits(), Ordering::Relaxed);
+    if !fit_rows.is_empty() {
+        println!(
+            "BETA over {} rows (six glossy slab stacks at 45° and 70°, four caps each): {}",
+            fit_rows.len(),
+            best.1
+        );
+    }
+}
+
+/// α_c α_b of a stack's JSON (one coat over a `torrancesparrow` or 0).
+fn roughness_product(json: &str) -> f32 {
+    let v: serde_json::Value = serde_json::from_str(json).unwrap();
+    let a = |v: &serde_json::Value| v.get("alpha").and_then(|a| a.as_f64()).unwrap_or(0.0) as f32;
+    a(&v) * a(&v["base"])
 }

@@ -212,7 +212,7 @@ fn default_form_meets_the_targets_over_a_smooth_conductor() {
 /// Before κ0 rose with a Beckmann base's roughness the albedo missed by
 /// 14–16 %; before the compensation leaned forward in azimuth the mirror
 /// caps at 45° and 70° missed by −13 % and the off cap at 70° by −17 %
-/// (now −0.4, −4.1 and −3.6 %).
+/// (now +2.0, −3.2 and −1.3 %).
 #[test]
 fn default_form_meets_the_targets_over_a_rough_conductor() {
     let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };

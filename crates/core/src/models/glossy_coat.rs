@@ -73,7 +73,7 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-d3a6f99.txt): every glossy built-in stack within the targets
+//! docs/slab-glossy-beta3.txt): every glossy built-in stack within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70° (coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper,
 //! Beckmann 0.5 over Beckmann 0.5 copper, the mirrors) but one row: GGX 0.5
@@ -81,8 +81,8 @@
 //! from the normal on the mirror side +16 % against the walk, +11 % with
 //! the direct lobe alone, `examples/glossy_plane.rs`). Rough over rough
 //! missed its mirror caps at 45 and 70° by −13 % and its off cap at 70° by
-//! −17 % while the compensation was even in azimuth (now −0.4, −4.1,
-//! −3.6 %). Known misses beyond the built-in stacks: the mirror caps of
+//! −17 % while the compensation was even in azimuth (now +2.0, −3.2,
+//! −1.3 %). Known misses beyond the built-in stacks: the mirror caps of
 //! GGX 0.5 coats over GGX 0.1–0.3 bases (−11 to −20 %, at normal incidence
 //! too: the direct lobe's widening), the mirror cap of a Beckmann 0.4 /
 //! η 1.3 coat over Beckmann 0.2 aluminium at 70° (−16 % against the walk),
@@ -478,15 +478,16 @@ const COMP_RES: usize = 32;
 /// x = s cos φ = −(wi·wo in the tangent plane), s = sin θi sin θo, whose
 /// mean over the azimuth is 1 at every θo (the albedo, the ring energies
 /// and the sampling density's support unchanged; symmetric: reciprocal;
-/// no effect at normal incidence). β = 2.5 sqrt(α_c α_b) (coat and base
+/// no effect at normal incidence). β = 3 sqrt(α_c α_b) (coat and base
 /// roughness, 0 over a smooth conductor), fitted to the walk's in-plane
-/// 10° caps on the slab's glossy stacks by
-/// `cargo run --release --example glossy_azimuth -p lamina-core`: rough over
+/// 10° caps on six of the slab's glossy stacks by
+/// `cargo run --release --example glossy_azimuth -p lamina-core` (its last
+/// line; per stack and view it prints the best constant β: rough over
 /// rough (Beckmann 0.5 over 0.5) asks for 1.25, the GGX 0.05–0.1 coats over
 /// GGX 0.25–0.3 metals for 0.25–0.5, a coat over a mirror for 0 (the
 /// exponent 2 of s, and not 1, because the walk's bias grows faster than s
 /// from 45° to 70°: at exponent 1 rough over rough asks for 0.75 at 45° and
-/// over 1 at 70°).
+/// over 1 at 70°)).
 ///
 /// Why κ0 rises over a rough Beckmann base (measured, not derived): the κ0
 /// at which the closed form's albedo equals the slab's
@@ -565,8 +566,9 @@ pub fn kappa0(ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
 /// which β the walk asks for).
 pub static BETA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
-/// β = BETA sqrt(α_c α_b) (fitted to the walk, see [`Compensation::value`]).
-pub const BETA: f32 = 2.5;
+/// β = BETA sqrt(α_c α_b) (fitted to the walk by `examples/glossy_azimuth.rs`,
+/// see [`Compensation`]).
+pub const BETA: f32 = 3.0;
 
 /// The forward bias β of the light trapped between a coat of roughness
 /// `coat_alpha` and a base lobe of roughness `alpha`.
@@ -830,10 +832,10 @@ mod tests {
     /// Beckmann 0.5 over Beckmann 0.5 copper (the slab's rough-over-rough)
     /// at 70°: the light trapped under the coat leaves forward. The mean of
     /// f·cos over the slab's 10° caps at the mirror direction and 30° off it
-    /// towards the normal, against the walk: −4 % and −3 % with the forward
-    /// bias, −13 % and −17 % with the even lobe (β = 0, what the slab
-    /// measured as its misses). The walk's noise here (two seeds) is under
-    /// 1 %; the bound 8 % fails the even lobe by more than 5 points.
+    /// towards the normal, against the walk: −3.2 % and −0.9 % with the
+    /// forward bias, −13.5 % and −17 % with the even lobe (β = 0, what the
+    /// slab measured as its misses). The walk's noise here (two seeds) is
+    /// under 1 %; the bound 8 % fails the even lobe by more than 5 points.
     #[test]
     fn trapped_light_leaves_forward_over_a_rough_base() {
         let json = r#"{"type": "roughcoating", "alpha": 0.5, "int_ior": 1.5, "base": {"type": "torrancesparrow", "alpha": 0.5, "eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}}"#;
