@@ -286,4 +286,22 @@ impl Comparison {
     }
 
     pub const MAX_IDENTICAL_FRACTION: f64 = 0.01;
+
+    /// [`Comparison::passes_identical`], with a message naming the criterion
+    /// that failed and its figures (for the scene tests' assertions).
+    pub fn check_identical(&self, what: &str) -> Result<(), String> {
+        if self.bias_z > Self::MAX_BIAS_Z {
+            return Err(format!("{what}: mean differs by {:.2} standard errors", self.bias_z));
+        }
+        if self.noise_ratio > Self::MAX_NOISE_RATIO {
+            return Err(format!("{what}: noise ratio {:.3}", self.noise_ratio));
+        }
+        if !self.passes_identical() {
+            return Err(format!(
+                "{what}: same-seed error {:.2e} vs noise {:.2e}",
+                self.relative_error, self.relative_noise
+            ));
+        }
+        Ok(())
+    }
 }

@@ -21,25 +21,7 @@ fn plugins_render_like_the_builtins() {
             let r = run_comparison(c, variant, 32, &dir).unwrap_or_else(|e| panic!("{}: {e}", c.id));
             let f = &r.figures;
             eprintln!("{} {variant}: {f:?}", c.id);
-            assert!(
-                f.bias_z <= Comparison::MAX_BIAS_Z,
-                "{} {variant}: mean differs by {:.2} standard errors",
-                c.id,
-                f.bias_z
-            );
-            assert!(
-                f.noise_ratio <= Comparison::MAX_NOISE_RATIO,
-                "{} {variant}: noise ratio {:.3}",
-                c.id,
-                f.noise_ratio
-            );
-            assert!(
-                f.passes_identical(),
-                "{} {variant}: same-seed error {:.2e} vs noise {:.2e}",
-                c.id,
-                f.relative_error,
-                f.relative_noise
-            );
+            f.check_identical(&format!("{} {variant}", c.id)).unwrap_or_else(|e| panic!("{e}"));
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
