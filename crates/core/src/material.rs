@@ -306,7 +306,8 @@ macro_rules! with_model {
         match (&$m.prebound, &$m.model) {
             (Prebound::Leaf($b), _) => $e,
             (Prebound::CoatLambert(k), _) if k.handles($ctx) => {
-                let $b = &**k;
+                let at = k.at($q);
+                let $b = &at;
                 $e
             }
             (_, Model::Stack(_)) => $m.with_bound($q, |bound| dispatch!(bound, $b => $e)),
@@ -321,7 +322,8 @@ macro_rules! with_model {
 /// A model bound once when the material is created, so that its queries
 /// skip the binding: a single model whose parameters are all constants (RGB
 /// mode, no slots, not an external BSDF), or the specialised kernel of one
-/// rough coat over Lambert ([`CoatLambert`]).
+/// rough coat of constant parameters over Lambert ([`CoatLambert`]; the
+/// base's reflectance may be a slot or a spectral table).
 // The leaf stays inline: queries read it without following a pointer.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
@@ -333,14 +335,13 @@ enum Prebound {
 
 impl Prebound {
     fn of(model: &Model, color: ColorMode, slot_count: usize) -> Self {
-        if slot_count > 0 {
-            return Self::None;
-        }
         match model {
+            // The kernel reads a varying base reflectance per query itself.
             Model::Stack(s) => match s.coat_lambert() {
                 Some(k) => Self::CoatLambert(Box::new(k)),
                 None => Self::None,
             },
+            _ if slot_count > 0 => Self::None,
             // Tabulated spectra depend on the query's wavelengths.
             _ if color != ColorMode::Rgb => Self::None,
             // Every registered single model owns its bound values; the
@@ -386,6 +387,14 @@ pub struct Material {
 pub const MAX_SLOTS: usize = 64;
 
 impl Material {
+    /// The same material with every query taking the general path (tests
+    /// compare the prebound kernels with it).
+    #[doc(hidden)]
+    pub fn without_prebinding(mut self) -> Self {
+        self.prebound = Prebound::None;
+        self
+    }
+
     /// Parse a JSON description (see [`MODELS`] for the fields).
     pub fn from_json(text: &str, color: ColorMode) -> Result<Self, ParamError> {
         Self::from_json_with_externals(text, color, &[])

@@ -248,13 +248,14 @@ fn textured_alpha_matches_constant() {
     }
 }
 
-/// The specialised kernel of one rough coat over Lambert (constant
+/// The specialised kernel of one rough coat over Lambert (constant coat
 /// parameters: `models/coat_lambert.rs`) gives the general stack's values:
-/// the same material with its base reflectance as a slot (so the general
-/// stack evaluates it) returns the same eval and sample weights to 1e-6
-/// relative (the kernel's base term skips a refraction that cancels), the
-/// same pdfs and the same sampled directions exactly, over a grid of
-/// directions and random numbers.
+/// the same material without its prebound kernel (so the general stack
+/// evaluates it) returns the same eval and sample weights to 1e-6 relative
+/// (the kernel's base term skips a refraction that cancels), the same pdfs
+/// and the same sampled directions exactly, over a grid of directions and
+/// random numbers; and so does the kernel reading its base's reflectance
+/// from a slot (textures, and the spectral modes' per-wavelength values).
 #[test]
 fn coat_over_lambert_kernel_equals_the_stack() {
     let coats = [
@@ -277,7 +278,13 @@ fn coat_over_lambert_kernel_equals_the_stack() {
         let base = format!("[{}, {}, {}]", rho[0], rho[1], rho[2]);
         let kernel =
             m(&format!(r#"{{"type": "roughcoating", {coat}, "base": {{"type": "lambert", "reflectance": {base}}}}}"#));
+        // The general stack: the same material without its prebound kernel,
+        // its base's reflectance in a slot (which the kernel also reads).
         let stack = m(&format!(
+            r#"{{"type": "roughcoating", {coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#
+        ))
+        .without_prebinding();
+        let slotted = m(&format!(
             r#"{{"type": "roughcoating", {coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#
         ));
         let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
@@ -286,6 +293,8 @@ fn coat_over_lambert_kernel_equals_the_stack() {
                 let (e, p) = kernel.eval_pdf(&ctx, &Query::RGB, wi, wo);
                 let (e2, p2) = stack.eval_pdf(&ctx, &q, wi, wo);
                 assert!(close(e, e2), "{coat}: eval_pdf {wi} {wo}: {e} vs {e2}");
+                let (e3, p3) = slotted.eval_pdf(&ctx, &q, wi, wo);
+                assert!(close(e3, e2) && p3 == p2, "{coat}: slotted kernel {wi} {wo}: ({e3}, {p3}) vs ({e2}, {p2})");
                 assert_eq!(p, p2, "{coat}: pdf {wi} {wo}");
                 assert_eq!(kernel.eval(&ctx, &Query::RGB, wi, wo), e, "{coat}: eval");
                 assert_eq!(kernel.pdf(&ctx, &Query::RGB, wi, wo), p, "{coat}: pdf");
@@ -294,6 +303,8 @@ fn coat_over_lambert_kernel_equals_the_stack() {
             }
             for _ in 0..200 {
                 let (u1, u2) = (rng.random::<f32>(), Vec2::new(rng.random(), rng.random()));
+                let (sk, ss) = (kernel.sample(&ctx, &Query::RGB, wi, u1, u2), slotted.sample(&ctx, &q, wi, u1, u2));
+                assert_eq!(sk.map(|s| (s.wo, s.pdf)), ss.map(|s| (s.wo, s.pdf)), "{coat}: slotted kernel sample");
                 match (kernel.sample(&ctx, &Query::RGB, wi, u1, u2), stack.sample(&ctx, &q, wi, u1, u2)) {
                     (None, None) => {}
                     (Some(a), Some(b)) => {

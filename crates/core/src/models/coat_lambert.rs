@@ -14,12 +14,16 @@
 //! second lookup of T(θi), and without absorption the two refractions: the
 //! base's term ρ/π cos θo' · T T S · cos θo / (η² cos θo') is ρ S T T cos θo / (π η²).
 //!
-//! Used by `Material` when every parameter is constant (no slots), the
+//! Used by `Material` when the coat's parameters are constant, the
 //! interface is rough with η > 1, the form is corrected and the mode closed,
 //! and only for queries that enable every lobe and component (others take
-//! the general stack).
+//! the general stack). The base's reflectance may vary (a texture, or any
+//! spectrum in the spectral modes, where hosts pass even constants per
+//! wavelength): [`CoatLambert::at`] then derives the series and the diffuse
+//! term from each query's ρ.
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::material::{Query, SpecParam};
 use crate::frame::reflect;
 use crate::models::coating::TABLE_RES;
 use crate::models::coating::{Form, Interface, Layer, Sampling, TableRef, Tables};
@@ -55,6 +59,11 @@ pub struct CoatLambert {
     /// The internal-reflection series of a diffuse base: 1 / (1 − ρ r̄_τ)
     /// in the physical form, 1 / (1 − ρ F_int ā) in the lossless one.
     series: Spectrum,
+    /// What the series divides by ρ: r̄_τ (physical) or F_int ā (lossless).
+    series_k: Spectrum,
+    /// The base's reflectance when it varies per query (`reflectance`,
+    /// `series` and `diffuse` then hold those of ρ = 0.5, unused).
+    varying: Option<SpecParam>,
     /// ρ · series / (π η²): the base's term is this times T(θi) T(θo) cos θo
     /// without absorption (the refracted cosine cancels against the
     /// Jacobian of the refraction).
@@ -67,13 +76,14 @@ impl CoatLambert {
     /// The kernel of a coat (`interface` rough, `eta` > 1) over a Lambert
     /// base of `reflectance`; None where the general stack must be used.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(
+    pub(crate) fn new(
         interface: Interface,
         eta: f32,
         sigma_d: Spectrum,
         specular: Spectrum,
         tables: Arc<Tables>,
         reflectance: Spectrum,
+        varying: Option<SpecParam>,
         sampling: Sampling,
         form: Form,
     ) -> Option<Self> {
@@ -89,16 +99,17 @@ impl CoatLambert {
             reflectance,
             sampling,
             series: Vec4::ONE,
+            series_k: Vec4::ZERO,
+            varying,
             diffuse: Vec4::ZERO,
             transmit: Transmit::Lossless,
         };
         // Stack::series for a diffuse base: ρ̄ is the base's albedo estimate.
         let l = k.layer();
         let t = l.tables.unwrap();
-        let floor = Vec4::splat(1e-3);
-        let series = match form {
-            Form::Physical => (Vec4::ONE - reflectance * t.r_bar(sigma_d)).max(floor).recip(),
-            _ => (Vec4::ONE - reflectance * t.f_int() * l.mean_round_trip()).max(floor).recip(),
+        let series_k = match form {
+            Form::Physical => t.r_bar(sigma_d),
+            _ => t.f_int() * l.mean_round_trip(),
         };
         let transmit = match form {
             Form::Physical if sigma_d == Vec4::ZERO => Transmit::Physical(Box::new(k.tables.absorbed.t[0])),
@@ -109,10 +120,29 @@ impl CoatLambert {
             }))),
             _ => Transmit::Lossless,
         };
-        k.series = series;
+        k.series_k = series_k;
         k.transmit = transmit;
-        k.diffuse = reflectance * k.series * (std::f32::consts::FRAC_1_PI / (eta * eta));
+        (k.series, k.diffuse) = k.base_terms(reflectance);
         Some(k)
+    }
+
+    /// The series and the diffuse term of a base of reflectance ρ.
+    #[inline]
+    fn base_terms(&self, reflectance: Spectrum) -> (Spectrum, Spectrum) {
+        let series = (Vec4::ONE - reflectance * self.series_k).max(Vec4::splat(1e-3)).recip();
+        (series, reflectance * series * (std::f32::consts::FRAC_1_PI / (self.eta * self.eta)))
+    }
+
+    /// The kernel at query `q`: the constants, or those of the query's ρ.
+    #[inline]
+    pub fn at(&self, q: &Query) -> CoatLambertAt<'_> {
+        match &self.varying {
+            None => CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse },
+            Some(p) => {
+                let reflectance = p.get(q);
+                CoatLambertAt { k: self, reflectance, diffuse: self.base_terms(reflectance).1 }
+            }
+        }
     }
 
     /// Whether a query may use the kernel: every lobe and component enabled.
@@ -145,32 +175,32 @@ impl CoatLambert {
 
     /// Stack::p_spec with both lobes enabled, and T(θi).
     #[inline]
-    fn p_spec(&self, l: &Layer, wi: Vec3) -> (f32, f32) {
+    fn p_spec(&self, l: &Layer, wi: Vec3, reflectance: Spectrum) -> (f32, f32) {
         let (r, tr) = (self.tables.r(wi.z), self.tables.t(wi.z));
-        (l.spec_probability(self.sampling, wi, r, tr, || self.reflectance.max_element()), tr)
+        (l.spec_probability(self.sampling, wi, r, tr, || reflectance.max_element()), tr)
     }
 
     /// Stack::eval_pdf_with: wi, wo above the surface, p the lobe
     /// probability, t_wi = T(θi).
     #[inline]
-    fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, p: f32, t_wi: f32) -> (Spectrum, f32) {
+    fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, p: f32, t_wi: f32, diffuse: Spectrum) -> (Spectrum, f32) {
         let (mut value, spec_pdf) = l.spec_eval_pdf(wi, wo);
         let mut pdf = if p > 0.0 { p * spec_pdf } else { 0.0 };
         pdf += (1.0 - p) * warp::cosine_hemisphere_pdf(wo);
         match &self.transmit {
             Transmit::Physical(t) => {
-                value += self.diffuse * (Tables::lookup(t, wi.z) * Tables::lookup(t, wo.z) * wo.z);
+                value += diffuse * (Tables::lookup(t, wi.z) * Tables::lookup(t, wo.z) * wo.z);
             }
             Transmit::Absorbed(a) => {
                 let t = |mu: f32| Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], mu)));
-                value += self.diffuse * t(wi.z) * t(wo.z) * wo.z;
+                value += diffuse * t(wi.z) * t(wo.z) * wo.z;
             }
             Transmit::Lossless if self.sigma_d == Vec4::ZERO => {
-                value += self.diffuse * (t_wi * self.tables.t(wo.z) * wo.z);
+                value += diffuse * (t_wi * self.tables.t(wo.z) * wo.z);
             }
             Transmit::Lossless => {
                 if let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) {
-                    value += self.diffuse * l.absorption(wi_in, wo_in) * (t_wi * self.tables.t(wo.z) * wo.z);
+                    value += diffuse * l.absorption(wi_in, wo_in) * (t_wi * self.tables.t(wo.z) * wo.z);
                 }
             }
         }
@@ -178,9 +208,40 @@ impl CoatLambert {
     }
 }
 
+/// [`CoatLambert`] at one query: the kernel and its base's terms there.
+#[derive(Clone, Copy, Debug)]
+pub struct CoatLambertAt<'a> {
+    k: &'a CoatLambert,
+    reflectance: Spectrum,
+    diffuse: Spectrum,
+}
+
 impl Bsdf for CoatLambert {
     fn flags(&self) -> u32 {
-        (Lambert::FLAGS | flags::GLOSSY_REFLECTION | flags::FRONT_SIDE) & !flags::BACK_SIDE
+        CoatLambertAt::FLAGS
+    }
+
+    /// A constant base's kernel (`at` for a varying one).
+    #[inline]
+    fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        debug_assert!(self.varying.is_none(), "a varying base is evaluated through CoatLambert::at");
+        CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse }.eval_pdf(ctx, wi, wo)
+    }
+
+    #[inline]
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        debug_assert!(self.varying.is_none(), "a varying base is sampled through CoatLambert::at");
+        CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse }.sample(ctx, wi, u1, u2)
+    }
+}
+
+impl CoatLambertAt<'_> {
+    const FLAGS: u32 = (Lambert::FLAGS | flags::GLOSSY_REFLECTION | flags::FRONT_SIDE) & !flags::BACK_SIDE;
+}
+
+impl Bsdf for CoatLambertAt<'_> {
+    fn flags(&self) -> u32 {
+        Self::FLAGS
     }
 
     #[inline]
@@ -188,9 +249,10 @@ impl Bsdf for CoatLambert {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return (Vec4::ZERO, 0.0);
         }
-        let l = self.layer();
-        let (p, t_wi) = self.p_spec(&l, wi);
-        self.eval_pdf_with(&l, wi, wo, p, t_wi)
+        let k = self.k;
+        let l = k.layer();
+        let (p, t_wi) = k.p_spec(&l, wi, self.reflectance);
+        k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse)
     }
 
     #[inline]
@@ -198,8 +260,9 @@ impl Bsdf for CoatLambert {
         if wi.z <= 0.0 {
             return None;
         }
-        let l = self.layer();
-        let (p, t_wi) = self.p_spec(&l, wi);
+        let k = self.k;
+        let l = k.layer();
+        let (p, t_wi) = k.p_spec(&l, wi, self.reflectance);
         let (wo, sampled_type, sampled_component) = if u1 < p {
             let (m, _) = l.interface.sample_visible(wi, u2);
             (reflect(wi, m), flags::GLOSSY_REFLECTION, 0)
@@ -210,7 +273,7 @@ impl Bsdf for CoatLambert {
         if wo.z <= 0.0 {
             return None;
         }
-        let (value, pdf) = self.eval_pdf_with(&l, wi, wo, p, t_wi);
+        let (value, pdf) = k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }

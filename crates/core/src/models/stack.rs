@@ -327,8 +327,8 @@ impl StackDesc {
     }
 
     /// The kernel for one rough coat of constant parameters over a Lambert
-    /// base of constant reflectance (bound as [`Self::bind`] binds), for the
-    /// closed forms that have one (lossless and physical).
+    /// base (bound as [`Self::bind`] binds; its reflectance constant or read
+    /// per query), for the closed forms that have one (lossless and physical).
     pub(crate) fn coat_lambert(&self) -> Option<CoatLambert> {
         let StackDesc {
             layers, base, sampling, form: form @ (Form::Lossless | Form::Physical), reference: None, ..
@@ -336,9 +336,14 @@ impl StackDesc {
         else {
             return None;
         };
-        let ([l], Model::Lambert(LambertDesc { reflectance: SpecParam::Const(rho) })) = (layers.as_slice(), &**base)
-        else {
+        let ([l], Model::Lambert(LambertDesc { reflectance })) = (layers.as_slice(), &**base) else {
             return None;
+        };
+        // A varying reflectance (a slot, a spectral table) is read per query
+        // (`CoatLambert::at`); the constants are then those of ρ = 0.5.
+        let (rho, varying) = match reflectance {
+            SpecParam::Const(rho) => (*rho, None),
+            other => (Vec4::splat(0.5), Some(other.clone())),
         };
         let (
             FloatParam::Const(alpha),
@@ -355,7 +360,7 @@ impl StackDesc {
         let alpha = sane_nonneg(alpha);
         let interface = interface(false, l.ggx, alpha);
         let sigma_d = sigma_a.max(Vec4::ZERO) * l.thickness;
-        CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), *rho, *sampling, *form)
+        CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), rho, varying, *sampling, *form)
     }
 
     /// Component flags: one per coating layer (its reflection lobe; 0 for an
