@@ -33,15 +33,8 @@ if path=$(find_llvm); then
     echo "$path"
     exit 0
 fi
-if ! command -v apt-get >/dev/null 2>&1; then
-    echo "no libLLVM 19 or newer found and no apt-get here: install your system's LLVM 19 (or newer) shared library and set DRJIT_LIBLLVM_PATH to it" >&2
-    exit 1
-fi
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then
-    SUDO="sudo"
-fi
 echo "installing libllvm19 (Mitsuba's LLVM variants need it)" >&2
-$SUDO apt-get update >&2
-$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libllvm19 >&2
+sh "$(dirname "$0")/apt-install.sh" \
+    "no libLLVM 19 or newer found and no apt-get here: install your system's LLVM 19 (or newer) shared library and set DRJIT_LIBLLVM_PATH to it" \
+    libllvm19
 find_llvm

@@ -9,14 +9,5 @@ if command -v valgrind >/dev/null 2>&1; then
     echo "valgrind is installed: $(valgrind --version)"
     exit 0
 fi
-if ! command -v apt-get >/dev/null 2>&1; then
-    echo "no apt-get here: install valgrind with your system's package manager" >&2
-    exit 1
-fi
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then
-    SUDO="sudo"
-fi
-$SUDO apt-get update
-$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends valgrind
+sh "$(dirname "$0")/apt-install.sh" "no apt-get here: install valgrind with your system's package manager" valgrind
 valgrind --version

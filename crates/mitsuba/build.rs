@@ -52,6 +52,7 @@ fn provision_llvm(root: &Path) -> String {
     println!("cargo:rerun-if-env-changed=DRJIT_LIBLLVM_PATH");
     let script = root.join("scripts/install-llvm.sh");
     println!("cargo:rerun-if-changed={}", script.display());
+    println!("cargo:rerun-if-changed={}", root.join("scripts/apt-install.sh").display());
     let found = Command::new("sh").arg(&script).output();
     match found {
         Ok(o) if o.status.success() => {

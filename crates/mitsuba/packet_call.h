@@ -14,16 +14,16 @@
 // One node carries 10 inputs (nine float slots and one uint32 slot of the
 // ray, as raw 32-bit patterns) and 5 outputs (tfar, u, v, primID, instID;
 // geomID is kept 0 so that Dr.Jit reads tfar back). A call with more of
-// either becomes a chain of nodes, each taking an output of the previous one
-// as its `id` input, so Dr.Jit emits them in order; the inputs are staged and
-// the outputs kept between the nodes of a chain in a thread-local table
-// keyed by the chain's number (a packet runs its whole chain on one thread
-// before the next packet starts). The node's `flags` input carries the
-// node's index, the `scene` pointer the chain's record (a kernel parameter:
-// nothing that changes between traces is a literal of the kernel, so Dr.Jit
-// compiles a render's kernel once and finds it in its cache afterwards). Each node depends on the previous one through
-// geomID, which no caller sees, so evaluating some outputs early (a kernel
-// split) makes Dr.Jit record the chain again rather than run half of it.
+// either becomes a chain of nodes, each taking the previous one's geomID as
+// its `id` input, so Dr.Jit emits them in order; as no caller sees geomID,
+// evaluating some outputs early (a kernel split) makes Dr.Jit record the
+// chain again rather than run half of it. The inputs are staged and the
+// outputs kept between the nodes of a chain in a thread-local table keyed by
+// the chain's number (a packet runs its whole chain on one thread before the
+// next packet starts). The node's `flags` input carries the node's index,
+// the `scene` pointer the chain's record (a kernel parameter: nothing that
+// changes between traces is a literal of the kernel, so Dr.Jit compiles a
+// render's kernel once and finds it in its cache afterwards).
 
 #pragma once
 
@@ -212,9 +212,8 @@ inline uint32_t next_chain() {
 /// Record a call of `site` on the rows `in` (32-bit patterns, each of the
 /// call's size or a literal) for the lanes of `active`; returns `site.n_out`
 /// rows. Records nodes only: evaluation is Dr.Jit's (symbolic or not).
-inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, const B &active) {
+inline std::vector<U32> call(const Site &site, const std::vector<U32> &in, const B &active) {
     using namespace detail;
-    const Site &site = proto;
     uint32_t width = jit_llvm_vector_width();
     if (width > MaxWidth)
         throw std::runtime_error("lamina: Dr.Jit's LLVM packets of " + std::to_string(width) +
@@ -236,7 +235,7 @@ inline std::vector<U32> call(const Site &proto, const std::vector<U32> &in, cons
     // record's address is not reused before it is reaped, so no other
     // pointer variable merges with it.)
     reap();
-    Site *record = new Site(proto);
+    Site *record = new Site(site);
     if (record->retain)
         record->retain(record->owner);
     U64 scene = U64::steal(jit_var_pointer(JitBackend::LLVM, record, 0, 0));

@@ -14,7 +14,8 @@
 //!   same-seed error below 1 % of the noise);
 //! - Mitsuba's own chi-square test (`mi.chi2.ChiSquareTest` with
 //!   `mi.chi2.BSDFAdapter`, tests/llvm/chi2.py) on every plugin of the
-//!   harness's table and on the built-ins lamina's models equal: a lamina
+//!   harness's table but the random walk (left to `lamina check`: see
+//!   `chi2_cases`) and on the built-ins lamina's models equal: a lamina
 //!   plugin must pass wherever its built-in twin does (docs/llvm.md lists
 //!   where Mitsuba's test rejects both, and why).
 
