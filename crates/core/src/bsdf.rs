@@ -98,4 +98,20 @@ pub trait Bsdf {
     }
     /// Sample `wo` given `wi`; `u1` picks a lobe, `u2` the direction.
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample>;
+    /// `eval_pdf(wi, wo)` and `sample(wi, u1, u2)` in one call (a path
+    /// vertex: the light connection and the continuation share `wi`).
+    /// Override where the two share work that depends on `wi` alone (lobe
+    /// probabilities, tables read at θi); the result must equal the two
+    /// calls'.
+    #[inline]
+    fn eval_pdf_sample(
+        &self,
+        ctx: &Context,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        (self.eval_pdf(ctx, wi, wo), self.sample(ctx, wi, u1, u2))
+    }
 }

@@ -547,9 +547,12 @@ impl Material {
             return ((Spectrum::ZERO, 0.0), None);
         }
         let (e, s) = with_model!(self, q, ctx, m => {
-            let e = if unit(wo) { m.eval_pdf(ctx, wi, wo) } else { (Spectrum::ZERO, 0.0) };
-            let s = if u1.is_finite() && u2.is_finite() { m.sample(ctx, wi, u1, u2) } else { None };
-            (e, s)
+            match (unit(wo), u1.is_finite() && u2.is_finite()) {
+                (true, true) => m.eval_pdf_sample(ctx, wi, wo, u1, u2),
+                (true, false) => (m.eval_pdf(ctx, wi, wo), None),
+                (false, true) => ((Spectrum::ZERO, 0.0), m.sample(ctx, wi, u1, u2)),
+                (false, false) => ((Spectrum::ZERO, 0.0), None),
+            }
         });
         (clean_eval_pdf(e), clean_sample(s))
     }
@@ -576,13 +579,17 @@ fn clean_eval_pdf((v, p): (Spectrum, f32)) -> (Spectrum, f32) {
 fn clean_sample(s: Option<Sample>) -> Option<Sample> {
     let mut s = s?;
     s.weight = finite_or_zero(s.weight);
-    (s.pdf.is_finite() && s.pdf > 0.0 && s.wo.is_finite()).then_some(s)
+    // The direction and the pdf tested in one vector comparison: finite,
+    // and the pdf positive (NaN fails every comparison).
+    let v = s.wo.extend(s.pdf);
+    let ok = v.abs().cmplt(Vec4::splat(f32::INFINITY)).all() && s.pdf > 0.0;
+    ok.then_some(s)
 }
 
+/// Unit length to 2e-3 (NaN and infinite components fail the comparison).
 #[inline]
 fn unit(w: Vec3) -> bool {
-    let l2 = w.length_squared();
-    l2.is_finite() && (l2 - 1.0).abs() <= 2e-3
+    (w.length_squared() - 1.0).abs() <= 2e-3
 }
 
 /// Non-finite channels become zero (channels a query does not use, e.g. the

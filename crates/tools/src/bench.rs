@@ -1672,8 +1672,17 @@ pub fn llvm_table(ts: &[LlvmTiming], o: &MitsubaOptions) -> String {
     let _ = writeln!(
         s,
         "{:<18} {:<32} {:<15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>10} {:>10} {:>12}",
-        "variant", "A (lamina)", "B (Mitsuba)", "A scalar", "A llvm", "B llvm", "A eval.", "B eval.", "llvm/scal.",
-        "A/B llvm", "A/B eval."
+        "variant",
+        "A (lamina)",
+        "B (Mitsuba)",
+        "A scalar",
+        "A llvm",
+        "B llvm",
+        "A eval.",
+        "B eval.",
+        "llvm/scal.",
+        "A/B llvm",
+        "A/B eval."
     );
     for t in ts {
         let (r1, r2) = (t.a_llvm / t.a_scalar, t.a_llvm / t.b_llvm);

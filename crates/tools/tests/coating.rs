@@ -382,3 +382,46 @@ fn physical_form_equals_the_walk_over_lambert() {
         }
     }
 }
+
+/// `Material::eval_pdf_sample` (one call per path vertex, where models may
+/// share the work that depends on wi alone: the coat-over-Lambert kernel
+/// reads its lobe probability and T(θi) once) returns exactly what
+/// `eval_pdf` and `sample` return, bit for bit, for the kernel (constant
+/// and slotted base), the general stack and single models; and each half
+/// alone where the other's input is invalid.
+#[test]
+fn eval_pdf_sample_equals_the_two_calls() {
+    let coat = r#""type": "roughcoating", "alpha": 0.3, "int_ior": 1.6, "sigma_a": [0.4, 0.1, 1.3], "thickness": 0.5"#;
+    let materials = [
+        m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": [0.2, 0.5, 0.8]}}}}"#)),
+        m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#)),
+        m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#)).without_prebinding(),
+        m(&format!(
+            r#"{{{coat}, "base": {{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2, "eta": [0.2, 0.4, 1.4], "k": [3.6, 2.4, 1.8]}}}}"#
+        )),
+        m(r#"{"type": "torrancesparrow", "distribution": "beckmann", "alpha": 0.3}"#),
+        m(r#"{"type": "lambert"}"#),
+    ];
+    let slots = [0.3f32, 0.6, 0.9, 0.0];
+    let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
+    let ctx = Context::default();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+    let mut dir = || {
+        let (z, phi) = (rng.random_range(-0.2f32..1.0), rng.random_range(0.0..std::f32::consts::TAU));
+        let r = (1.0 - z * z).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    };
+    let mut rng2 = rand_pcg::Pcg64::seed_from_u64(12);
+    for (i, mat) in materials.iter().enumerate() {
+        for _ in 0..4000 {
+            let (wi, wo) = (dir(), dir());
+            let (u1, u2) = (rng2.random::<f32>(), Vec2::new(rng2.random(), rng2.random()));
+            let both = mat.eval_pdf_sample(&ctx, &q, wi, wo, u1, u2);
+            assert_eq!(both, (mat.eval_pdf(&ctx, &q, wi, wo), mat.sample(&ctx, &q, wi, u1, u2)), "material {i}");
+            let bad_wo = mat.eval_pdf_sample(&ctx, &q, wi, Vec3::ZERO, u1, u2);
+            assert_eq!(bad_wo, ((Vec4::ZERO, 0.0), mat.sample(&ctx, &q, wi, u1, u2)), "material {i}");
+            let bad_u = mat.eval_pdf_sample(&ctx, &q, wi, wo, f32::NAN, u2);
+            assert_eq!(bad_u, (mat.eval_pdf(&ctx, &q, wi, wo), None), "material {i}");
+        }
+    }
+}

@@ -48,7 +48,12 @@ fn python(script: &str, json: &serde_json::Value, dir: &std::path::Path) -> Stri
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(out.status.success(), "{script} failed ({}):\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{script} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
     stdout
 }
 
@@ -184,7 +189,9 @@ fn mitsubas_chi_square_passes_every_plugin_where_its_twin_passes() {
                 match (passed, theirs) {
                     (Some(_), _) => {}
                     (None, Some(None)) => {}
-                    (None, Some(Some(t))) => failures.push(format!("{xml} at {a}°: rejected, its twin passes at ires {t}")),
+                    (None, Some(Some(t))) => {
+                        failures.push(format!("{xml} at {a}°: rejected, its twin passes at ires {t}"))
+                    }
                     (None, None) => failures.push(format!("{xml} at {a}°: rejected at every quadrature (no twin)")),
                 }
             }

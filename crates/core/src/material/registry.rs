@@ -130,6 +130,20 @@ macro_rules! registry {
                     Leaf::External(b) => b.sample(ctx, wi, u1, u2),
                 }
             }
+            #[inline]
+            fn eval_pdf_sample(
+                &self,
+                ctx: &$crate::bsdf::Context,
+                wi: glam::Vec3,
+                wo: glam::Vec3,
+                u1: f32,
+                u2: glam::Vec2,
+            ) -> (($crate::spectrum::Spectrum, f32), Option<$crate::bsdf::Sample>) {
+                match self {
+                    $( $( $( Leaf::$Leaf(b) => b.eval_pdf_sample(ctx, wi, wo, u1, u2), )+ )? )*
+                    Leaf::External(b) => b.eval_pdf_sample(ctx, wi, wo, u1, u2),
+                }
+            }
         }
 
         impl $crate::models::coating::AlbedoEstimate for Leaf<'_> {

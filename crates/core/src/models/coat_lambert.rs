@@ -23,8 +23,8 @@
 //! term from each query's ρ.
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
-use crate::material::{Query, SpecParam};
 use crate::frame::reflect;
+use crate::material::{Query, SpecParam};
 use crate::models::coating::TABLE_RES;
 use crate::models::coating::{Form, Interface, Layer, Sampling, TableRef, Tables};
 use crate::models::lambert::Lambert;
@@ -260,9 +260,37 @@ impl Bsdf for CoatLambertAt<'_> {
         if wi.z <= 0.0 {
             return None;
         }
+        let l = self.k.layer();
+        let (p, t_wi) = self.k.p_spec(&l, wi, self.reflectance);
+        self.sample_with(&l, wi, u1, u2, p, t_wi)
+    }
+
+    /// The lobe probability and T(θi) read once for both halves.
+    #[inline]
+    fn eval_pdf_sample(
+        &self,
+        _ctx: &Context,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        if wi.z <= 0.0 {
+            return ((Vec4::ZERO, 0.0), None);
+        }
         let k = self.k;
         let l = k.layer();
         let (p, t_wi) = k.p_spec(&l, wi, self.reflectance);
+        let e = if wo.z > 0.0 { k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse) } else { (Vec4::ZERO, 0.0) };
+        (e, self.sample_with(&l, wi, u1, u2, p, t_wi))
+    }
+}
+
+impl CoatLambertAt<'_> {
+    /// `sample` given the lobe probability `p` and `t_wi` = T(θi).
+    #[inline]
+    fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, p: f32, t_wi: f32) -> Option<Sample> {
+        let k = self.k;
         let (wo, sampled_type, sampled_component) = if u1 < p {
             let (m, _) = l.interface.sample_visible(wi, u2);
             (reflect(wi, m), flags::GLOSSY_REFLECTION, 0)
@@ -273,7 +301,7 @@ impl Bsdf for CoatLambertAt<'_> {
         if wo.z <= 0.0 {
             return None;
         }
-        let (value, pdf) = k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse);
+        let (value, pdf) = k.eval_pdf_with(l, wi, wo, p, t_wi, self.diffuse);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
