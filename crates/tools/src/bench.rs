@@ -770,6 +770,110 @@ pub fn effects(o: &Options) -> Vec<EffectRow> {
         .collect()
 }
 
+/// The JSON of `n` rough coats (GGX 0.2) over the plastic-like stack's
+/// Lambert base, outermost first: indices alternate 1.5 / 1.7 (each coat's
+/// `ext_ior` the `int_ior` of the one above), so no layer is index-matched
+/// away.
+pub fn layered_json(n: usize) -> String {
+    let ior = |i: usize| if i % 2 == 0 { 1.5 } else { 1.7 };
+    let mut json = r#"{"type": "lambert", "reflectance": [0.2, 0.45, 0.8]}"#.to_string();
+    for i in (0..n).rev() {
+        let ext = if i == 0 { 1.0 } else { ior(i - 1) };
+        json = format!(
+            r#"{{"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": {}, "ext_ior": {ext}, "base": {json}}}"#,
+            ior(i)
+        );
+    }
+    json
+}
+
+/// The largest layer count of [`layer_costs`].
+pub const MAX_LAYERS: usize = 8;
+
+/// Cost against layer count: ns per eval and per sample of 1 ..=
+/// [`MAX_LAYERS`] coats ([`layered_json`]), all timed side by side in one
+/// run over the plastic-like stack's queries; row 0 is the single coat
+/// through the general stack (without its coat-over-Lambert kernel), rows
+/// 1.. the materials as created (one coat: the kernel). Returns (layers,
+/// eval ns, sample ns).
+pub fn layer_costs(o: &Options) -> Vec<(usize, f64, f64)> {
+    let qs = queries(&STACKS[0], o);
+    let pairs = shuffled(&qs.pairs);
+    let samples = shuffled(&qs.samples);
+    let mut mats = vec![Variant::rgb(&layered_json(1))];
+    mats[0].material = mats[0].material.clone().without_prebinding();
+    mats.extend((1..=MAX_LAYERS).map(|n| Variant::rgb(&layered_json(n))));
+    let queries: Vec<Query> = mats.iter().map(|v| v.query()).collect();
+    let mut jobs: Vec<Job> = Vec::new();
+    for (v, q) in mats.iter().zip(&queries) {
+        jobs.push(eval_job(&v.material, q, &pairs));
+        jobs.push(sample_job(&v.material, q, &samples));
+    }
+    let ns = time_side_by_side(&mut jobs, o.time_per_measurement, o.rounds);
+    (0..mats.len()).map(|i| (i.max(1), ns[2 * i], ns[2 * i + 1])).collect()
+}
+
+/// The table of [`layer_costs`], with the issue's two targets: two coats
+/// cost at most 2× one, and each further coat adds about the same (every
+/// increment from the third coat on within 1.5× of their median).
+pub fn layer_table(rows: &[(usize, f64, f64)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "cost against layer count (GGX 0.2 coats, η alternating 1.5 / 1.7, over Lambert; ns per call, side by side):"
+    );
+    let _ = writeln!(
+        s,
+        "{:<34} {:>9} {:>7} {:>8}   {:>9} {:>7} {:>8}",
+        "coats", "ns/eval", "×1", "+layer", "ns/sample", "×1", "+layer"
+    );
+    // The single coat as users get it (row 1: the kernel).
+    let one = rows[rows.len().min(2) - 1];
+    for (i, &(n, e, smp)) in rows.iter().enumerate() {
+        let label = if i == 0 { "1 (general stack, no kernel)".to_string() } else { n.to_string() };
+        let (de, ds) = if i >= 2 { (e - rows[i - 1].1, smp - rows[i - 1].2) } else { (f64::NAN, f64::NAN) };
+        let inc = |d: f64| if d.is_nan() { "—".to_string() } else { format!("{d:+.1}") };
+        let _ = writeln!(
+            s,
+            "  {:<32} {:>9.1} {:>7.2} {:>8}   {:>9.1} {:>7.2} {:>8}",
+            label,
+            e,
+            e / one.1,
+            inc(de),
+            smp,
+            smp / one.2,
+            inc(ds)
+        );
+    }
+    if let Some(two) = rows.iter().skip(1).find(|r| r.0 == 2) {
+        let (re, rs) = (two.1 / one.1, two.2 / one.2);
+        let met = |r: f64| if r <= 2.0 { "met" } else { "not met" };
+        let _ = writeln!(s, "  two coats / one: eval {re:.2} ({}), sample {rs:.2} ({}); target ≤ 2", met(re), met(rs));
+    }
+    let linear = |col: usize| -> Option<(f64, f64)> {
+        let inc: Vec<f64> =
+            rows.windows(2).skip(2).map(|w| if col == 1 { w[1].1 - w[0].1 } else { w[1].2 - w[0].2 }).collect();
+        if inc.is_empty() {
+            return None;
+        }
+        let mut sorted = inc.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let worst = inc.iter().map(|d| (d / median).max(median / d)).fold(0.0, f64::max);
+        Some((median, worst))
+    };
+    if let (Some((me, we)), Some((ms, ws))) = (linear(1), linear(2)) {
+        let met = |w: f64| if w <= 1.5 { "met" } else { "not met" };
+        let _ = writeln!(
+            s,
+            "  each further coat (3 .. {MAX_LAYERS}): eval +{me:.1} ns median, worst increment {we:.2}× off it ({}); sample +{ms:.1} ns, {ws:.2}× ({}); target: linear (every increment within 1.5× of the median)",
+            met(we),
+            met(ws)
+        );
+    }
+    s
+}
+
 /// The internal-reflection series S (the TIR term: light the interface sends
 /// back down, total internal reflection included) timed alone beside the
 /// whole eval of the same bound stack, over a Lambert base (S's diffuse
@@ -1817,6 +1921,8 @@ pub fn run(
         let rows = effects(o);
         let tir = tir_term(o);
         say(&effects_table(&rows, &tir));
+        say("\n");
+        say(&layer_table(&layer_costs(o)));
     }
     let mut timings = None;
     if parts.mitsuba {

@@ -237,3 +237,33 @@ fn instruction_scenes() {
         assert!(!s.contains(r#"value="1.5""#), "{s}");
     }
 }
+
+/// The layer-count part: its stacks have the coats they claim (each coat's
+/// own lobe and the base's: none is index-matched away), the table runs on
+/// a real timing and judges its targets by the rows it is given (two coats
+/// ≤ 2× one; increments from the third coat on within 1.5× of their median).
+#[test]
+fn layer_count_stacks_and_verdicts() {
+    for n in 1..=bench::MAX_LAYERS {
+        let m = Material::from_json(&bench::layered_json(n), ColorMode::Rgb).unwrap();
+        assert_eq!(m.components().len(), n + 1, "{n} coats");
+    }
+    let rows = bench::layer_costs(&reduced());
+    assert_eq!(rows.len(), bench::MAX_LAYERS + 1);
+    assert!(rows.iter().all(|r| r.1 > 0.0 && r.2 > 0.0), "{rows:?}");
+    let linear: Vec<(usize, f64, f64)> = [(1, 100.0, 100.0), (1, 50.0, 80.0), (2, 95.0, 150.0)]
+        .into_iter()
+        .chain((3..=8).map(|n| (n, 95.0 + 40.0 * (n - 2) as f64, 150.0 + 60.0 * (n - 2) as f64)))
+        .collect();
+    let t = bench::layer_table(&linear);
+    assert!(t.contains("two coats / one: eval 1.90 (met), sample 1.88 (met)"), "{t}");
+    assert!(t.contains("eval +40.0 ns median, worst increment 1.00× off it (met)"), "{t}");
+    let mut quadratic = linear.clone();
+    quadratic[2] = (2, 120.0, 200.0);
+    for (i, r) in quadratic.iter_mut().enumerate().skip(3) {
+        r.1 = 120.0 + 10.0 * (i * i) as f64;
+    }
+    let t = bench::layer_table(&quadratic);
+    assert!(t.contains("two coats / one: eval 2.40 (not met), sample 2.50 (not met)"), "{t}");
+    assert!(t.contains("(not met); sample"), "{t}");
+}

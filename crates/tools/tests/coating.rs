@@ -170,6 +170,9 @@ const STACKS: &[&str] = &[
     r#"{"type": "roughcoating", "alpha": 0.05, "distribution": "ggx", "base": {"type": "roughcoating", "alpha": 0.4, "int_ior": 1.8, "ext_ior": 1.5, "sigma_a": 0.3, "base": {"type": "lambert"}}}"#,
     r#"{"type": "coating", "int_ior": 1.6, "base": {"type": "lambert", "reflectance": 0.9}}"#,
     r#"{"type": "roughcoating", "alpha": 0.2, "int_ior": 1.0, "ext_ior": 1.33, "base": {"type": "lambert", "reflectance": 0.7}}"#,
+    // Three layers, a smooth one between two rough ones: a delta lobe
+    // carried through the layer above, smooth lobes drawn two levels down.
+    r#"{"type": "roughcoating", "alpha": 0.2, "int_ior": 1.5, "base": {"type": "coating", "int_ior": 1.7, "ext_ior": 1.5, "base": {"type": "roughcoating", "alpha": 0.3, "int_ior": 1.4, "ext_ior": 1.7, "base": {"type": "lambert", "reflectance": 0.6}}}}"#,
 ];
 
 /// Every stack passes the harness in both sampling modes (1e6 samples per

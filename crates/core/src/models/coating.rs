@@ -1136,35 +1136,72 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
     }
 
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
-        let Some(l) = self.layers.first() else {
+        if self.layers.is_empty() {
             let s = self.base.sample(ctx, wi, u1, u2)?;
             return match self.diffuse {
                 Diffuse::Off => Some(Sample { weight: Vec4::ZERO, ..s }),
                 _ => Some(s),
+            };
+        }
+        match self.pick(ctx, wi, u1, u2)? {
+            (_, Picked::Delta(s)) => Some(s),
+            (p, Picked::Smooth { wo, sampled_type, sampled_component }) => {
+                self.weighted(ctx, wi, wo, p, sampled_type, sampled_component)
+            }
+        }
+    }
+}
+
+/// What [`Stack::pick`] drew: a delta lobe's whole sample (its weight
+/// carried through the layers above), or the direction, type and component
+/// of a smooth lobe, whose weight is the whole stack's eval / pdf there.
+enum Picked {
+    Delta(Sample),
+    Smooth { wo: Vec3, sampled_type: u32, sampled_component: u32 },
+}
+
+impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
+    /// Draw a lobe and a direction, top down, with this level's lobe
+    /// probability p = `p_spec(ctx, wi)` (unused without layers). A smooth
+    /// lobe's weight is computed once, for the whole stack, by the caller:
+    /// the levels below only choose the direction (weighting at every level
+    /// made sampling cubic in the layer count).
+    fn pick(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<(f32, Picked)> {
+        let Some(l) = self.layers.first() else {
+            let s = self.base.sample(ctx, wi, u1, u2)?;
+            if s.sampled_type & flags::DELTA == 0 {
+                let (wo, sampled_type, sampled_component) = (s.wo, s.sampled_type, s.sampled_component);
+                return Some((1.0, Picked::Smooth { wo, sampled_type, sampled_component }));
+            }
+            return match self.diffuse {
+                Diffuse::Off => Some((1.0, Picked::Delta(Sample { weight: Vec4::ZERO, ..s }))),
+                _ => Some((1.0, Picked::Delta(s))),
             };
         };
         if wi.z <= 0.0 {
             return None;
         }
         let p = self.p_spec(ctx, wi);
+        let smooth = |wo: Vec3, sampled_type: u32, sampled_component: u32| {
+            (wo.z > 0.0).then_some((p, Picked::Smooth { wo, sampled_type, sampled_component }))
+        };
         if u1 < p {
             if let Interface::Smooth = l.interface {
                 let f = fresnel::dielectric(wi.z, l.eta).0;
-                return Some(Sample {
-                    wo: Vec3::new(-wi.x, -wi.y, wi.z),
-                    pdf: p,
-                    eta: 1.0,
-                    weight: l.specular * (f / p),
-                    sampled_type: flags::DELTA_REFLECTION,
-                    sampled_component: 0,
-                });
+                return Some((
+                    p,
+                    Picked::Delta(Sample {
+                        wo: Vec3::new(-wi.x, -wi.y, wi.z),
+                        pdf: p,
+                        eta: 1.0,
+                        weight: l.specular * (f / p),
+                        sampled_type: flags::DELTA_REFLECTION,
+                        sampled_component: 0,
+                    }),
+                ));
             }
             let (m, _) = l.interface.sample_visible(wi, u2);
-            let wo = reflect(wi, m);
-            if wo.z <= 0.0 {
-                return None;
-            }
-            return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 0);
+            return smooth(reflect(wi, m), flags::GLOSSY_REFLECTION, 0);
         }
         if self.diffuse_exit(ctx) {
             // Light of a diffuse base leaves the coat after any number of
@@ -1172,54 +1209,53 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
             // outside wastes none of the samples that sampling the base
             // inside and refracting out loses to total internal reflection
             // (1 − 1/η² of them).
-            let wo = warp::square_to_cosine_hemisphere(u2);
-            if wo.z <= 0.0 {
-                return None;
-            }
-            return self.weighted(ctx, wi, wo, p, flags::DIFFUSE_REFLECTION, 1);
+            return smooth(warp::square_to_cosine_hemisphere(u2), flags::DIFFUSE_REFLECTION, 1);
         }
         if let Some(w) = self.widened() {
             let q =
                 l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref()).map_or(0.0, |c| c.probability(wi.z));
             let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
             if u1 < q {
-                let wo = warp::square_to_cosine_hemisphere(u2);
-                if wo.z <= 0.0 {
-                    return None;
-                }
-                return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
+                return smooth(warp::square_to_cosine_hemisphere(u2), flags::GLOSSY_REFLECTION, 1);
             }
             let wi_in = l.inside(wi)?;
-            let wo = l.outside(w.sample(wi_in, wi.z, u2)?)?;
-            if wo.z <= 0.0 {
-                return None;
-            }
-            return self.weighted(ctx, wi, wo, p, flags::GLOSSY_REFLECTION, 1);
+            return smooth(l.outside(w.sample(wi_in, wi.z, u2)?)?, flags::GLOSSY_REFLECTION, 1);
         }
         let u1 = ((u1 - p) / (1.0 - p)).min(1.0 - f32::EPSILON);
         let wi_in = l.inside(wi)?;
-        let s = self.below().sample(&inner_context(ctx), wi_in, u1, u2)?;
-        if s.wo.z <= 0.0 {
-            return None;
+        let (_, picked) = self.below().pick(&inner_context(ctx), wi_in, u1, u2)?;
+        match picked {
+            Picked::Smooth { wo: wo_in, sampled_type, sampled_component } => {
+                if wo_in.z <= 0.0 {
+                    return None;
+                }
+                smooth(l.outside(wo_in)?, sampled_type, sampled_component + 1)
+            }
+            Picked::Delta(s) => {
+                if s.wo.z <= 0.0 {
+                    return None;
+                }
+                let wo = l.outside(s.wo)?;
+                if wo.z <= 0.0 {
+                    return None;
+                }
+                // A delta lobe below (a smooth base or a smooth inner coat)
+                // stays a delta lobe of the stack: its weight is carried
+                // through this layer, its probability is that of choosing
+                // the layer below.
+                Some((
+                    p,
+                    Picked::Delta(Sample {
+                        wo,
+                        pdf: s.pdf * (1.0 - p),
+                        eta: 1.0,
+                        weight: s.weight * self.through(wi, wo, wi_in, s.wo) / (1.0 - p),
+                        sampled_type: s.sampled_type,
+                        sampled_component: s.sampled_component + 1,
+                    }),
+                ))
+            }
         }
-        let wo = l.outside(s.wo)?;
-        if wo.z <= 0.0 {
-            return None;
-        }
-        if s.sampled_type & flags::DELTA != 0 {
-            // A delta lobe below (a smooth base or a smooth inner coat) stays
-            // a delta lobe of the stack: its weight is carried through this
-            // layer, its probability is that of choosing the layer below.
-            return Some(Sample {
-                wo,
-                pdf: s.pdf * (1.0 - p),
-                eta: 1.0,
-                weight: s.weight * self.through(wi, wo, wi_in, s.wo) / (1.0 - p),
-                sampled_type: s.sampled_type,
-                sampled_component: s.sampled_component + 1,
-            });
-        }
-        self.weighted(ctx, wi, wo, p, s.sampled_type, s.sampled_component + 1)
     }
 }
 
