@@ -276,6 +276,8 @@ pub(crate) enum Bound<'a> {
         form: Form,
         reference: Option<Reference>,
         diffuse: Option<&'a StackDiffuse>,
+        /// Each level's albedo estimate (empty: computed where needed).
+        albedos: &'a [Spectrum],
     },
 }
 
@@ -283,9 +285,9 @@ macro_rules! dispatch {
     ($self:expr, $b:ident => $e:expr) => {
         match $self {
             Bound::Leaf($b) => $e,
-            Bound::Stack { layers, base, sampling, form, reference: None, diffuse } => {
+            Bound::Stack { layers, base, sampling, form, reference: None, diffuse, albedos } => {
                 let diffuse = diffuse.map_or(Diffuse::Closed, Diffuse::Tabulated);
-                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse };
+                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse, albedos };
                 $e
             }
             Bound::Stack { layers, base, sampling, reference: Some(r), .. } => {

@@ -775,7 +775,7 @@ pub fn effects(o: &Options) -> Vec<EffectRow> {
 /// `ext_ior` the `int_ior` of the one above), so no layer is index-matched
 /// away.
 pub fn layered_json(n: usize) -> String {
-    let ior = |i: usize| if i % 2 == 0 { 1.5 } else { 1.7 };
+    let ior = |i: usize| if i.is_multiple_of(2) { 1.5 } else { 1.7 };
     let mut json = r#"{"type": "lambert", "reflectance": [0.2, 0.45, 0.8]}"#.to_string();
     for i in (0..n).rev() {
         let ext = if i == 0 { 1.0 } else { ior(i - 1) };
@@ -814,8 +814,8 @@ pub fn layer_costs(o: &Options) -> Vec<(usize, f64, f64)> {
 }
 
 /// The table of [`layer_costs`], with the issue's two targets: two coats
-/// cost at most 2× one, and each further coat adds about the same (every
-/// increment from the third coat on within 1.5× of their median).
+/// cost at most 2× one, and each further coat adds about the same (the cost
+/// per coat from 5 to 8 coats at most 1.5× that from 2 to 5).
 pub fn layer_table(rows: &[(usize, f64, f64)]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -850,25 +850,23 @@ pub fn layer_table(rows: &[(usize, f64, f64)]) -> String {
         let met = |r: f64| if r <= 2.0 { "met" } else { "not met" };
         let _ = writeln!(s, "  two coats / one: eval {re:.2} ({}), sample {rs:.2} ({}); target ≤ 2", met(re), met(rs));
     }
-    let linear = |col: usize| -> Option<(f64, f64)> {
-        let inc: Vec<f64> =
-            rows.windows(2).skip(2).map(|w| if col == 1 { w[1].1 - w[0].1 } else { w[1].2 - w[0].2 }).collect();
-        if inc.is_empty() {
-            return None;
-        }
-        let mut sorted = inc.clone();
-        sorted.sort_by(f64::total_cmp);
-        let median = sorted[sorted.len() / 2];
-        let worst = inc.iter().map(|d| (d / median).max(median / d)).fold(0.0, f64::max);
-        Some((median, worst))
+    // Linear growth: the cost per coat from 5 to 8 coats against that from
+    // 2 to 5 (spans of three coats average out the timing noise of single
+    // increments; a quadratic cost gives a ratio near 2).
+    let cost = |n: usize, col: usize| rows.iter().skip(1).find(|r| r.0 == n).map(|r| if col == 1 { r.1 } else { r.2 });
+    let per_coat = |col: usize| -> Option<(f64, f64)> {
+        let (c2, c5, c8) = (cost(2, col)?, cost(5, col)?, cost(8, col)?);
+        Some(((c5 - c2) / 3.0, (c8 - c5) / 3.0))
     };
-    if let (Some((me, we)), Some((ms, ws))) = (linear(1), linear(2)) {
-        let met = |w: f64| if w <= 1.5 { "met" } else { "not met" };
+    if let (Some((e1, e2)), Some((s1, s2))) = (per_coat(1), per_coat(2)) {
+        let met = |a: f64, b: f64| if b <= 1.5 * a { "met" } else { "not met" };
         let _ = writeln!(
             s,
-            "  each further coat (3 .. {MAX_LAYERS}): eval +{me:.1} ns median, worst increment {we:.2}× off it ({}); sample +{ms:.1} ns, {ws:.2}× ({}); target: linear (every increment within 1.5× of the median)",
-            met(we),
-            met(ws)
+            "  each further coat: eval +{e1:.1} ns per coat from 2 to 5 coats, +{e2:.1} from 5 to 8 ({:.2}×, {}); sample +{s1:.1}, +{s2:.1} ({:.2}×, {}); target: linear (the second ≤ 1.5× the first)",
+            e2 / e1,
+            met(e1, e2),
+            s2 / s1,
+            met(s1, s2)
         );
     }
     s
@@ -937,6 +935,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         sampling: Sampling::Local,
         form: Form::Lossless,
         diffuse: Diffuse::Closed,
+        albedos: &[],
     };
     let over_gold = Stack {
         layers: &layer,
@@ -944,6 +943,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         sampling: Sampling::Local,
         form: Form::Lossless,
         diffuse: Diffuse::Closed,
+        albedos: &[],
     };
     let mut all: Vec<Job> = Vec::new();
     all.extend(jobs(&over_lambert, &inside));

@@ -241,7 +241,7 @@ fn instruction_scenes() {
 /// The layer-count part: its stacks have the coats they claim (each coat's
 /// own lobe and the base's: none is index-matched away), the table runs on
 /// a real timing and judges its targets by the rows it is given (two coats
-/// ≤ 2× one; increments from the third coat on within 1.5× of their median).
+/// ≤ 2× one; the cost per coat from 5 to 8 coats ≤ 1.5× that from 2 to 5).
 #[test]
 fn layer_count_stacks_and_verdicts() {
     for n in 1..=bench::MAX_LAYERS {
@@ -257,7 +257,7 @@ fn layer_count_stacks_and_verdicts() {
         .collect();
     let t = bench::layer_table(&linear);
     assert!(t.contains("two coats / one: eval 1.90 (met), sample 1.88 (met)"), "{t}");
-    assert!(t.contains("eval +40.0 ns median, worst increment 1.00× off it (met)"), "{t}");
+    assert!(t.contains("eval +40.0 ns per coat from 2 to 5 coats, +40.0 from 5 to 8 (1.00×, met)"), "{t}");
     let mut quadratic = linear.clone();
     quadratic[2] = (2, 120.0, 200.0);
     for (i, r) in quadratic.iter_mut().enumerate().skip(3) {
@@ -265,5 +265,5 @@ fn layer_count_stacks_and_verdicts() {
     }
     let t = bench::layer_table(&quadratic);
     assert!(t.contains("two coats / one: eval 2.40 (not met), sample 2.50 (not met)"), "{t}");
-    assert!(t.contains("(not met); sample"), "{t}");
+    assert!(t.contains("eval +83.3 ns per coat from 2 to 5 coats, +130.0 from 5 to 8 (1.56×, not met)"), "{t}");
 }

@@ -791,6 +791,44 @@ pub struct Stack<'a, B: Bsdf + AlbedoEstimate> {
     pub form: Form,
     /// How the light that meets a diffuse base is evaluated.
     pub diffuse: Diffuse<'a>,
+    /// The albedo estimates of this stack and of each stack below it, top
+    /// down (`albedos[k]`: layers k.. over the base), where the binding
+    /// computed them once per query ([`fill_albedos`]); empty, they are
+    /// computed where needed (each level asks for the one below it, so a
+    /// deep stack would compute them a quadratic number of times).
+    pub albedos: &'a [Spectrum],
+}
+
+/// The albedo estimates of `layers` over a base of albedo estimate `base`,
+/// bottom up into `out` (`out[k]` for layers k..; `out` as long as `layers`).
+pub fn fill_albedos(layers: &[Layer], base: Spectrum, form: Form, out: &mut [Spectrum]) {
+    let mut below = base;
+    for (l, a) in layers.iter().zip(out.iter_mut()).rev() {
+        below = level_albedo(l, below, form);
+        *a = below;
+    }
+}
+
+/// The albedo estimate of one layer `l` over what lies below it (of albedo
+/// estimate `below`).
+#[inline]
+fn level_albedo(l: &Layer, below: Spectrum, form: Form) -> Spectrum {
+    match l.tables {
+        None => below * l.mean_round_trip(),
+        Some(t) if form == Form::Physical => {
+            // R + T_τ ρ̄ t̄_τ / (1 − ρ̄ r̄_τ) at a typical angle.
+            let mu = 0.6;
+            let series = (Vec4::ONE - below * t.r_bar(l.sigma_d)).max(Vec4::splat(1e-3)).recip();
+            Vec4::splat(t.r(mu)) * l.specular + below * t.t_abs(mu, l.sigma_d) * t.t_bar(l.sigma_d) * series
+        }
+        Some(t) => {
+            // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
+            let mu = 0.6;
+            let a = l.mean_round_trip();
+            let series = (Vec4::ONE - below * t.f_int() * a).max(Vec4::splat(1e-3)).recip();
+            Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int()))
+        }
+    }
 }
 
 /// How a stack evaluates the light that meets its base.
@@ -825,7 +863,8 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             Diffuse::Closed => Diffuse::Closed,
             _ => Diffuse::Off,
         };
-        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form, diffuse }
+        let albedos = self.albedos.get(1..).unwrap_or(&[]);
+        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form, diffuse, albedos }
     }
 
     /// The tabulated base term of a query (zero unless this level holds
@@ -1026,26 +1065,13 @@ impl<B: Bsdf + AlbedoEstimate> AlbedoEstimate for Stack<'_, B> {
     }
 
     fn albedo_estimate(&self) -> Spectrum {
+        if let Some(&a) = self.albedos.first() {
+            return a;
+        }
         let Some(l) = self.layers.first() else {
             return self.base.albedo_estimate();
         };
-        let below = self.below().albedo_estimate();
-        match l.tables {
-            None => below * l.mean_round_trip(),
-            Some(t) if self.form == Form::Physical => {
-                // R + T_τ ρ̄ t̄_τ / (1 − ρ̄ r̄_τ) at a typical angle.
-                let mu = 0.6;
-                let series = (Vec4::ONE - below * t.r_bar(l.sigma_d)).max(Vec4::splat(1e-3)).recip();
-                Vec4::splat(t.r(mu)) * l.specular + below * t.t_abs(mu, l.sigma_d) * t.t_bar(l.sigma_d) * series
-            }
-            Some(t) => {
-                // R + T ρ̄ ā (1 − F_int) / (1 − ρ̄ F_int ā) at a typical angle.
-                let mu = 0.6;
-                let a = l.mean_round_trip();
-                let series = (Vec4::ONE - below * t.f_int() * a).max(Vec4::splat(1e-3)).recip();
-                Vec4::splat(t.r(mu)) * l.specular + below * a * series * (t.t(mu) * (1.0 - t.f_int()))
-            }
-        }
+        level_albedo(l, self.below().albedo_estimate(), self.form)
     }
 }
 
@@ -1348,6 +1374,53 @@ mod tests {
 
     fn ggx(a: f32) -> Interface {
         Interface::Ggx(Ggx::new(a, a))
+    }
+
+    /// A stack whose binding filled its levels' albedo estimates once
+    /// ([`fill_albedos`]) evaluates and samples exactly as one that
+    /// computes them where needed, in both closed forms that read them.
+    #[test]
+    fn precomputed_albedos_change_nothing() {
+        use crate::models::Lambert;
+        let tables: Vec<Tables> = [(0.2, 1.5), (0.4, 1.7 / 1.5), (0.1, 1.3 / 1.7), (0.3, 1.6 / 1.3)]
+            .iter()
+            .map(|&(a, eta)| Tables::new(ggx(a), eta))
+            .collect();
+        let layers: Vec<Layer> = [(0.2, 1.5), (0.4, 1.7 / 1.5), (0.1, 1.3 / 1.7), (0.3, 1.6 / 1.3)]
+            .iter()
+            .zip(&tables)
+            .map(|(&(a, eta), t)| Layer {
+                interface: ggx(a),
+                eta,
+                sigma_d: Vec4::new(0.3, 0.1, 0.0, 0.0),
+                specular: Vec4::ONE,
+                tables: Some(TableRef::fixed(t)),
+            })
+            .collect();
+        let base = Lambert { reflectance: Vec4::new(0.8, 0.5, 0.2, 0.0) };
+        let ctx = Context::default();
+        for form in [Form::Physical, Form::Lossless] {
+            let mut albedos = [Vec4::ZERO; 4];
+            fill_albedos(&layers, base.albedo_estimate(), form, &mut albedos);
+            let plain = Stack {
+                layers: &layers,
+                base: &base,
+                sampling: Sampling::Local,
+                form,
+                diffuse: Diffuse::Closed,
+                albedos: &[],
+            };
+            let cached = Stack { albedos: &albedos, ..plain };
+            assert_eq!(cached.albedo_estimate(), plain.albedo_estimate());
+            for i in 0..200 {
+                let (a, b) = (i as f32 * 0.61803, i as f32 * 0.41421);
+                let dir = |t: f32, p: f32| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos());
+                let (wi, wo) = (dir(a.fract() * 1.5, b * 6.0), dir(b.fract() * 1.5, a * 6.0));
+                assert_eq!(cached.eval_pdf(&ctx, wi, wo), plain.eval_pdf(&ctx, wi, wo), "{form:?} {wi} {wo}");
+                let (u1, u2) = ((a * 3.7).fract(), Vec2::new((b * 2.3).fract(), (a * 1.9).fract()));
+                assert_eq!(cached.sample(&ctx, wi, u1, u2), plain.sample(&ctx, wi, u1, u2), "{form:?} {wi}");
+            }
+        }
     }
 
     /// The internal reflectance r̄ against the values computed from

@@ -717,7 +717,17 @@ impl Inner {
                 specular: Vec4::ONE,
             };
             let diffuse = crate::models::coating::Diffuse::Closed;
-            albedo(&Stack { layers: layer, base: &base, sampling: Sampling::Global, form: Form::Physical, diffuse }, mu)
+            albedo(
+                &Stack {
+                    layers: layer,
+                    base: &base,
+                    sampling: Sampling::Global,
+                    form: Form::Physical,
+                    diffuse,
+                    albedos: &[],
+                },
+                mu,
+            )
         }
         let mut e = [0.0f32; COMP_RES];
         for (i, v) in e.iter_mut().enumerate() {

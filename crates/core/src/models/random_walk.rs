@@ -144,6 +144,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
             sampling: self.sampling,
             form: Form::Physical,
             diffuse: Diffuse::Closed,
+            albedos: &[],
         }
     }
 

@@ -18,7 +18,8 @@ use crate::material::{
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    absorption_nodes, AlphaTables, Form, Interface, Layer, Sampling, StackDiffuse, TableRef, Tables, MAX_LAYERS,
+    absorption_nodes, fill_albedos, AlbedoEstimate as _, AlphaTables, Form, Interface, Layer, Sampling, StackDiffuse,
+    TableRef, Tables, MAX_LAYERS,
 };
 use crate::models::lambert::LambertDesc;
 use crate::models::torrance_sparrow::{MicrofacetKind, TorranceSparrowDesc};
@@ -316,13 +317,26 @@ impl StackDesc {
                 }),
             };
         }
+        let layers = &bound[..self.layers.len().min(N)];
+        let base = bind_leaf(&self.base, q);
+        // Each level's albedo estimate, once, from three layers on (one
+        // layer asks only for its base's, which the base holds; two ask for
+        // the inner level's twice, what filling costs).
+        let mut albedos = [Vec4::ZERO; N];
+        let albedos = if layers.len() >= 3 && self.reference.is_none() {
+            fill_albedos(layers, base.albedo_estimate(), self.form, &mut albedos);
+            &albedos[..layers.len()]
+        } else {
+            &[]
+        };
         f(&Bound::Stack {
-            layers: &bound[..self.layers.len().min(N)],
-            base: bind_leaf(&self.base, q),
+            layers,
+            base,
             sampling: self.sampling,
             form: self.form,
             reference: self.reference,
             diffuse: self.diffuse.as_deref(),
+            albedos,
         })
     }
 
