@@ -173,27 +173,35 @@ impl CoatLambert {
         }
     }
 
-    /// Stack::p_spec with both lobes enabled, and T(θi).
+    /// What depends on wi alone: Stack::p_spec with both lobes enabled,
+    /// T(θi) and the diffuse term's transmittance at θi.
     #[inline]
-    fn p_spec(&self, l: &Layer, wi: Vec3, reflectance: Spectrum) -> (f32, f32) {
+    fn at_wi(&self, l: &Layer, wi: Vec3, reflectance: Spectrum) -> AtWi {
         let (r, tr) = (self.tables.r(wi.z), self.tables.t(wi.z));
-        (l.spec_probability(self.sampling, wi, r, tr, || reflectance.max_element()), tr)
+        let p = l.spec_probability(self.sampling, wi, r, tr, || reflectance.max_element());
+        let t_diffuse = match &self.transmit {
+            Transmit::Physical(t) => Vec4::splat(Tables::lookup(t, wi.z)),
+            Transmit::Absorbed(a) => Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], wi.z))),
+            Transmit::Lossless => Vec4::splat(tr),
+        };
+        AtWi { p, t_wi: tr, t_diffuse }
     }
 
-    /// Stack::eval_pdf_with: wi, wo above the surface, p the lobe
-    /// probability, t_wi = T(θi).
+    /// Stack::eval_pdf_with: wi, wo above the surface, `w` what depends on
+    /// wi alone ([`Self::at_wi`]).
     #[inline]
-    fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, p: f32, t_wi: f32, diffuse: Spectrum) -> (Spectrum, f32) {
+    fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, w: &AtWi, diffuse: Spectrum) -> (Spectrum, f32) {
+        let (p, t_wi) = (w.p, w.t_wi);
         let (mut value, spec_pdf) = l.spec_eval_pdf(wi, wo);
         let mut pdf = if p > 0.0 { p * spec_pdf } else { 0.0 };
         pdf += (1.0 - p) * warp::cosine_hemisphere_pdf(wo);
         match &self.transmit {
             Transmit::Physical(t) => {
-                value += diffuse * (Tables::lookup(t, wi.z) * Tables::lookup(t, wo.z) * wo.z);
+                value += diffuse * (w.t_diffuse.x * Tables::lookup(t, wo.z) * wo.z);
             }
             Transmit::Absorbed(a) => {
                 let t = |mu: f32| Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], mu)));
-                value += diffuse * t(wi.z) * t(wo.z) * wo.z;
+                value += diffuse * w.t_diffuse * t(wo.z) * wo.z;
             }
             Transmit::Lossless if self.sigma_d == Vec4::ZERO => {
                 value += diffuse * (t_wi * self.tables.t(wo.z) * wo.z);
@@ -206,6 +214,15 @@ impl CoatLambert {
         }
         (value, pdf)
     }
+}
+
+/// What the kernel's queries at one wi share: the probability of the coat's
+/// lobe, T(θi) and the diffuse term's transmittance at θi (per channel with
+/// absorption).
+struct AtWi {
+    p: f32,
+    t_wi: f32,
+    t_diffuse: Spectrum,
 }
 
 /// [`CoatLambert`] at one query: the kernel and its base's terms there.
@@ -251,8 +268,7 @@ impl Bsdf for CoatLambertAt<'_> {
         }
         let k = self.k;
         let l = k.layer();
-        let (p, t_wi) = k.p_spec(&l, wi, self.reflectance);
-        k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse)
+        k.eval_pdf_with(&l, wi, wo, &k.at_wi(&l, wi, self.reflectance), self.diffuse)
     }
 
     #[inline]
@@ -261,8 +277,7 @@ impl Bsdf for CoatLambertAt<'_> {
             return None;
         }
         let l = self.k.layer();
-        let (p, t_wi) = self.k.p_spec(&l, wi, self.reflectance);
-        self.sample_with(&l, wi, u1, u2, p, t_wi)
+        self.sample_with(&l, wi, u1, u2, &self.k.at_wi(&l, wi, self.reflectance))
     }
 
     /// The lobe probability and T(θi) read once for both halves.
@@ -280,18 +295,18 @@ impl Bsdf for CoatLambertAt<'_> {
         }
         let k = self.k;
         let l = k.layer();
-        let (p, t_wi) = k.p_spec(&l, wi, self.reflectance);
-        let e = if wo.z > 0.0 { k.eval_pdf_with(&l, wi, wo, p, t_wi, self.diffuse) } else { (Vec4::ZERO, 0.0) };
-        (e, self.sample_with(&l, wi, u1, u2, p, t_wi))
+        let w = k.at_wi(&l, wi, self.reflectance);
+        let e = if wo.z > 0.0 { k.eval_pdf_with(&l, wi, wo, &w, self.diffuse) } else { (Vec4::ZERO, 0.0) };
+        (e, self.sample_with(&l, wi, u1, u2, &w))
     }
 }
 
 impl CoatLambertAt<'_> {
-    /// `sample` given the lobe probability `p` and `t_wi` = T(θi).
+    /// `sample` given what depends on wi alone.
     #[inline]
-    fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, p: f32, t_wi: f32) -> Option<Sample> {
+    fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, w: &AtWi) -> Option<Sample> {
         let k = self.k;
-        let (wo, sampled_type, sampled_component) = if u1 < p {
+        let (wo, sampled_type, sampled_component) = if u1 < w.p {
             let (m, _) = l.interface.sample_visible(wi, u2);
             (reflect(wi, m), flags::GLOSSY_REFLECTION, 0)
         } else {
@@ -301,7 +316,7 @@ impl CoatLambertAt<'_> {
         if wo.z <= 0.0 {
             return None;
         }
-        let (value, pdf) = k.eval_pdf_with(l, wi, wo, p, t_wi, self.diffuse);
+        let (value, pdf) = k.eval_pdf_with(l, wi, wo, w, self.diffuse);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }

@@ -504,7 +504,9 @@ impl Tables {
     #[inline]
     pub(crate) fn lookup(table: &[f32; TABLE_RES], mu: f32) -> f32 {
         let x = mu.clamp(0.0, 1.0) * (TABLE_RES - 1) as f32;
-        let i = (x as usize).min(TABLE_RES - 2);
+        // Through i32: a float's conversion to usize takes a branchy
+        // sequence (unsigned range), to i32 one instruction and a fix-up.
+        let i = (x as i32 as usize).min(TABLE_RES - 2);
         let t = x - i as f32;
         table[i] * (1.0 - t) + table[i + 1] * t
     }
