@@ -178,7 +178,8 @@ impl CoatLambert {
     #[inline]
     fn at_wi(&self, l: &Layer, wi: Vec3, reflectance: Spectrum) -> AtWi {
         let (r, tr) = (self.tables.r(wi.z), self.tables.t(wi.z));
-        let p = l.spec_probability(self.sampling, wi, r, tr, || reflectance.max_element());
+        let physical = !matches!(self.transmit, Transmit::Lossless);
+        let p = l.spec_probability(self.sampling, wi, r, tr, || l.exit_energy(reflectance, physical));
         let t_diffuse = match &self.transmit {
             Transmit::Physical(t) => Vec4::splat(Tables::lookup(t, wi.z)),
             Transmit::Absorbed(a) => Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], wi.z))),

@@ -708,10 +708,38 @@ impl Layer<'_> {
         one_way * one_way
     }
 
+    /// The energy that lobes below of albedo estimate `below` send back out
+    /// through this layer, per unit of light transmitted in (local
+    /// sampling's weight of the layers below, beside T(θi) and the in-path
+    /// absorption): the albedo times the interface's hemispherical
+    /// transmittance from inside and the internal-reflection series, in
+    /// the physical form t̄_τ / (1 − ρ r̄_τ), in the others
+    /// (1 − F_int) / (1 − ρ F_int ā); the mean of the first three channels
+    /// (RGB, or three of the wavelengths). Measured against roughplastic
+    /// (64×64 px, 16 spp, 4 seeds; docs/bench.md), this weight left the
+    /// coat's image with 1.10× its mean squared error at GGX 0.2 where the
+    /// largest channel of the albedo alone (the earlier weight) did, 1.02×.
+    #[inline]
+    pub(crate) fn exit_energy(&self, below: Spectrum, physical: bool) -> f32 {
+        let e = match self.tables {
+            None => below,
+            Some(t) => {
+                let (k, out) = if physical {
+                    (t.r_bar(self.sigma_d), t.t_bar(self.sigma_d))
+                } else {
+                    (t.f_int() * self.mean_round_trip(), Vec4::splat(1.0 - t.f_int()))
+                };
+                below * out * (Vec4::ONE - below * k).max(Vec4::splat(1e-3)).recip()
+            }
+        };
+        (e.x + e.y + e.z) / 3.0
+    }
+
     /// Probability of choosing this layer's reflection lobe when the layers
     /// below are enabled too, from R(θi), T(θi) and (local sampling) the
-    /// largest channel of the albedo below, asked for only when needed;
-    /// clamped to [0.02, 0.98] so that neither lobe is starved.
+    /// energy the layers below send out ([`Self::exit_energy`]), asked for
+    /// only when needed; clamped to [0.02, 0.98] so that neither lobe is
+    /// starved.
     #[inline]
     pub(crate) fn spec_probability(
         &self,
@@ -989,7 +1017,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             (true, true) => {
                 let t = l.tables.unwrap();
                 l.spec_probability(self.sampling, wi, t.r(wi.z), t.t(wi.z), || {
-                    self.below().albedo_estimate().max_element()
+                    l.exit_energy(self.below().albedo_estimate(), self.form == Form::Physical)
                 })
             }
         }
