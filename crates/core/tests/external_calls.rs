@@ -1,0 +1,284 @@
+//! How often one query of a coat calls its external (host) base, and with
+//! which context: the bound the Mitsuba shim's LLVM variants rely on.
+//!
+//! In `llvm_ad_*` a nested Mitsuba BSDF is a Dr.Jit BSDF that cannot be
+//! called from inside the native packet call, so the shim replays each query
+//! over a fixed number of rounds, answering one more external call per round
+//! (crates/mitsuba/plugins.cpp, `ExternalRounds`; docs/llvm.md). That is
+//! exact only if no query makes more eval_pdf/sample calls than the rounds:
+//! eval, pdf and eval_pdf at most 1; sample at most 1 + L for a stack of L
+//! layers (the base's sample, then at every layer the sub-stack's eval_pdf
+//! at the sampled direction, for the weight); eval_pdf_sample at most 2 + L. The shim also evaluates the base with one context per query, the
+//! coat's context with the component index shifted by one per layer above
+//! the base (`inner_context` of coating.rs): this test checks every call
+//! against that rule. The per-query albedo (`HostBsdf::albedo`) is answered
+//! without a round (it does not depend on the directions) and is not counted.
+//! A change to the coat's code that calls its base more often, or with
+//! another context, fails here before it makes the LLVM variants wrong.
+//!
+//! The random walk (`mode = "reference"`) calls its base per scattering
+//! event, without a bound; the shim rejects it over a nested Mitsuba BSDF in
+//! the LLVM variants, and the last test shows why.
+
+use glam::{Vec2, Vec3, Vec4};
+use lamina_core::bsdf::{flags, Context, Sample, TransportMode};
+use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::models::external::{External, HostBsdf, HostQuery};
+use lamina_core::spectrum::Spectrum;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// What kind of lobe the host's BSDF has.
+#[derive(Clone, Copy, Debug)]
+enum Lobe {
+    Diffuse,
+    Glossy,
+    Mirror,
+}
+
+/// A host BSDF that counts its calls and records their contexts.
+#[derive(Debug)]
+struct Counting {
+    lobe: Lobe,
+    calls: AtomicU32,
+    contexts: Mutex<Vec<Context>>,
+    per_query_albedo: bool,
+}
+
+impl Counting {
+    fn note(&self, ctx: &Context) {
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        self.contexts.lock().unwrap().push(*ctx);
+    }
+    fn take(&self) -> (u32, Vec<Context>) {
+        (self.calls.swap(0, Ordering::Relaxed), std::mem::take(&mut *self.contexts.lock().unwrap()))
+    }
+}
+
+fn glossy_value(wi: Vec3, wo: Vec3) -> f32 {
+    let r = Vec3::new(-wi.x, -wi.y, wi.z);
+    let c = r.dot(wo).max(0.0);
+    6.0 / std::f32::consts::TAU * c.powi(5) * wo.z.max(0.0) * 0.8
+}
+
+impl HostBsdf for Counting {
+    fn eval_pdf(&self, _q: &HostQuery, ctx: &Context, wi: Vec3, wo: Vec3) -> Option<(Spectrum, f32)> {
+        self.note(ctx);
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return Some((Vec4::ZERO, 0.0));
+        }
+        match self.lobe {
+            Lobe::Diffuse => Some((Vec4::splat(0.7 * wo.z / std::f32::consts::PI), wo.z / std::f32::consts::PI)),
+            Lobe::Glossy => {
+                let v = glossy_value(wi, wo);
+                Some((Vec4::splat(v), v / 0.8))
+            }
+            Lobe::Mirror => Some((Vec4::ZERO, 0.0)),
+        }
+    }
+
+    fn sample(&self, _q: &HostQuery, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        self.note(ctx);
+        if wi.z <= 0.0 || u1 > 0.97 {
+            return None; // some failures, as a real BSDF has
+        }
+        let (wo, kind) = match self.lobe {
+            Lobe::Mirror => (Vec3::new(-wi.x, -wi.y, wi.z), flags::DELTA_REFLECTION),
+            _ => {
+                let r = u2.x.sqrt();
+                let phi = std::f32::consts::TAU * u2.y;
+                let wo = Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u2.x).max(0.0).sqrt());
+                (
+                    wo,
+                    if matches!(self.lobe, Lobe::Diffuse) {
+                        flags::DIFFUSE_REFLECTION
+                    } else {
+                        flags::GLOSSY_REFLECTION
+                    },
+                )
+            }
+        };
+        let pdf = if kind == flags::DELTA_REFLECTION { 1.0 } else { wo.z / std::f32::consts::PI };
+        if pdf <= 0.0 {
+            return None;
+        }
+        Some(Sample { wo, pdf, eta: 1.0, weight: Vec4::splat(0.7), sampled_type: kind, sampled_component: 0 })
+    }
+
+    fn albedo(&self, _q: &HostQuery, _ctx: &Context) -> Option<Spectrum> {
+        self.per_query_albedo.then_some(Vec4::splat(0.7))
+    }
+}
+
+fn host(lobe: Lobe, per_query_albedo: bool) -> (Arc<Counting>, External) {
+    let h = Arc::new(Counting { lobe, calls: AtomicU32::new(0), contexts: Mutex::new(Vec::new()), per_query_albedo });
+    let (components, diffuse_fraction) = match lobe {
+        Lobe::Diffuse => (vec![flags::DIFFUSE_REFLECTION | flags::FRONT_SIDE], 1.0),
+        Lobe::Glossy => (vec![flags::GLOSSY_REFLECTION | flags::FRONT_SIDE], 0.0),
+        Lobe::Mirror => (vec![flags::DELTA_REFLECTION | flags::FRONT_SIDE], 0.0),
+    };
+    let e = External { host: h.clone(), components, albedo: Vec4::splat(0.7), diffuse_fraction };
+    (h, e)
+}
+
+/// The coats: one layer of each kind, then stacks of two and three.
+fn coats() -> Vec<String> {
+    let mut layers = Vec::new();
+    for alpha in ["0.02", "0.1", "0.4"] {
+        for dist in ["beckmann", "ggx"] {
+            layers.push(format!(r#""type":"roughcoating","distribution":"{dist}","alpha":{alpha}"#));
+        }
+    }
+    layers.push(r#""type":"coating""#.to_string());
+    layers.push(r#""type":"roughcoating","alpha":0.2,"sigma_a":0.4,"thickness":2"#.to_string());
+    layers.push(r#""type":"coating","int_ior":1.0,"ext_ior":1.0,"sigma_a":0.3"#.to_string()); // index-matched
+    layers.push(r#""type":"roughcoating","alpha":0.3,"int_ior":1.2,"ext_ior":1.6"#.to_string()); // eta < 1
+    let mut out = Vec::new();
+    for l in &layers {
+        for opts in [
+            "",
+            r#","sampling":"global""#,
+            r#","form":"lossless""#,
+            r#","form":"published""#,
+            r#","specular_reflectance":0.5"#,
+        ] {
+            out.push(format!("{{{l}{opts},\"base\":{{\"type\":\"external\",\"index\":0}}}}"));
+        }
+    }
+    let inner =
+        r#"{"type":"roughcoating","alpha":0.15,"int_ior":1.8,"ext_ior":1.5,"base":{"type":"external","index":0}}"#;
+    out.push(format!(r#"{{"type":"roughcoating","alpha":0.1,"base":{inner}}}"#));
+    out.push(format!(r#"{{"type":"coating","base":{inner}}}"#));
+    out.push(format!(r#"{{"type":"coating","form":"lossless","base":{inner}}}"#));
+    out.push(format!(
+        r#"{{"type":"roughcoating","alpha":0.05,"base":{{"type":"coating","int_ior":1.3,"base":{inner}}}}}"#
+    ));
+    out
+}
+
+/// The context the shim gives the base of a coat of `layers` layers queried
+/// with `ctx` (coating.rs's inner_context applied once per layer).
+fn base_context(ctx: &Context, layers: usize) -> Context {
+    let mut c = *ctx;
+    for _ in 0..layers {
+        c.component = match c.component {
+            u32::MAX => u32::MAX,
+            0 => u32::MAX - 1,
+            k => k - 1,
+        };
+    }
+    c
+}
+
+fn directions() -> Vec<Vec3> {
+    let mut out = Vec::new();
+    for t in [0.0f32, 15.0, 40.0, 60.0, 75.0, 85.0, 89.5, 95.0, 130.0] {
+        for p in [0.0f32, 200.0] {
+            let (t, p) = (t.to_radians(), p.to_radians());
+            out.push(Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()));
+        }
+    }
+    out
+}
+
+/// The most calls of one query of each kind over every coat, base, context
+/// and direction pair or sample (checking each call's context).
+#[test]
+fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_sample() {
+    let dirs = directions();
+    // Per number of layers: eval_pdf (and eval, pdf), sample, eval_pdf_sample.
+    let mut most = [[0u32; 3]; 4];
+    let mut queries = 0usize;
+    for json in coats() {
+        for lobe in [Lobe::Diffuse, Lobe::Glossy, Lobe::Mirror] {
+            for per_query_albedo in [false, true] {
+                let (h, e) = host(lobe, per_query_albedo);
+                for color in [ColorMode::Rgb, ColorMode::Spectral] {
+                    let m = Material::from_json_with_externals(&json, color, std::slice::from_ref(&e))
+                        .unwrap_or_else(|err| panic!("{json}: {err:?}"));
+                    let layers = m.layer_count();
+                    let q = match color {
+                        ColorMode::Rgb => Query::RGB,
+                        ColorMode::Spectral => {
+                            Query { wavelengths: Vec4::new(420.0, 515.0, 600.0, 690.0), n_channels: 4, ..Query::RGB }
+                        }
+                    };
+                    let mut contexts =
+                        vec![Context::default(), Context { mode: TransportMode::Importance, ..Context::default() }];
+                    for c in 0..=(m.components().len() as u32) {
+                        contexts.push(Context::component(c));
+                    }
+                    for mask in [
+                        flags::DIFFUSE_REFLECTION,
+                        flags::GLOSSY_REFLECTION,
+                        flags::DELTA_REFLECTION,
+                        flags::GLOSSY_REFLECTION | flags::DELTA_REFLECTION,
+                    ] {
+                        contexts.push(Context { type_mask: mask, ..Context::default() });
+                    }
+                    for ctx in &contexts {
+                        let want = base_context(ctx, layers);
+                        let mut check = |kind: usize, what: &str, n: (u32, Vec<Context>)| {
+                            for c in &n.1 {
+                                assert_eq!(
+                                    *c, want,
+                                    "{json}: {what} called the base with {c:?}, not {want:?} (ctx {ctx:?})"
+                                );
+                            }
+                            most[layers][kind] = most[layers][kind].max(n.0);
+                            queries += 1;
+                        };
+                        for &wi in &dirs {
+                            for &wo in &dirs {
+                                m.eval(ctx, &q, wi, wo);
+                                check(0, "eval", h.take());
+                                m.pdf(ctx, &q, wi, wo);
+                                check(0, "pdf", h.take());
+                                m.eval_pdf(ctx, &q, wi, wo);
+                                check(0, "eval_pdf", h.take());
+                            }
+                            for i in 0..24 {
+                                let u1 = (i as f32 + 0.5) / 24.0;
+                                let u2 = Vec2::new(
+                                    ((i * 7) % 24) as f32 / 24.0 + 0.01,
+                                    ((i * 11) % 24) as f32 / 24.0 + 0.02,
+                                );
+                                m.sample(ctx, &q, wi, u1, u2);
+                                check(1, "sample", h.take());
+                                let wo = dirs[i % dirs.len()];
+                                m.eval_pdf_sample(ctx, &q, wi, wo, u1, u2);
+                                check(2, "eval_pdf_sample", h.take());
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{queries} queries; most calls per layer count (eval_pdf, sample, eval_pdf_sample): {most:?}");
+    for (layers, m) in most.iter().enumerate().skip(1) {
+        // The shim's rounds (plugins.cpp, external_rounds): exact only within these ...
+        let bound = [1, layers as u32 + 1, layers as u32 + 2];
+        assert!(
+            m.iter().zip(&bound).all(|(a, b)| a <= b),
+            "{layers} layers: more external calls than the LLVM shim replays: {m:?} > {bound:?}"
+        );
+        // ... and reached (the test exercises the calls it bounds).
+        assert_eq!(*m, bound, "{layers} layers: the test no longer reaches the bound it checks");
+    }
+}
+
+/// The random walk calls its base once per scattering event inside the
+/// stack: far more than any fixed number of rounds (hence the shim's error).
+#[test]
+fn the_random_walk_calls_its_base_without_a_fixed_bound() {
+    let (h, e) = host(Lobe::Diffuse, false);
+    let json =
+        r#"{"type":"roughcoating","alpha":0.2,"mode":"reference","nsamples":16,"base":{"type":"external","index":0}}"#;
+    let m = Material::from_json_with_externals(json, ColorMode::Rgb, std::slice::from_ref(&e)).unwrap();
+    let wi = Vec3::new(0.3, 0.0, 0.954);
+    let wo = Vec3::new(-0.5, 0.1, 0.86);
+    m.eval(&Context::default(), &Query::RGB, wi.normalize(), wo.normalize());
+    let (n, _) = h.take();
+    assert!(n > 3, "the walk made {n} external calls");
+}
