@@ -52,8 +52,11 @@ using B = drjit::LLVMArray<bool>;
 constexpr uint32_t MaxWidth = 16;
 /// 32-bit values in and out of one node.
 constexpr uint32_t InPerNode = 10, OutPerNode = 5;
-/// Values of one call at most (a coat's slots and a combined query).
-constexpr uint32_t MaxIn = 96, MaxOut = 32;
+/// Values of one call at most (a coat's slots and a combined query; the
+/// later rounds of a coat over a nested Mitsuba BSDF also take the answers
+/// of the earlier ones, plugins.cpp). The staging table is allocated per
+/// thread and touched only where used.
+constexpr uint32_t MaxIn = 320, MaxOut = 32;
 
 struct Site;
 /// Computes one packet: `in` holds `n_in` rows of `width` 32-bit values
@@ -74,6 +77,9 @@ struct Site {
     void (*retain)(const void *owner) = nullptr;
     void (*release)(const void *owner) = nullptr;
     uint32_t op = 0, mode = 0, type_mask = 0, component = 0;
+    /// Which of the caller's `stages` chains of one query this is (a coat
+    /// over a nested Mitsuba BSDF replays its query over several).
+    uint32_t stage = 0, stages = 1;
     uint32_t n_in = 0, n_out = 0;
     /// The chain's number (set by `call`): its entry in the staging table.
     uint32_t chain = 0;

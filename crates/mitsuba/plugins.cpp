@@ -13,7 +13,12 @@
 // llvm_ad_spectral. In the LLVM variants a query records a native call per
 // SIMD packet into Dr.Jit's kernel (packet_call.h), so the plugins work in
 // Mitsuba's default symbolic mode and in evaluated mode alike; the textures
-// are evaluated by Dr.Jit and passed in as slot values. Every other variant
+// are evaluated by Dr.Jit and passed in as slot values. A nested Mitsuba
+// BSDF under a coat is a Dr.Jit BSDF there, which the packet call cannot
+// call per lane: the query is replayed over a fixed number of rounds, each
+// answering one more of lamina's calls of its base from the nested BSDF's
+// values that Dr.Jit computed between the rounds (`jit_query`, `Replay`;
+// docs/llvm.md#nested-mitsuba-bsdfs). Every other variant
 // is registered with a constructor that throws a message naming the
 // supported ones, so a user sees why the plugin cannot load.
 
@@ -323,7 +328,13 @@ private:
     }
 
     /// Record one query of the LLVM variants: the textures evaluated by
-    /// Dr.Jit at `si`, everything else by lamina per packet.
+    /// Dr.Jit at `si`, everything else by lamina per packet. Over a nested
+    /// Mitsuba BSDF: `external_rounds(op)` packet calls that each record the
+    /// next call lamina makes of its base (a request: eval_pdf at wi, wo or
+    /// sample at wi, u), each followed by Dr.Jit's evaluation of the nested
+    /// BSDF on those requests, whose answers the later rounds take as
+    /// inputs; lamina's computation is deterministic given its inputs and
+    /// those answers, so the last call, with every answer, is the result.
     std::vector<lamina_jit::U32> jit_query(uint32_t op, const BSDFContext &ctx, const SurfaceInteraction3f &si,
                                            const Vector3f *wo, const Float *s1, const Point2f *s2,
                                            const Mask &active) const {
@@ -347,8 +358,34 @@ private:
                         put(v[j]);
                 }
             }
+            lamina_jit::B mask = lamina_jit::B::borrow(active.index());
+            if (!m_ext)
+                return lamina_jit::call(site(op, ctx, (uint32_t) in.size()), in, mask);
+            // A nested Mitsuba BSDF (docs/llvm.md#nested-mitsuba-bsdfs): its
+            // per-point albedo first, then rounds of record and replay.
+            if (m_ext_albedo) {
+                UnpolarizedSpectrum a = unpolarized_spectrum(m_ext->eval_diffuse_reflectance(si, active));
+                for (uint32_t j = 0; j < Channels; ++j)
+                    put(a[j]);
+            }
+            const uint32_t rounds = external_rounds(op);
+            lamina_jit::B pending = mask;
+            for (uint32_t r = 0; r < rounds; ++r) {
+                lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
+                s.stage = r;
+                s.stages = rounds + 1;
+                s.n_out = RequestRows;
+                // Lanes that made no request in the last round are done:
+                // they sit out the later rounds but the last.
+                std::vector<lamina_jit::U32> req = lamina_jit::call(s, in, pending);
+                pending = pending && drjit::neq(req[0], 0u);
+                for (lamina_jit::U32 &a : jit_answer(req, ctx, si, Mask(pending)))
+                    in.push_back(std::move(a));
+            }
             lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
-            return lamina_jit::call(s, in, lamina_jit::B::borrow(active.index()));
+            s.stages = rounds + 1;
+            s.stage = rounds;
+            return lamina_jit::call(s, in, mask);
         } else {
             return {};
         }
@@ -401,9 +438,33 @@ private:
         c.user = nullptr;
         constexpr uint32_t First = 3 + (Wo ? 3 : 0) + (Smp ? 3 : 0); // wavelengths, then slots
         const size_t n_slots = self->m_slots.size();
+        // A nested Mitsuba BSDF: this round answers the calls before
+        // `s.stage` from the rows Dr.Jit computed, records call `s.stage`.
+        const bool ext = self->m_ext != nullptr, last = s.stage + 1 == s.stages;
+        Replay rep;
+        if (ext) {
+            rep.round = s.stage;
+            rep.mode = s.mode;
+            rep.type_mask = s.type_mask;
+            rep.component = base_component(s.component, self->m_ext_layers);
+            c.user = &rep;
+        }
+        uint32_t first_answer = 0;
+        for (size_t k = 0; k < n_slots; ++k)
+            first_answer += self->m_slots[k].second ? 1 : Channels;
+        const uint32_t first_albedo = First + (is_spectral_v<Spectrum> ? 4 : 0) + first_answer;
+        first_answer = first_albedo + (self->m_ext_albedo ? Channels : 0);
         for (uint32_t l = 0; l < width; ++l) {
             if (valid && !valid[l])
                 continue;
+            if (ext) {
+                rep.calls = rep.kind = 0;
+                for (uint32_t j = 0; j < Channels && self->m_ext_albedo; ++j)
+                    rep.albedo[j] = get(first_albedo + j, l);
+                for (uint32_t k = 0; k < s.stage; ++k)
+                    for (uint32_t j = 0; j < AnswerRows; ++j)
+                        rep.answers[k * AnswerRows + j] = in[(first_answer + k * AnswerRows + j) * width + l];
+            }
             lamina_vec3 wi{ get(0, l), get(1, l), get(2, l) }, wo{ 0.f, 0.f, 1.f };
             if constexpr (Wo)
                 wo = lamina_vec3{ get(3, l), get(4, l), get(5, l) };
@@ -430,7 +491,16 @@ private:
                 st = lamina_sample(self->m_material, &c, wi, u[0], u[1], u[2], &bs);
             else
                 st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
-            if (st != LAMINA_OK)
+            if (ext && !last) {
+                // A round before the last: its request (kind 0: none).
+                out[l] = rep.kind;
+                for (uint32_t j = 0; j < 6; ++j)
+                    put(1 + j, l, rep.request[j]);
+                continue;
+            }
+            // More external calls than the rounds answer (none by
+            // tests/external_calls.rs's bound): a zero value, no sample.
+            if (st != LAMINA_OK || (ext && rep.calls > rep.round))
                 continue;
             uint32_t o = 0;
             if constexpr (Wo) {
@@ -452,6 +522,136 @@ private:
                 }
             }
         }
+    }
+
+    /// Rounds of record and replay of a query over a nested Mitsuba BSDF:
+    /// the most external calls one query makes (tests/external_calls.rs:
+    /// eval_pdf 1; sample 1 + L over L layers; both 2 + L).
+    uint32_t external_rounds(uint32_t op) const {
+        return op == OpEvalPdf ? 1 : op == OpSample ? 1 + m_ext_layers : 2 + m_ext_layers;
+    }
+
+    /// The component index the base of `layers` coats is queried with
+    /// (coating.rs's inner_context once per layer; tests/external_calls.rs
+    /// checks the rule).
+    static uint32_t base_component(uint32_t c, uint32_t layers) {
+        for (uint32_t i = 0; i < layers; ++i)
+            c = c == UINT32_MAX ? UINT32_MAX : c == 0 ? UINT32_MAX - 1 : c - 1;
+        return c;
+    }
+
+    /// Rows of a round's request: kind (0 none, 1 eval_pdf, 2 sample), wi,
+    /// then wo (eval_pdf) or u1, u2 (sample).
+    static constexpr uint32_t RequestRows = 7;
+    /// Rows of the answer to one request: kind, then value (Channels) and
+    /// pdf (eval_pdf), or wo, pdf, eta, type, component, weight (sample).
+    static constexpr uint32_t AnswerRows = 8 + Channels;
+    /// At most this many rounds (16 layers, MAX_LAYERS in coating.rs).
+    static constexpr uint32_t MaxRounds = 2 + 16;
+
+    /// One lane's replay of a query over a nested Mitsuba BSDF: what the
+    /// external callbacks (jit_external_*) answer from and record into.
+    struct Replay {
+        uint32_t round = 0, calls = 0;
+        /// The context every call must carry (the query's, shifted).
+        uint32_t mode = 0, type_mask = 0, component = 0;
+        float albedo[4] = {};
+        uint32_t answers[MaxRounds * AnswerRows];
+        uint32_t kind = 0;
+        float request[6] = {};
+
+        /// The answer row `j` of call `k` as a float.
+        float at(uint32_t k, uint32_t j) const {
+            float x;
+            std::memcpy(&x, &answers[k * AnswerRows + j], 4);
+            return x;
+        }
+        /// The index of this call if it is answered (-1 otherwise; the call
+        /// of this round is recorded).
+        int32_t next(const lamina_context *c, uint32_t kind_, const float *req) {
+            if (c->mode != mode || c->type_mask != type_mask || c->component != component)
+                return -1; // another context than the shim evaluates with
+            uint32_t k = calls++;
+            if (k < round)
+                return answers[k * AnswerRows] == kind_ ? (int32_t) k : -1;
+            if (k == round) {
+                kind = kind_;
+                std::memcpy(request, req, sizeof(request));
+            }
+            return -1;
+        }
+    };
+
+    static lamina_status jit_external_eval_pdf(const void *, const lamina_context *c, lamina_vec3 wi,
+                                               lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
+        Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
+        float req[6] = { wi.x, wi.y, wi.z, wo.x, wo.y, wo.z };
+        int32_t k = r ? r->next(c, 1, req) : -1;
+        if (k < 0)
+            return LAMINA_ERROR_ARGUMENT;
+        for (uint32_t j = 0; j < 4; ++j)
+            value->v[j] = j < Channels ? r->at(k, 1 + j) : 0.f;
+        *pdf = r->at(k, 1 + Channels);
+        return LAMINA_OK;
+    }
+
+    static lamina_status jit_external_sample(const void *, const lamina_context *c, lamina_vec3 wi, float u1,
+                                             float u2x, float u2y, lamina_bsdf_sample *out) {
+        Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
+        float req[6] = { wi.x, wi.y, wi.z, u1, u2x, u2y };
+        int32_t k = r ? r->next(c, 2, req) : -1;
+        if (k < 0)
+            return LAMINA_ERROR_ARGUMENT;
+        out->wo = lamina_vec3{ r->at(k, 1), r->at(k, 2), r->at(k, 3) };
+        out->pdf = r->at(k, 4);
+        out->eta = r->at(k, 5);
+        out->sampled_type = r->answers[k * AnswerRows + 6];
+        out->sampled_component = r->answers[k * AnswerRows + 7];
+        for (uint32_t j = 0; j < 4; ++j)
+            out->weight.v[j] = j < Channels ? r->at(k, 8 + j) : 0.f;
+        return LAMINA_OK;
+    }
+
+    static lamina_status jit_external_albedo(const void *, const lamina_context *c, lamina_spectrum *out) {
+        const Replay *r = static_cast<const Replay *>(c->user);
+        if (!r)
+            return LAMINA_ERROR_ARGUMENT;
+        for (uint32_t j = 0; j < 4; ++j)
+            out->v[j] = j < Channels ? r->albedo[j] : 0.f;
+        return LAMINA_OK;
+    }
+
+    /// Dr.Jit's answers to one round's requests: the nested BSDF evaluated
+    /// (eval_pdf) and sampled at the coat's shading point with wi replaced,
+    /// as the scalar variants' callbacks do per query, masked by kind.
+    std::vector<lamina_jit::U32> jit_answer(const std::vector<lamina_jit::U32> &req, const BSDFContext &ctx,
+                                            const SurfaceInteraction3f &si, const Mask &pending) const {
+        using U = lamina_jit::U32;
+        UInt32 kind(req[0]);
+        Mask is_eval = pending && dr::eq(kind, 1u), is_sample = pending && dr::eq(kind, 2u);
+        SurfaceInteraction3f si2 = si;
+        si2.wi = Vector3f(jit_float(req[1]), jit_float(req[2]), jit_float(req[3]));
+        Vector3f a(jit_float(req[4]), jit_float(req[5]), jit_float(req[6]));
+        BSDFContext nctx(ctx.mode, ctx.type_mask, base_component(ctx.component, m_ext_layers));
+        auto [v, p] = m_ext->eval_pdf(nctx, si2, a, is_eval);
+        auto [bs, w] = m_ext->sample(nctx, si2, a.x(), Point2f(a.y(), a.z()), is_sample);
+        UnpolarizedSpectrum uv = unpolarized_spectrum(v), uw = unpolarized_spectrum(w);
+        auto bits = [](const Float &x) { return dr::reinterpret_array<U>(lamina_jit::F32::borrow(x.index())); };
+        auto ubits = [](const UInt32 &x) { return U::borrow(x.index()); };
+        lamina_jit::B e = lamina_jit::B::borrow(is_eval.index()), smp = lamina_jit::B::borrow(is_sample.index());
+        U zero(0u);
+        std::vector<U> eval_rows, sample_rows = { bits(bs.wo.x()), bits(bs.wo.y()), bits(bs.wo.z()), bits(bs.pdf),
+                                                 bits(bs.eta), ubits(bs.sampled_type), ubits(bs.sampled_component) };
+        for (uint32_t j = 0; j < Channels; ++j)
+            eval_rows.push_back(bits(uv[j]));
+        eval_rows.push_back(bits(p));
+        for (uint32_t j = 0; j < Channels; ++j)
+            sample_rows.push_back(bits(uw[j]));
+        std::vector<U> out = { drjit::select(e || smp, U::borrow(kind.index()), zero) };
+        for (uint32_t j = 0; j + 1 < AnswerRows; ++j)
+            out.push_back(drjit::select(e, j < eval_rows.size() ? eval_rows[j] : zero,
+                                        drjit::select(smp, sample_rows[j], zero)));
+        return out;
     }
 
     static Float jit_float(const lamina_jit::U32 &bits) {
@@ -628,10 +828,6 @@ private:
             if (auto *lamina = dynamic_cast<const LaminaBSDF *>(m_nested.get())) {
                 json += ",\"base\":" + lamina->describe(slots, externals, warnings);
             } else {
-                if constexpr (Jit)
-                    Throw("%s: a nested Mitsuba BSDF (%s) under a coat works in the scalar variants only so far; in "
-                          "%s use a lamina base (e.g. lambert, torrancesparrow)",
-                          m_type, m_nested->class_name(), "the LLVM variants");
                 json += ",\"base\":{\"type\":\"external\",\"index\":" + std::to_string(externals.size()) + "}";
                 externals.push_back(m_nested.get());
             }
@@ -648,15 +844,43 @@ private:
 
         m_ext_flags.assign(externals.size(), {});
         std::vector<lamina_external_bsdf> table(externals.size());
-        // (The LLVM variants have no externals: describe() rejects them.)
-        if constexpr (!Jit) for (size_t k = 0; k < externals.size(); ++k) {
+        // The number of coats above the nested Mitsuba BSDF (one at most:
+        // every coat has one base, other models none).
+        uint32_t layers = 1;
+        for (const LaminaBSDF *p = this; (p = dynamic_cast<const LaminaBSDF *>(p->m_nested.get()));)
+            ++layers;
+        if constexpr (Jit) {
+            if (!externals.empty()) {
+                // Record and replay (docs/llvm.md#nested-mitsuba-bsdfs) needs a
+                // bound on a query's calls of its base; the walk has none.
+                if (json.find("\"mode\":\"reference\"") != std::string::npos)
+                    Throw("%s: mode \"reference\" (the random walk) over a nested Mitsuba BSDF (%s) works in the "
+                          "scalar variants only (the walk calls its base once per scattering event, without a "
+                          "bound); use mode \"closed\" or a lamina base in %s",
+                          m_type, externals[0]->class_name(), "the LLVM variants");
+                uint32_t rows = 9 + (is_spectral_v<Spectrum> ? 4 : 0) + Channels; // the combined query, albedo
+                for (const auto &sl : slots)
+                    rows += sl.second ? 1 : Channels;
+                rows += (2 + layers) * AnswerRows;
+                if (layers + 2 > MaxRounds || rows > lamina_jit::MaxIn)
+                    Throw("%s: %u coats and %zu textured parameters over a nested Mitsuba BSDF (%s) need %u values "
+                          "per query in the LLVM variants, more than the %u they pass; use fewer coats or textures",
+                          m_type, layers, slots.size(), externals[0]->class_name(), rows, lamina_jit::MaxIn);
+            }
+        }
+        for (size_t k = 0; k < externals.size(); ++k) {
             const Base *b = externals[k];
             for (size_t c = 0; c < b->component_count(); ++c)
                 m_ext_flags[k].push_back((uint32_t) b->flags(c));
             lamina_external_bsdf &e = table[k];
             e.user = b;
-            e.eval_pdf = &LaminaBSDF::external_eval_pdf;
-            e.sample = &LaminaBSDF::external_sample;
+            if constexpr (Jit) {
+                e.eval_pdf = &LaminaBSDF::jit_external_eval_pdf;
+                e.sample = &LaminaBSDF::jit_external_sample;
+            } else {
+                e.eval_pdf = &LaminaBSDF::external_eval_pdf;
+                e.sample = &LaminaBSDF::external_sample;
+            }
             e.component_count = (uint32_t) m_ext_flags[k].size();
             e.component_flags = m_ext_flags[k].data();
             e.albedo = estimate_albedo(b);
@@ -665,7 +889,13 @@ private:
             e.diffuse_fraction = diffuse ? (glossy ? 0.5f : 1.f) : 0.f;
             // A purely diffuse base knows its albedo at each point and
             // wavelength (eval_diffuse_reflectance); others use the estimate.
-            e.albedo_at = (diffuse && !glossy) ? &LaminaBSDF::external_albedo : nullptr;
+            e.albedo_at = nullptr;
+            if (diffuse && !glossy) {
+                if constexpr (Jit)
+                    e.albedo_at = &LaminaBSDF::jit_external_albedo;
+                else
+                    e.albedo_at = &LaminaBSDF::external_albedo;
+            }
         }
 
         lamina_material *material = nullptr;
@@ -689,6 +919,9 @@ private:
         m_externals.clear();
         for (const Base *b : externals)
             m_externals.emplace_back(const_cast<Base *>(b));
+        m_ext = Jit && !externals.empty() ? externals[0] : nullptr;
+        m_ext_layers = layers;
+        m_ext_albedo = m_ext && table[0].albedo_at;
 
         uint32_t flags = 0, count = 0;
         lamina_material_flags(m_material, &flags);
@@ -708,7 +941,10 @@ private:
     static lamina_spectrum estimate_albedo(const Base *b) {
         lamina_spectrum out{ { .5f, .5f, .5f, .5f } };
         try {
-            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
+            const int n = 16;
+            // The LLVM variants take the n * n samples as one array, in the
+            // scalar variants' order (the same estimate).
+            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>(Jit ? n * n : 1);
             si.n = Normal3f(0.f, 0.f, 1.f);
             si.sh_frame = Frame3f(si.n);
             si.uv = Point2f(.5f, .5f);
@@ -717,16 +953,38 @@ private:
                 si.wavelengths = Wavelength(550.f);
             BSDFContext ctx;
             double acc[4] = { 0, 0, 0, 0 };
-            const int n = 16;
             constexpr size_t C = dr::size_v<UnpolarizedSpectrum>;
-            for (int a = 0; a < n; ++a)
-                for (int c = 0; c < n; ++c) {
-                    auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
-                    UnpolarizedSpectrum u = unpolarized_spectrum(w);
-                    for (size_t j = 0; j < C && j < 4; ++j)
-                        if (std::isfinite((float) u[j]))
-                            acc[j] += u[j];
+            if constexpr (Jit) {
+                std::vector<float> u1, ux, uy;
+                for (int a = 0; a < n; ++a)
+                    for (int c = 0; c < n; ++c) {
+                        u1.push_back((a + .5f) / n);
+                        ux.push_back((c + .5f) / n);
+                        uy.push_back((a * 7 % n + .5f) / n);
+                    }
+                auto [bs, w] = b->sample(ctx, si, dr::load<Float>(u1.data(), u1.size()),
+                                         Point2f(dr::load<Float>(ux.data(), ux.size()),
+                                                 dr::load<Float>(uy.data(), uy.size())));
+                UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                dr::eval(u);
+                for (size_t j = 0; j < C && j < 4; ++j) {
+                    std::vector<float> v(n * n);
+                    for (size_t i = 0; i < v.size(); ++i)
+                        v[i] = dr::width(u[j]) == 1 ? (float) dr::slice(u[j], 0) : (float) dr::slice(u[j], i);
+                    for (float x : v)
+                        if (std::isfinite(x))
+                            acc[j] += x;
                 }
+            } else {
+                for (int a = 0; a < n; ++a)
+                    for (int c = 0; c < n; ++c) {
+                        auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
+                        UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                        for (size_t j = 0; j < C && j < 4; ++j)
+                            if (std::isfinite((float) u[j]))
+                                acc[j] += u[j];
+                    }
+            }
             double mean = 0.0;
             for (size_t j = 0; j < C && j < 4; ++j)
                 mean += acc[j] / (n * n) / C;
@@ -867,6 +1125,12 @@ private:
     /// their component flags (lamina copies them; kept for clarity).
     std::vector<ref<Base>> m_externals;
     std::vector<std::vector<uint32_t>> m_ext_flags;
+    /// The LLVM variants' nested Mitsuba BSDF (NULL without one or in the
+    /// scalar variants), the coats above it, and whether its per-point
+    /// albedo is passed in (a purely diffuse base, as in scalar).
+    const Base *m_ext = nullptr;
+    uint32_t m_ext_layers = 0;
+    bool m_ext_albedo = false;
 
     MI_TRAVERSE_CB(Base, m_textures, m_nested)
 };

@@ -48,7 +48,12 @@ fn python(script: &str, json: &serde_json::Value, dir: &std::path::Path) -> Stri
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(out.status.success(), "{script} failed ({}):\n{stdout}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{script} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
     stdout
 }
 
@@ -61,6 +66,30 @@ fn queries_equal_the_builtins_and_the_scalar_variants() {
     // Every twin in both variants and every table entry in both pairs of variants.
     assert_eq!(out.lines().filter(|l| l.starts_with("twin ")).count(), 10, "{out}");
     assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (table.len() + 3), "{out}");
+    assert!(out.lines().last() == Some("ok"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Mitsuba BSDFs nested under the coats of tests/llvm/nested.py: a glossy
+/// conductor, a textured diffuse base (its per-point albedo is passed in), a
+/// plastic (diffuse and glossy), smooth delta lobes in reflection and in
+/// transmission.
+const NESTED: [&str; 5] = [
+    r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
+    r#"<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/><rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>"#,
+    r#"<bsdf type="roughplastic"><string name="distribution" value="beckmann"/><float name="alpha" value="0.1"/><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>"#,
+    r#"<bsdf type="conductor"><string name="material" value="Cu"/></bsdf>"#,
+    r#"<bsdf type="dielectric"/>"#,
+];
+
+#[test]
+fn a_coat_over_a_nested_mitsuba_bsdf_queries_in_llvm_as_in_scalar() {
+    let dir = scratch("nested");
+    let out = python("nested.py", &serde_json::json!(NESTED), &dir);
+    eprintln!("{out}");
+    // Every nested BSDF under three coats, in both pairs of variants.
+    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * 3 * NESTED.len(), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("walk: ")).count(), 2, "{out}");
     assert!(out.lines().last() == Some("ok"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -104,6 +133,37 @@ fn a_coat_renders_in_llvm_as_in_scalar() {
     let g = Comparison::new(&e0, &e1, &l0, &l1);
     eprintln!("evaluated vs symbolic: {g:?}");
     assert!(g.passes_identical(), "evaluated and symbolic mode differ: {g:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A coat over Mitsuba's own roughconductor (a nested BSDF, replayed over
+/// rounds of Dr.Jit's evaluation in the LLVM variants): as
+/// `a_coat_renders_in_llvm_as_in_scalar`, llvm_ad_rgb against scalar_rgb
+/// (independent random numbers: the seed-independent statistics) and
+/// evaluated against symbolic mode (the same numbers: same-seed error below
+/// 1 % of the noise).
+#[test]
+fn a_coat_over_a_nested_mitsuba_bsdf_renders_in_llvm_as_in_scalar() {
+    let dir = scratch("coat-nested");
+    let scene = render::scene("compare_coated_conductor.xml");
+    let r = |variant: &str, seed: u32, tag: &str| {
+        let d = [
+            ("base", "roughconductor".to_string()),
+            ("seed", render::independent_seed(seed)),
+            ("spp", "32".to_string()),
+        ];
+        render::render(&scene, variant, &d, &dir.join(format!("{tag}.exr")))
+            .unwrap_or_else(|e| panic!("{variant}: {e}"))
+    };
+    let (s0, s1) = (r("scalar_rgb", 0, "s0"), r("scalar_rgb", 1, "s1"));
+    let (l0, l1) = (r("llvm_ad_rgb", 0, "l0"), r("llvm_ad_rgb", 1, "l1"));
+    let (e0, e1) = (r(&format!("llvm_ad_rgb{EVALUATED}"), 0, "e0"), r(&format!("llvm_ad_rgb{EVALUATED}"), 1, "e1"));
+    let f = Comparison::new(&l0, &l1, &s0, &s1);
+    eprintln!("llvm vs scalar: {f:?}");
+    assert!(f.passes(), "the coat over roughconductor in llvm_ad_rgb differs from scalar_rgb: {f:?}");
+    let g = Comparison::new(&e0, &e1, &l0, &l1);
+    eprintln!("evaluated vs symbolic: {g:?}");
+    g.check_identical("the coat over roughconductor, evaluated vs symbolic").unwrap_or_else(|e| panic!("{e}"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -184,7 +244,9 @@ fn mitsubas_chi_square_passes_every_plugin_where_its_twin_passes() {
                 match (passed, theirs) {
                     (Some(_), _) => {}
                     (None, Some(None)) => {}
-                    (None, Some(Some(t))) => failures.push(format!("{xml} at {a}°: rejected, its twin passes at ires {t}")),
+                    (None, Some(Some(t))) => {
+                        failures.push(format!("{xml} at {a}°: rejected, its twin passes at ires {t}"))
+                    }
                     (None, None) => failures.push(format!("{xml} at {a}°: rejected at every quadrature (no twin)")),
                 }
             }

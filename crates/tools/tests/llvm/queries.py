@@ -11,6 +11,7 @@ a JSON list of the harness's plugin table as argv[2]).
    float inputs' path differs (the residual allowed is rounding in Mitsuba's
    own texture and frame code between the variants).
 Queries are whole arrays of directions: one packet call per SIMD packet.
+(tests/llvm/nested.py imports the helpers above main().)
 """
 import json
 import math
@@ -189,67 +190,72 @@ def compare(a, b, tol, what, b_at):
     return worst
 
 
-TWINS = [
-    ('<bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.6, 0.9"/></bsdf>',
-     '<bsdf type="diffuse"><rgb name="reflectance" value="0.2, 0.6, 0.9"/></bsdf>', 1e-6),
-    ('<bsdf type="lambert"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
-     '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>',
-     '<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
-     '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>', 1e-6),
-]
-for dist, alpha in [("beckmann", 0.1), ("ggx", 0.3)]:
-    extra = f'<string name="distribution" value="{dist}"/><float name="alpha" value="{alpha}"/><string name="material" value="Au"/>'
-    TWINS.append((f'<bsdf type="torrancesparrow">{extra}</bsdf>', f'<bsdf type="roughconductor">{extra}</bsdf>', 1e-4))
+def main():
+    TWINS = [
+        ('<bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.6, 0.9"/></bsdf>',
+         '<bsdf type="diffuse"><rgb name="reflectance" value="0.2, 0.6, 0.9"/></bsdf>', 1e-6),
+        ('<bsdf type="lambert"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
+         '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>',
+         '<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
+         '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>', 1e-6),
+    ]
+    for dist, alpha in [("beckmann", 0.1), ("ggx", 0.3)]:
+        extra = f'<string name="distribution" value="{dist}"/><float name="alpha" value="{alpha}"/><string name="material" value="Au"/>'
+        TWINS.append((f'<bsdf type="torrancesparrow">{extra}</bsdf>', f'<bsdf type="roughconductor">{extra}</bsdf>', 1e-4))
 
-for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
-    for ours, theirs, tol in TWINS:
-        b = load(variant, theirs)
-        worst = compare(queries(variant, load(variant, ours)), queries(variant, b), tol, f"{variant} {ours}",
-                        lambda wis, wos: at(variant, b, wis, wos))
-        print(f"twin {variant} {ours}: worst {worst:.2e} (tolerance {tol:.0e})", flush=True)
+    for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
+        for ours, theirs, tol in TWINS:
+            b = load(variant, theirs)
+            worst = compare(queries(variant, load(variant, ours)), queries(variant, b), tol, f"{variant} {ours}",
+                            lambda wis, wos: at(variant, b, wis, wos))
+            print(f"twin {variant} {ours}: worst {worst:.2e} (tolerance {tol:.0e})", flush=True)
 
-# Every plugin of the harness's table (plus textured parameters): llvm = scalar.
-# Bitmaps (4x4 texels, bilinear): a reflectance and a roughness.
-import os
-import tempfile
+    # Every plugin of the harness's table (plus textured parameters): llvm = scalar.
+    # Bitmaps (4x4 texels, bilinear): a reflectance and a roughness.
+    import os
+    import tempfile
 
-TEX_DIR = tempfile.mkdtemp(prefix="lamina-llvm-tex-")
-mi.set_variant("scalar_rgb")
-COLOR_EXR = os.path.join(TEX_DIR, "color.exr")
-ALPHA_EXR = os.path.join(TEX_DIR, "alpha.exr")
-mi.Bitmap(mi.TensorXf([((i * 7) % 10) / 10 * 0.8 + 0.1 for i in range(48)], shape=(4, 4, 3))).write(COLOR_EXR)
-mi.Bitmap(mi.TensorXf([((i * 3) % 10) / 10 * 0.5 + 0.02 for i in range(16)], shape=(4, 4, 1))).write(ALPHA_EXR)
-EXTRA = [
-    f'<bsdf type="roughcoating"><texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/>'
-    f'<boolean name="raw" value="true"/></texture><bsdf type="torrancesparrow"><string name="material" value="Cu"/>'
-    f'<texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/><boolean name="raw" value="true"/>'
-    f'</texture></bsdf></bsdf>',
-    f'<bsdf type="lambert"><texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/>'
-    f'</texture></bsdf>',
-    '<bsdf type="roughcoating"><string name="distribution" value="ggx"/><texture type="checkerboard" name="alpha">'
-    '<float name="color0" value="0.05"/><float name="color1" value="0.4"/></texture>'
-    '<bsdf type="lambert"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
-    '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf></bsdf>',
-]
-for xml in TABLE + EXTRA:
-    for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")]:
-        b = load(scalar, xml)
-        # The same code on both sides: the samples are compared as they are.
-        worst = compare(queries(llvm, load(llvm, xml)), queries(scalar, b), 1e-5, f"{llvm} {xml}", None)
-        print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
-TWIN_BITMAP = f'<texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/></texture>'
-for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
-    b = load(variant, f'<bsdf type="diffuse">{TWIN_BITMAP}</bsdf>')
-    worst = compare(queries(variant, load(variant, f'<bsdf type="lambert">{TWIN_BITMAP}</bsdf>')), queries(variant, b),
-                    1e-6, f"{variant} bitmap lambert", lambda wis, wos: at(variant, b, wis, wos))
-    print(f"twin {variant} bitmap lambert vs diffuse: worst {worst:.2e} (tolerance 1e-06)", flush=True)
-# Any other variant: a clear error naming the supported ones.
-try:
-    load("llvm_ad_mono", '<bsdf type="lambert"/>')
-    raise AssertionError("lambert loaded in llvm_ad_mono")
-except RuntimeError as e:
-    assert "llvm_ad_rgb" in str(e) and "scalar_spectral" in str(e), e
-    print("unsupported:", str(e).splitlines()[-1], flush=True)
-import shutil
-shutil.rmtree(TEX_DIR, ignore_errors=True)
-print("ok")
+    TEX_DIR = tempfile.mkdtemp(prefix="lamina-llvm-tex-")
+    mi.set_variant("scalar_rgb")
+    COLOR_EXR = os.path.join(TEX_DIR, "color.exr")
+    ALPHA_EXR = os.path.join(TEX_DIR, "alpha.exr")
+    mi.Bitmap(mi.TensorXf([((i * 7) % 10) / 10 * 0.8 + 0.1 for i in range(48)], shape=(4, 4, 3))).write(COLOR_EXR)
+    mi.Bitmap(mi.TensorXf([((i * 3) % 10) / 10 * 0.5 + 0.02 for i in range(16)], shape=(4, 4, 1))).write(ALPHA_EXR)
+    EXTRA = [
+        f'<bsdf type="roughcoating"><texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/>'
+        f'<boolean name="raw" value="true"/></texture><bsdf type="torrancesparrow"><string name="material" value="Cu"/>'
+        f'<texture type="bitmap" name="alpha"><string name="filename" value="{ALPHA_EXR}"/><boolean name="raw" value="true"/>'
+        f'</texture></bsdf></bsdf>',
+        f'<bsdf type="lambert"><texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/>'
+        f'</texture></bsdf>',
+        '<bsdf type="roughcoating"><string name="distribution" value="ggx"/><texture type="checkerboard" name="alpha">'
+        '<float name="color0" value="0.05"/><float name="color1" value="0.4"/></texture>'
+        '<bsdf type="lambert"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/>'
+        '<rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf></bsdf>',
+    ]
+    for xml in TABLE + EXTRA:
+        for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")]:
+            b = load(scalar, xml)
+            # The same code on both sides: the samples are compared as they are.
+            worst = compare(queries(llvm, load(llvm, xml)), queries(scalar, b), 1e-5, f"{llvm} {xml}", None)
+            print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
+    TWIN_BITMAP = f'<texture type="bitmap" name="reflectance"><string name="filename" value="{COLOR_EXR}"/></texture>'
+    for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
+        b = load(variant, f'<bsdf type="diffuse">{TWIN_BITMAP}</bsdf>')
+        worst = compare(queries(variant, load(variant, f'<bsdf type="lambert">{TWIN_BITMAP}</bsdf>')), queries(variant, b),
+                        1e-6, f"{variant} bitmap lambert", lambda wis, wos: at(variant, b, wis, wos))
+        print(f"twin {variant} bitmap lambert vs diffuse: worst {worst:.2e} (tolerance 1e-06)", flush=True)
+    # Any other variant: a clear error naming the supported ones.
+    try:
+        load("llvm_ad_mono", '<bsdf type="lambert"/>')
+        raise AssertionError("lambert loaded in llvm_ad_mono")
+    except RuntimeError as e:
+        assert "llvm_ad_rgb" in str(e) and "scalar_spectral" in str(e), e
+        print("unsupported:", str(e).splitlines()[-1], flush=True)
+    import shutil
+    shutil.rmtree(TEX_DIR, ignore_errors=True)
+    print("ok")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,57 @@
+"""A lamina coat over a nested Mitsuba BSDF in the LLVM variants
+(crates/tools/tests/llvm.rs runs this with the plugin folder as argv[1] and
+a JSON list of nested BSDFs' XML as argv[2]).
+
+Each nested BSDF under a roughcoating, a coating and a stack of two coats
+gives in llvm_ad_rgb and llvm_ad_spectral what it gives in scalar_rgb and
+scalar_spectral, to 1e-5 relative (queries.py's comparison: eval, pdf,
+eval_pdf over 37 x 37 direction pairs; of the 592 samples, the direction
+within 1e-5 and the pdf and weight against the scalar variant's eval_pdf at
+the LLVM one's direction: the nested BSDF samples with Dr.Jit's sin, cos and
+sqrt on one side and the C library's on the other, whose last bits differ,
+and two coats' refractions amplify that in wo to ~5e-6, where a glossy
+lobe's value is ill-conditioned: 3e-5 relative in pdf, measured).
+In the scalar variants lamina calls the nested BSDF per query; in the LLVM
+ones the shim replays each query over rounds whose external calls Dr.Jit
+answers (plugins.cpp, docs/llvm.md): the same Rust code on the same
+answers, so only Mitsuba's float paths between the variants differ (the
+residual queries.py allows). Then: the random walk over a nested BSDF is a
+clear error in the LLVM variants.
+"""
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import queries as q  # noqa: E402  (the helpers; its main() is not run)
+
+NESTED = json.load(open(sys.argv[2]))
+
+COATS = [
+    '<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.15"/>{}</bsdf>',
+    '<bsdf type="coating"><rgb name="sigma_a" value="0.3, 0.1, 0.05"/>{}</bsdf>',
+    # Two coats, the outer one's roughness textured (slots before the answers).
+    '<bsdf type="roughcoating"><texture type="checkerboard" name="alpha"><float name="color0" value="0.05"/>'
+    '<float name="color1" value="0.25"/></texture><float name="int_ior" value="1.6"/>'
+    '<bsdf type="roughcoating"><float name="alpha" value="0.3"/><float name="ext_ior" value="1.6"/>'
+    '<float name="int_ior" value="1.4"/>{}</bsdf></bsdf>',
+]
+
+for nested in NESTED:
+    for coat in COATS:
+        xml = coat.format(nested)
+        for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")]:
+            b = q.load(scalar, xml)
+            worst = q.compare(q.queries(llvm, q.load(llvm, xml)), q.queries(scalar, b), 1e-5, f"{llvm} {xml}",
+                              lambda wis, wos: q.at(scalar, b, wis, wos))
+            print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
+
+for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
+    try:
+        q.load(variant, '<bsdf type="roughcoating"><string name="mode" value="reference"/>'
+               '<bsdf type="roughconductor"/></bsdf>')
+        raise AssertionError(f"the walk over a nested Mitsuba BSDF loaded in {variant}")
+    except RuntimeError as e:
+        assert "reference" in str(e) and "scalar variants only" in str(e), e
+        print("walk:", str(e).splitlines()[-1], flush=True)
+print("ok")
