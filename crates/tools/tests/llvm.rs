@@ -6,6 +6,10 @@
 //!   variants (tests/builtin.rs); every plugin of the harness's table (and a
 //!   textured coat) gives in the LLVM variants what it gives in the scalar
 //!   ones to 1e-5;
+//! - a coat over nested Mitsuba BSDFs (tests/llvm/nested.py; replayed over
+//!   rounds that Dr.Jit answers, docs/llvm.md#nested-mitsuba-bsdfs) gives in
+//!   the LLVM variants what it gives in the scalar ones, per query and in a
+//!   render;
 //! - renders: the report's comparison scenes, ours beside the built-in in
 //!   llvm_ad_rgb, in Mitsuba's default symbolic mode and in evaluated mode
 //!   (the statistics of tests/scenes.rs), a coat over Lambert in llvm_ad_rgb
