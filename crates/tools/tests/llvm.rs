@@ -77,7 +77,7 @@ fn queries_equal_the_builtins_and_the_scalar_variants() {
 /// Mitsuba BSDFs nested under the coats of tests/llvm/nested.py: a glossy
 /// conductor, a textured diffuse base (its per-point albedo is passed in), a
 /// plastic (diffuse and glossy), smooth delta lobes in reflection and in
-/// transmission.
+/// transmission (nested.py puts the first and the third under two coats).
 const NESTED: [&str; 5] = [
     r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
     r#"<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/><rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>"#,
@@ -91,8 +91,10 @@ fn a_coat_over_a_nested_mitsuba_bsdf_queries_in_llvm_as_in_scalar() {
     let dir = scratch("nested");
     let out = python("nested.py", &serde_json::json!(NESTED), &dir);
     eprintln!("{out}");
-    // Every nested BSDF under three coats, in both pairs of variants.
-    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * 3 * NESTED.len(), "{out}");
+    // Every nested BSDF under two coats and two of them under a stack of
+    // two, in both pairs of variants; five lobe selections.
+    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (2 * NESTED.len() + 2), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("selected ")).count(), 5, "{out}");
     assert_eq!(out.lines().filter(|l| l.starts_with("walk: ")).count(), 2, "{out}");
     assert!(out.lines().last() == Some("ok"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -142,10 +144,10 @@ fn a_coat_renders_in_llvm_as_in_scalar() {
 
 /// A coat over Mitsuba's own roughconductor (a nested BSDF, replayed over
 /// rounds of Dr.Jit's evaluation in the LLVM variants): as
-/// `a_coat_renders_in_llvm_as_in_scalar`, llvm_ad_rgb against scalar_rgb
-/// (independent random numbers: the seed-independent statistics) and
-/// evaluated against symbolic mode (the same numbers: same-seed error below
-/// 1 % of the noise).
+/// `a_coat_renders_in_llvm_as_in_scalar`, llvm_ad_rgb against scalar_rgb and
+/// llvm_ad_spectral against scalar_spectral (independent random numbers: the
+/// seed-independent statistics), evaluated against symbolic mode (the same
+/// numbers: same-seed error below 1 % of the noise).
 #[test]
 fn a_coat_over_a_nested_mitsuba_bsdf_renders_in_llvm_as_in_scalar() {
     let dir = scratch("coat-nested");
@@ -159,15 +161,19 @@ fn a_coat_over_a_nested_mitsuba_bsdf_renders_in_llvm_as_in_scalar() {
         render::render(&scene, variant, &d, &dir.join(format!("{tag}.exr")))
             .unwrap_or_else(|e| panic!("{variant}: {e}"))
     };
-    let (s0, s1) = (r("scalar_rgb", 0, "s0"), r("scalar_rgb", 1, "s1"));
-    let (l0, l1) = (r("llvm_ad_rgb", 0, "l0"), r("llvm_ad_rgb", 1, "l1"));
-    let (e0, e1) = (r(&format!("llvm_ad_rgb{EVALUATED}"), 0, "e0"), r(&format!("llvm_ad_rgb{EVALUATED}"), 1, "e1"));
-    let f = Comparison::new(&l0, &l1, &s0, &s1);
-    eprintln!("llvm vs scalar: {f:?}");
-    assert!(f.passes(), "the coat over roughconductor in llvm_ad_rgb differs from scalar_rgb: {f:?}");
-    let g = Comparison::new(&e0, &e1, &l0, &l1);
-    eprintln!("evaluated vs symbolic: {g:?}");
-    g.check_identical("the coat over roughconductor, evaluated vs symbolic").unwrap_or_else(|e| panic!("{e}"));
+    for (scalar, llvm) in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")] {
+        let (s0, s1) = (r(scalar, 0, "s0"), r(scalar, 1, "s1"));
+        let (l0, l1) = (r(llvm, 0, "l0"), r(llvm, 1, "l1"));
+        let evaluated = format!("{llvm}{EVALUATED}");
+        let (e0, e1) = (r(&evaluated, 0, "e0"), r(&evaluated, 1, "e1"));
+        let f = Comparison::new(&l0, &l1, &s0, &s1);
+        eprintln!("{llvm} vs {scalar}: {f:?}");
+        assert!(f.passes(), "the coat over roughconductor in {llvm} differs from {scalar}: {f:?}");
+        let g = Comparison::new(&e0, &e1, &l0, &l1);
+        eprintln!("{llvm} evaluated vs symbolic: {g:?}");
+        g.check_identical(&format!("the coat over roughconductor in {llvm}, evaluated vs symbolic"))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

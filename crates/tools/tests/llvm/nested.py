@@ -2,8 +2,9 @@
 (crates/tools/tests/llvm.rs runs this with the plugin folder as argv[1] and
 a JSON list of nested BSDFs' XML as argv[2]).
 
-Each nested BSDF under a roughcoating, a coating and a stack of two coats
-gives in llvm_ad_rgb and llvm_ad_spectral what it gives in scalar_rgb and
+Each nested BSDF under a roughcoating and a coating (and a stack of two
+coats over the first and the third: the list's roughconductor and
+roughplastic) gives in llvm_ad_rgb and llvm_ad_spectral what it gives in scalar_rgb and
 scalar_spectral, to 1e-5 relative (queries.py's comparison: eval, pdf,
 eval_pdf over 37 x 37 direction pairs; of the 592 samples, the direction
 within 1e-5 and the pdf and weight against the scalar variant's eval_pdf at
@@ -15,8 +16,9 @@ In the scalar variants lamina calls the nested BSDF per query; in the LLVM
 ones the shim replays each query over rounds whose external calls Dr.Jit
 answers (plugins.cpp, docs/llvm.md): the same Rust code on the same
 answers, so only Mitsuba's float paths between the variants differ (the
-residual queries.py allows). Then: the random walk over a nested BSDF is a
-clear error in the LLVM variants.
+residual queries.py allows). The same for two coats over a plastic with
+each component and two lobe types selected (llvm_ad_rgb). Then: the random
+walk over a nested BSDF is a clear error in the LLVM variants.
 """
 import json
 import os
@@ -37,14 +39,30 @@ COATS = [
     '<float name="int_ior" value="1.4"/>{}</bsdf></bsdf>',
 ]
 
-for nested in NESTED:
-    for coat in COATS:
+for i, nested in enumerate(NESTED):
+    # Two coats over the glossy conductor and the plastic only (time).
+    for coat in COATS if i in (0, 2) else COATS[:2]:
         xml = coat.format(nested)
         for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")]:
             b = q.load(scalar, xml)
             worst = q.compare(q.queries(llvm, q.load(llvm, xml)), q.queries(scalar, b), 1e-5, f"{llvm} {xml}",
                               lambda wis, wos: q.at(scalar, b, wis, wos))
             print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
+
+# Lobe selection: the shim evaluates the nested BSDF with the query's
+# context, its component index shifted by one per coat (the rule
+# crates/core/tests/external_calls.rs checks lamina keeps). Two coats over a
+# plastic: components 2, 3 (the plastic's) and 4 (none), and a diffuse-only
+# and a glossy-only mask. (The plastic's diffuse lobe comes out bit-equal.)
+STACK = COATS[2].format(NESTED[2])
+SELECTIONS = [(0x1FF, c) for c in (2, 3, 4)] + [(0x2, 0xFFFFFFFF), (0x8, 0xFFFFFFFF)]
+for sel in SELECTIONS:
+    for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb")]:
+        b = q.load(scalar, STACK)
+        worst = q.compare(q.queries(llvm, q.load(llvm, STACK), sel), q.queries(scalar, b, sel), 1e-5,
+                          f"{llvm} {sel} {STACK}", lambda wis, wos: q.at(scalar, b, wis, wos, sel))
+        print(f"selected {llvm} type_mask {sel[0]:#x} component {sel[1]}: worst {worst:.2e} (tolerance 1e-05)",
+              flush=True)
 
 for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
     try:

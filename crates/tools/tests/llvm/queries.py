@@ -87,10 +87,18 @@ def scalar_si(variant, wi, k):
     return si
 
 
-def scalar_queries(variant, bsdf):
+def context(sel):
+    """The BSDFContext of the current variant: default, or (type_mask,
+    component) selecting lobes."""
+    if sel is None:
+        return mi.BSDFContext()
+    return mi.BSDFContext(mi.TransportMode.Radiance, sel[0], sel[1])
+
+
+def scalar_queries(variant, bsdf, sel=None):
     """queries() one call at a time (the scalar variants)."""
     mi.set_variant(variant)
-    ctx = mi.BSDFContext()
+    ctx = context(sel)
     r = {k: [] for k in ["eval", "pdf", "eval_pdf", "eval_pdf.pdf", "wo", "spdf", "weight", "type", "comp", "eta"]}
     for k, (wi, wo) in enumerate(PAIRS):
         si = scalar_si(variant, wi, k)
@@ -110,12 +118,13 @@ def scalar_queries(variant, bsdf):
     return r
 
 
-def queries(variant, bsdf):
-    """eval, pdf, eval_pdf over PAIRS and sample over SAMPLES, as plain lists."""
+def queries(variant, bsdf, sel=None):
+    """eval, pdf, eval_pdf over PAIRS and sample over SAMPLES, as plain lists
+    (`sel`: see context())."""
     if variant.startswith("scalar"):
-        return scalar_queries(variant, bsdf)
+        return scalar_queries(variant, bsdf, sel)
     mi.set_variant(variant)
-    ctx = mi.BSDFContext()
+    ctx = context(sel)
     n = len(PAIRS)
     si = interaction(variant, [p[0] for p in PAIRS])
     wo = vec([p[1] for p in PAIRS])
@@ -133,14 +142,14 @@ def queries(variant, bsdf):
     }
 
 
-def at(variant, bsdf, wis, wos):
+def at(variant, bsdf, wis, wos, sel=None):
     """eval (channels) and pdf of bsdf at the pairs (wis[k], wos[k])."""
     mi.set_variant(variant)
     if variant.startswith("scalar"):
-        ctx = mi.BSDFContext()
+        ctx = context(sel)
         out = [bsdf.eval_pdf(ctx, scalar_si(variant, wi, k), mi.Vector3f(*wo)) for k, (wi, wo) in enumerate(zip(wis, wos))]
         return [list(v) for v, _ in out], [p for _, p in out]
-    ctx = mi.BSDFContext()
+    ctx = context(sel)
     si = interaction(variant, wis)
     v, p = bsdf.eval_pdf(ctx, si, vec(wos))
     return channels(v, len(wis)), lst(p, len(wis))
