@@ -16,6 +16,12 @@
 //! A change to the coat's code that calls its base more often, or with
 //! another context, fails here before it makes the LLVM variants wrong.
 //!
+//! A second test runs the shim's algorithm itself in Rust: each query
+//! replayed over its rounds (answers from the base for the calls recorded in
+//! earlier rounds, a failure for the rest) must give bit for bit what the
+//! query calling its base directly gives: lamina's computation depends on
+//! nothing but its inputs and those answers.
+//!
 //! The random walk (`mode = "reference"`) calls its base per scattering
 //! event, without a bound; the shim rejects it over a nested Mitsuba BSDF in
 //! the LLVM variants, and the last test shows why.
@@ -281,4 +287,148 @@ fn the_random_walk_calls_its_base_without_a_fixed_bound() {
     m.eval(&Context::default(), &Query::RGB, wi.normalize(), wo.normalize());
     let (n, _) = h.take();
     assert!(n > 3, "the walk made {n} external calls");
+}
+
+/// A call of the base, as the shim records it.
+#[derive(Clone, Copy, Debug)]
+enum Request {
+    Eval(HostQuery, Context, Vec3, Vec3),
+    Sample(HostQuery, Context, Vec3, f32, Vec2),
+}
+
+/// What the base answered (the shim's Dr.Jit evaluation between rounds).
+#[derive(Clone, Copy, Debug)]
+enum Answer {
+    None,
+    Eval(Option<(Spectrum, f32)>),
+    Sample(Option<Sample>),
+}
+
+#[derive(Debug, Default)]
+struct ReplayState {
+    replaying: bool,
+    round: usize,
+    calls: usize,
+    answers: Vec<Answer>,
+    request: Option<Request>,
+}
+
+/// The shim's record and replay (plugins.cpp, `Replay`) in Rust, over the
+/// counting host: answers the calls before `round` from `answers`, records
+/// call `round`, fails it and every later one.
+#[derive(Debug)]
+struct Replaying {
+    inner: Counting,
+    state: Mutex<ReplayState>,
+}
+
+// SAFETY: the only raw pointers are the recorded HostQuery's `user`, null
+// here (Query::RGB) and never dereferenced.
+unsafe impl Send for ReplayState {}
+
+impl Replaying {
+    fn next(&self, request: Request) -> Result<Answer, ()> {
+        let mut s = self.state.lock().unwrap();
+        if !s.replaying {
+            return Err(());
+        }
+        let k = s.calls;
+        s.calls += 1;
+        if k < s.round {
+            return Ok(s.answers[k]);
+        }
+        if k == s.round {
+            s.request = Some(request);
+        }
+        Ok(Answer::None)
+    }
+}
+
+impl HostBsdf for Replaying {
+    fn eval_pdf(&self, q: &HostQuery, ctx: &Context, wi: Vec3, wo: Vec3) -> Option<(Spectrum, f32)> {
+        match self.next(Request::Eval(*q, *ctx, wi, wo)) {
+            Err(()) => self.inner.eval_pdf(q, ctx, wi, wo),
+            Ok(Answer::Eval(a)) => a,
+            Ok(_) => None,
+        }
+    }
+    fn sample(&self, q: &HostQuery, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        match self.next(Request::Sample(*q, *ctx, wi, u1, u2)) {
+            Err(()) => self.inner.sample(q, ctx, wi, u1, u2),
+            Ok(Answer::Sample(a)) => a,
+            Ok(_) => None,
+        }
+    }
+    fn albedo(&self, q: &HostQuery, ctx: &Context) -> Option<Spectrum> {
+        self.inner.albedo(q, ctx)
+    }
+}
+
+impl Replaying {
+    /// `query` directly, and replayed over `rounds` rounds: the two must be
+    /// bit-identical, whatever answers the failed calls of the early rounds
+    /// changed on the way.
+    fn check<T: PartialEq + std::fmt::Debug>(&self, rounds: usize, what: &str, query: impl Fn() -> T) {
+        *self.state.lock().unwrap() = ReplayState::default();
+        let direct = query();
+        let mut answers = Vec::new();
+        for round in 0..=rounds {
+            *self.state.lock().unwrap() =
+                ReplayState { replaying: true, round, calls: 0, answers: answers.clone(), request: None };
+            let replayed = query();
+            let s = std::mem::take(&mut *self.state.lock().unwrap());
+            if round == rounds {
+                assert!(s.calls <= rounds, "{what}: {} calls, more than {rounds} rounds", s.calls);
+                assert_eq!(replayed, direct, "{what}: replayed over {rounds} rounds");
+            }
+            answers.push(match s.request {
+                None => Answer::None,
+                Some(Request::Eval(q, c, wi, wo)) => Answer::Eval(self.inner.eval_pdf(&q, &c, wi, wo)),
+                Some(Request::Sample(q, c, wi, u1, u2)) => Answer::Sample(self.inner.sample(&q, &c, wi, u1, u2)),
+            });
+        }
+    }
+}
+
+/// What the shim's LLVM variants compute (a query replayed over its rounds)
+/// is what the scalar variants compute (the same query calling the base
+/// directly), bit for bit, over every coat and base of the first test.
+#[test]
+fn a_query_replayed_over_its_rounds_is_the_direct_query() {
+    let dirs: Vec<Vec3> = directions().into_iter().step_by(2).collect();
+    let mut checked = 0usize;
+    for json in coats() {
+        for lobe in [Lobe::Diffuse, Lobe::Glossy, Lobe::Mirror] {
+            let inner =
+                Counting { lobe, calls: AtomicU32::new(0), contexts: Mutex::new(Vec::new()), per_query_albedo: true };
+            let h = Arc::new(Replaying { inner, state: Mutex::new(ReplayState::default()) });
+            let (_, template) = host(lobe, true);
+            let e = External { host: h.clone(), ..template };
+            let m = Material::from_json_with_externals(&json, ColorMode::Rgb, std::slice::from_ref(&e)).unwrap();
+            let l = m.layer_count();
+            let q = Query::RGB;
+            for ctx in [
+                Context::default(),
+                Context::component(l as u32),
+                Context { type_mask: flags::GLOSSY_REFLECTION, ..Context::default() },
+            ] {
+                for &wi in &dirs {
+                    for &wo in &dirs {
+                        h.check(1, &format!("{json} eval_pdf {wi} {wo}"), || m.eval_pdf(&ctx, &q, wi, wo));
+                    }
+                    for i in 0..12 {
+                        let u1 = (i as f32 + 0.5) / 12.0;
+                        let u2 = Vec2::new(((i * 7) % 12) as f32 / 12.0 + 0.01, ((i * 5) % 12) as f32 / 12.0 + 0.02);
+                        h.check(1 + l, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2));
+                        let wo = dirs[i % dirs.len()];
+                        h.check(2 + l, &format!("{json} eval_pdf_sample {wi} {u1}"), || {
+                            m.eval_pdf_sample(&ctx, &q, wi, wo, u1, u2)
+                        });
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{checked} sample queries (and their eval_pdf) replayed");
 }
