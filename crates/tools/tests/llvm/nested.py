@@ -17,7 +17,8 @@ ones the shim replays each query over rounds whose external calls Dr.Jit
 answers (plugins.cpp, docs/llvm.md): the same Rust code on the same
 answers, so only Mitsuba's float paths between the variants differ (the
 residual queries.py allows). The same for two coats over a plastic with
-each component and two lobe types selected (llvm_ad_rgb). Then: the random
+each component and two lobe types selected, and in importance mode
+(llvm_ad_rgb). Then: the random
 walk over a nested BSDF is a clear error in the LLVM variants.
 """
 import json
@@ -52,17 +53,16 @@ for i, nested in enumerate(NESTED):
 # Lobe selection: the shim evaluates the nested BSDF with the query's
 # context, its component index shifted by one per coat (the rule
 # crates/core/tests/external_calls.rs checks lamina keeps). Two coats over a
-# plastic: components 2, 3 (the plastic's) and 4 (none), and a diffuse-only
-# and a glossy-only mask. (The plastic's diffuse lobe comes out bit-equal.)
+# plastic: components 2, 3 (the plastic's) and 4 (none), a diffuse-only and
+# a glossy-only mask, and importance transport (the mode passed through). (The plastic's diffuse lobe comes out bit-equal.)
 STACK = COATS[2].format(NESTED[2])
-SELECTIONS = [(0x1FF, c) for c in (2, 3, 4)] + [(0x2, 0xFFFFFFFF), (0x8, 0xFFFFFFFF)]
+SELECTIONS = [(0x1FF, c) for c in (2, 3, 4)] + [(0x2, 0xFFFFFFFF), (0x8, 0xFFFFFFFF), (0x1FF, 0xFFFFFFFF, True)]
 for sel in SELECTIONS:
     for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb")]:
         b = q.load(scalar, STACK)
         worst = q.compare(q.queries(llvm, q.load(llvm, STACK), sel), q.queries(scalar, b, sel), 1e-5,
                           f"{llvm} {sel} {STACK}", lambda wis, wos: q.at(scalar, b, wis, wos, sel))
-        print(f"selected {llvm} type_mask {sel[0]:#x} component {sel[1]}: worst {worst:.2e} (tolerance 1e-05)",
-              flush=True)
+        print(f"selected {llvm} {sel}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
 
 for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
     try:

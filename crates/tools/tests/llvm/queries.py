@@ -89,10 +89,11 @@ def scalar_si(variant, wi, k):
 
 def context(sel):
     """The BSDFContext of the current variant: default, or (type_mask,
-    component) selecting lobes."""
+    component[, importance]) selecting lobes (and the transport mode)."""
     if sel is None:
         return mi.BSDFContext()
-    return mi.BSDFContext(mi.TransportMode.Radiance, sel[0], sel[1])
+    mode = mi.TransportMode.Importance if len(sel) > 2 and sel[2] else mi.TransportMode.Radiance
+    return mi.BSDFContext(mode, sel[0], sel[1])
 
 
 def scalar_queries(variant, bsdf, sel=None):
