@@ -75,12 +75,14 @@ fn queries_equal_the_builtins_and_the_scalar_variants() {
 }
 
 /// Mitsuba BSDFs nested under the coats of tests/llvm/nested.py: a glossy
-/// conductor, a textured diffuse base (its per-point albedo is passed in), a
-/// plastic (diffuse and glossy), smooth delta lobes in reflection and in
-/// transmission (nested.py puts the first and the third under two coats).
-const NESTED: [&str; 5] = [
+/// conductor, textured diffuse bases (a checkerboard and a bitmap that
+/// nested.py writes; their per-point albedo is passed in), a plastic
+/// (diffuse and glossy), smooth delta lobes in reflection and in
+/// transmission (nested.py puts the first and the fourth under two coats).
+const NESTED: [&str; 6] = [
     r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
     r#"<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/><rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>"#,
+    r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="{BITMAP}"/></texture></bsdf>"#,
     r#"<bsdf type="roughplastic"><string name="distribution" value="beckmann"/><float name="alpha" value="0.1"/><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>"#,
     r#"<bsdf type="conductor"><string name="material" value="Cu"/></bsdf>"#,
     r#"<bsdf type="dielectric"/>"#,

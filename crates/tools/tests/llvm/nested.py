@@ -3,9 +3,9 @@
 a JSON list of nested BSDFs' XML as argv[2]).
 
 Each nested BSDF under a roughcoating and a coating (and a stack of two
-coats over the first and the third: the list's roughconductor and
-roughplastic) gives in llvm_ad_rgb and llvm_ad_spectral what it gives in scalar_rgb and
-scalar_spectral, to 1e-5 relative (queries.py's comparison: eval, pdf,
+coats over the first and the fourth: the list's roughconductor and
+roughplastic) gives in llvm_ad_rgb and llvm_ad_spectral what it gives in
+scalar_rgb and scalar_spectral, to 1e-5 relative (queries.py's comparison: eval, pdf,
 eval_pdf over 37 x 37 direction pairs; of the 592 samples, the direction
 within 1e-5 and the pdf and weight against the scalar variant's eval_pdf at
 the LLVM one's direction: the nested BSDF samples with Dr.Jit's sin, cos and
@@ -28,7 +28,17 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import queries as q  # noqa: E402  (the helpers; its main() is not run)
 
-NESTED = json.load(open(sys.argv[2]))
+# A 4 x 4 bitmap for the entries that name {BITMAP} (a texture Dr.Jit looks
+# up inside the kernel, between the rounds).
+import tempfile  # noqa: E402
+
+import mitsuba as mi  # noqa: E402
+
+TEX_DIR = tempfile.mkdtemp(prefix="lamina-llvm-nested-")
+BITMAP = os.path.join(TEX_DIR, "color.exr")
+mi.set_variant("scalar_rgb")
+mi.Bitmap(mi.TensorXf([((i * 7) % 10) / 10 * 0.8 + 0.1 for i in range(48)], shape=(4, 4, 3))).write(BITMAP)
+NESTED = [x.replace("{BITMAP}", BITMAP) for x in json.load(open(sys.argv[2]))]
 
 COATS = [
     '<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.15"/>{}</bsdf>',
@@ -42,7 +52,7 @@ COATS = [
 
 for i, nested in enumerate(NESTED):
     # Two coats over the glossy conductor and the plastic only (time).
-    for coat in COATS if i in (0, 2) else COATS[:2]:
+    for coat in COATS if i in (0, 3) else COATS[:2]:
         xml = coat.format(nested)
         for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")]:
             b = q.load(scalar, xml)
@@ -54,8 +64,9 @@ for i, nested in enumerate(NESTED):
 # context, its component index shifted by one per coat (the rule
 # crates/core/tests/external_calls.rs checks lamina keeps). Two coats over a
 # plastic: components 2, 3 (the plastic's) and 4 (none), a diffuse-only and
-# a glossy-only mask, and importance transport (the mode passed through). (The plastic's diffuse lobe comes out bit-equal.)
-STACK = COATS[2].format(NESTED[2])
+# a glossy-only mask, and importance transport (the mode passed through).
+# (The plastic's diffuse lobe comes out bit-equal.)
+STACK = COATS[2].format(NESTED[3])
 SELECTIONS = [(0x1FF, c) for c in (2, 3, 4)] + [(0x2, 0xFFFFFFFF), (0x8, 0xFFFFFFFF), (0x1FF, 0xFFFFFFFF, True)]
 for sel in SELECTIONS:
     for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb")]:
@@ -72,4 +83,7 @@ for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
     except RuntimeError as e:
         assert "reference" in str(e) and "scalar variants only" in str(e), e
         print("walk:", str(e).splitlines()[-1], flush=True)
+import shutil  # noqa: E402
+
+shutil.rmtree(TEX_DIR, ignore_errors=True)
 print("ok")
