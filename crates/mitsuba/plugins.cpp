@@ -844,11 +844,6 @@ private:
 
         m_ext_flags.assign(externals.size(), {});
         std::vector<lamina_external_bsdf> table(externals.size());
-        // The number of coats above the nested Mitsuba BSDF (one at most:
-        // every coat has one base, other models none).
-        uint32_t layers = 1;
-        for (const LaminaBSDF *p = this; (p = dynamic_cast<const LaminaBSDF *>(p->m_nested.get()));)
-            ++layers;
         if constexpr (Jit) {
             if (!externals.empty()) {
                 // Record and replay (docs/llvm.md#nested-mitsuba-bsdfs) needs a
@@ -858,14 +853,6 @@ private:
                           "scalar variants only (the walk calls its base once per scattering event, without a "
                           "bound); use mode \"closed\" or a lamina base in %s",
                           m_type, externals[0]->class_name(), "the LLVM variants");
-                uint32_t rows = 9 + (is_spectral_v<Spectrum> ? 4 : 0) + Channels; // the combined query, albedo
-                for (const auto &sl : slots)
-                    rows += sl.second ? 1 : Channels;
-                rows += (2 + layers) * AnswerRows;
-                if (layers + 2 > MaxRounds || rows > lamina_jit::MaxIn)
-                    Throw("%s: %u coats and %zu textured parameters over a nested Mitsuba BSDF (%s) need %u values "
-                          "per query in the LLVM variants, more than the %u they pass; use fewer coats or textures",
-                          m_type, layers, slots.size(), externals[0]->class_name(), rows, lamina_jit::MaxIn);
             }
         }
         for (size_t k = 0; k < externals.size(); ++k) {
@@ -904,6 +891,32 @@ private:
         if (lamina_material_create_with_externals(json.c_str(), mode, table.data(), table.size(), &material, err,
                                                   sizeof(err)) != LAMINA_OK)
             Throw("%s: %s", m_type, err);
+        // The layers of lamina's stack above the nested Mitsuba BSDF (there
+        // is one at most: every coat has one base, other models none): one
+        // component each, then the base's (an index-matched coat without
+        // absorption vanishes from the stack; tests/external_calls.rs
+        // checks the count).
+        uint32_t layers = 0;
+        if (!externals.empty()) {
+            uint32_t all = 0;
+            lamina_material_component_count(material, &all);
+            layers = all >= m_ext_flags[0].size() ? all - (uint32_t) m_ext_flags[0].size() : 0;
+        }
+        if constexpr (Jit) {
+            // (lamina allows 16 coats, within both bounds: a guard for changes.)
+            uint32_t rows = 9 + (is_spectral_v<Spectrum> ? 4 : 0) + Channels; // the combined query, albedo
+            for (const auto &sl : slots)
+                rows += sl.second ? 1 : Channels;
+            rows += (2 + layers) * AnswerRows;
+            if (!externals.empty() && (layers + 2 > MaxRounds || rows > lamina_jit::MaxIn)) {
+                lamina_material_destroy(material);
+                Throw("%s: %u coats and %zu textured parameters over a nested Mitsuba BSDF (%s) need %u rounds and "
+                      "%u values per query in the LLVM variants, more than the %u and %u they pass; use fewer coats "
+                      "or textures",
+                      m_type, layers, slots.size(), externals[0]->class_name(), layers + 2, rows, MaxRounds,
+                      lamina_jit::MaxIn);
+            }
+        }
         lamina_material_destroy(m_material);
         m_material = material;
         m_json = json;

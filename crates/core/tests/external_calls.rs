@@ -156,6 +156,9 @@ fn coats() -> Vec<String> {
     out.push(format!(r#"{{"type":"roughcoating","alpha":0.1,"base":{inner}}}"#));
     out.push(format!(r#"{{"type":"coating","base":{inner}}}"#));
     out.push(format!(r#"{{"type":"coating","form":"lossless","base":{inner}}}"#));
+    // An index-matched coat without absorption vanishes from the stack.
+    out.push(format!(r#"{{"type":"coating","int_ior":1.0,"ext_ior":1.0,"base":{inner}}}"#));
+    out.push(r#"{"type":"coating","int_ior":1.0,"ext_ior":1.0,"base":{"type":"external","index":0}}"#.to_string());
     out.push(format!(
         r#"{{"type":"roughcoating","alpha":0.05,"base":{{"type":"coating","int_ior":1.3,"base":{inner}}}}}"#
     ));
@@ -192,7 +195,8 @@ fn directions() -> Vec<Vec3> {
 #[test]
 fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_sample() {
     let dirs = directions();
-    // Per number of layers: eval_pdf (and eval, pdf), sample, eval_pdf_sample.
+    // Per number of layers (0: a vanished coat, the base alone): eval_pdf
+    // (and eval, pdf), sample, eval_pdf_sample.
     let mut most = [[0u32; 3]; 4];
     let mut queries = 0usize;
     for json in coats() {
@@ -203,6 +207,8 @@ fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_samp
                     let m = Material::from_json_with_externals(&json, color, std::slice::from_ref(&e))
                         .unwrap_or_else(|err| panic!("{json}: {err:?}"));
                     let layers = m.layer_count();
+                    // The shim counts the layers this way (plugins.cpp, rebuild).
+                    assert_eq!(m.components().len(), layers + e.components.len(), "{json}: components");
                     let q = match color {
                         ColorMode::Rgb => Query::RGB,
                         ColorMode::Spectral => {
@@ -262,7 +268,7 @@ fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_samp
         }
     }
     eprintln!("{queries} queries; most calls per layer count (eval_pdf, sample, eval_pdf_sample): {most:?}");
-    for (layers, m) in most.iter().enumerate().skip(1) {
+    for (layers, m) in most.iter().enumerate() {
         // The shim's rounds (plugins.cpp, external_rounds): exact only within these ...
         let bound = [1, layers as u32 + 1, layers as u32 + 2];
         assert!(

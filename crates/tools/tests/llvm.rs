@@ -94,9 +94,10 @@ fn a_coat_over_a_nested_mitsuba_bsdf_queries_in_llvm_as_in_scalar() {
     let out = python("nested.py", &serde_json::json!(NESTED), &dir);
     eprintln!("{out}");
     // Every nested BSDF under two coats and two of them under a stack of
-    // two, in both pairs of variants; five lobe selections and importance.
+    // two, in both pairs of variants; five lobe selections and importance,
+    // two through a coat that vanishes from lamina's stack.
     assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (2 * NESTED.len() + 2), "{out}");
-    assert_eq!(out.lines().filter(|l| l.starts_with("selected ")).count(), 6, "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("selected ")).count(), 8, "{out}");
     assert_eq!(out.lines().filter(|l| l.starts_with("walk: ")).count(), 2, "{out}");
     assert!(out.lines().last() == Some("ok"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -68,11 +68,16 @@ for i, nested in enumerate(NESTED):
 # (The plastic's diffuse lobe comes out bit-equal.)
 STACK = COATS[2].format(NESTED[3])
 SELECTIONS = [(0x1FF, c) for c in (2, 3, 4)] + [(0x2, 0xFFFFFFFF), (0x8, 0xFFFFFFFF), (0x1FF, 0xFFFFFFFF, True)]
-for sel in SELECTIONS:
+# An index-matched coat without absorption vanishes from lamina's stack: one
+# layer over the plastic, not two (components 1 and 2 are the plastic's).
+VANISHING = ('<bsdf type="coating"><float name="int_ior" value="1"/><float name="ext_ior" value="1"/>'
+             + COATS[0].format(NESTED[3]) + '</bsdf>')
+CASES = [(STACK, sel) for sel in SELECTIONS] + [(VANISHING, (0x1FF, 1)), (VANISHING, (0x1FF, 2))]
+for xml, sel in CASES:
     for scalar, llvm in [("scalar_rgb", "llvm_ad_rgb")]:
-        b = q.load(scalar, STACK)
-        worst = q.compare(q.queries(llvm, q.load(llvm, STACK), sel), q.queries(scalar, b, sel), 1e-5,
-                          f"{llvm} {sel} {STACK}", lambda wis, wos: q.at(scalar, b, wis, wos, sel))
+        b = q.load(scalar, xml)
+        worst = q.compare(q.queries(llvm, q.load(llvm, xml), sel), q.queries(scalar, b, sel), 1e-5,
+                          f"{llvm} {sel} {xml}", lambda wis, wos: q.at(scalar, b, wis, wos, sel))
         print(f"selected {llvm} {sel}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
 
 for variant in ["llvm_ad_rgb", "llvm_ad_spectral"]:
