@@ -61,7 +61,7 @@ for i, nested in enumerate(NESTED):
             print(f"same {llvm} {xml}: worst {worst:.2e} (tolerance 1e-05)", flush=True)
 
 # Lobe selection: the shim evaluates the nested BSDF with the query's
-# context, its component index shifted by one per coat (the rule
+# context, its component index shifted by one per layer (the rule
 # crates/core/tests/external_calls.rs checks lamina keeps). Two coats over a
 # plastic: components 2, 3 (the plastic's) and 4 (none), a diffuse-only and
 # a glossy-only mask, and importance transport (the mode passed through).
