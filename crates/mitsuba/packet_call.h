@@ -56,7 +56,7 @@ constexpr uint32_t InPerNode = 10, OutPerNode = 5;
 /// later rounds of a coat over a nested Mitsuba BSDF also take the answers
 /// of the earlier ones, plugins.cpp). The staging table is allocated per
 /// thread and touched only where used.
-constexpr uint32_t MaxIn = 320, MaxOut = 32;
+constexpr uint32_t MaxIn = 640, MaxOut = 32;
 
 struct Site;
 /// Computes one packet: `in` holds `n_in` rows of `width` 32-bit values

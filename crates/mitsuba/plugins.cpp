@@ -16,7 +16,7 @@
 // are evaluated by Dr.Jit and passed in as slot values. A nested Mitsuba
 // BSDF under a coat is a Dr.Jit BSDF there, which the packet call cannot
 // call per lane: the query is replayed over a fixed number of rounds, each
-// answering one more of lamina's calls of its base from the nested BSDF's
+// answering more of lamina's calls of its base from the nested BSDF's
 // values that Dr.Jit computed between the rounds (`jit_query`, `Replay`;
 // docs/llvm.md#nested-mitsuba-bsdfs). Every other variant
 // is registered with a constructor that throws a message naming the
@@ -330,11 +330,13 @@ private:
     /// Record one query of the LLVM variants: the textures evaluated by
     /// Dr.Jit at `si`, everything else by lamina per packet. Over a nested
     /// Mitsuba BSDF: `external_rounds(op)` packet calls that each record the
-    /// next call lamina makes of its base (a request: eval_pdf at wi, wo or
-    /// sample at wi, u), each followed by Dr.Jit's evaluation of the nested
-    /// BSDF on those requests, whose answers the later rounds take as
-    /// inputs; lamina's computation is deterministic given its inputs and
-    /// those answers, so the last call, with every answer, is the result.
+    /// first eval_pdf (at wi, wo) and the first sample (at wi, u) of the
+    /// calls lamina makes of its base that no earlier round answered, each
+    /// followed by Dr.Jit's evaluation of the nested BSDF on those requests,
+    /// whose answers (with the requests, matched by value) the later rounds
+    /// take as inputs; lamina's computation is deterministic given its
+    /// inputs and those answers, so the last call, with every answer, is
+    /// the result.
     std::vector<lamina_jit::U32> jit_query(uint32_t op, const BSDFContext &ctx, const SurfaceInteraction3f &si,
                                            const Vector3f *wo, const Float *s1, const Point2f *s2,
                                            const Mask &active) const {
@@ -379,7 +381,8 @@ private:
                 // they sit out the later rounds but the last.
                 std::vector<lamina_jit::U32> req = lamina_jit::call(s, in, pending);
                 pending = pending && drjit::neq(req[0], 0u);
-                for (lamina_jit::U32 &a : jit_answer(req, ctx, si, Mask(pending)))
+                req[0] = drjit::select(pending, req[0], lamina_jit::U32(0u));
+                for (lamina_jit::U32 &a : jit_answer(req, ctx, si))
                     in.push_back(std::move(a));
             }
             lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
@@ -438,8 +441,9 @@ private:
         c.user = nullptr;
         constexpr uint32_t First = 3 + (Wo ? 3 : 0) + (Smp ? 3 : 0); // wavelengths, then slots
         const size_t n_slots = self->m_slots.size();
-        // A nested Mitsuba BSDF: this round answers the calls before
-        // `s.stage` from the rows Dr.Jit computed, records call `s.stage`.
+        // A nested Mitsuba BSDF: this round answers the calls the earlier
+        // rounds recorded (rows Dr.Jit computed), records the first other
+        // eval_pdf and the first other sample.
         const bool ext = self->m_ext != nullptr, last = s.stage + 1 == s.stages;
         Replay rep;
         if (ext) {
@@ -458,7 +462,8 @@ private:
             if (valid && !valid[l])
                 continue;
             if (ext) {
-                rep.calls = rep.kind = 0;
+                rep.missed = false;
+                rep.flags = 0;
                 for (uint32_t j = 0; j < Channels && self->m_ext_albedo; ++j)
                     rep.albedo[j] = get(first_albedo + j, l);
                 for (uint32_t k = 0; k < s.stage; ++k)
@@ -492,15 +497,17 @@ private:
             else
                 st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
             if (ext && !last) {
-                // A round before the last: its request (kind 0: none).
-                out[l] = rep.kind;
-                for (uint32_t j = 0; j < 6; ++j)
-                    put(1 + j, l, rep.request[j]);
+                // A round before the last: its requests (flags 0: none).
+                out[l] = rep.flags;
+                for (uint32_t j = 0; j < 6; ++j) {
+                    put(1 + j, l, rep.eval_request[j]);
+                    put(7 + j, l, rep.sample_request[j]);
+                }
                 continue;
             }
-            // More external calls than the rounds answer (none by
-            // tests/external_calls.rs's bound): a zero value, no sample.
-            if (st != LAMINA_OK || (ext && rep.calls > rep.round))
+            // A call the rounds did not answer (none by the bound that
+            // tests/external_calls.rs checks): a zero value, no sample.
+            if (st != LAMINA_OK || (ext && rep.missed))
                 continue;
             uint32_t o = 0;
             if constexpr (Wo) {
@@ -524,12 +531,12 @@ private:
         }
     }
 
-    /// Rounds of record and replay of a query over a nested Mitsuba BSDF:
-    /// the most external calls one query makes (tests/external_calls.rs:
-    /// eval_pdf 1; sample 1 + L over L layers; both 2 + L).
-    uint32_t external_rounds(uint32_t op) const {
-        return op == OpEvalPdf ? 1 : op == OpSample ? 1 + m_ext_layers : 2 + m_ext_layers;
-    }
+    /// Rounds of record and replay of a query over a nested Mitsuba BSDF,
+    /// each answering the first eval_pdf and the first sample call not yet
+    /// answered: eval_pdf 1; sample and both 1 + L over L layers (the eval
+    /// part's call and the base's sample in the first round, then one
+    /// weight's eval_pdf per layer; tests/external_calls.rs checks it).
+    uint32_t external_rounds(uint32_t op) const { return op == OpEvalPdf ? 1 : 1 + m_ext_layers; }
 
     /// The component index the base of `layers` coats is queried with
     /// (coating.rs's inner_context once per layer; tests/external_calls.rs
@@ -540,45 +547,55 @@ private:
         return c;
     }
 
-    /// Rows of a round's request: kind (0 none, 1 eval_pdf, 2 sample), wi,
-    /// then wo (eval_pdf) or u1, u2 (sample).
-    static constexpr uint32_t RequestRows = 7;
-    /// Rows of the answer to one request: kind, then value (Channels) and
-    /// pdf (eval_pdf), or wo, pdf, eta, type, component, weight (sample).
-    static constexpr uint32_t AnswerRows = 8 + Channels;
+    /// Rows of a round's requests: flags (1: an eval_pdf, 2: a sample),
+    /// the eval_pdf's wi and wo, the sample's wi, u1 and u2.
+    static constexpr uint32_t RequestRows = 13;
+    /// Rows of a round's answers: the requests again (matched by value in
+    /// the later rounds), the eval_pdf's value (Channels) and pdf, the
+    /// sample's wo, pdf, eta, type, component and weight (Channels).
+    static constexpr uint32_t EvalAnswer = RequestRows, SampleAnswer = EvalAnswer + Channels + 1;
+    static constexpr uint32_t AnswerRows = SampleAnswer + 7 + Channels;
     /// At most this many rounds (16 layers, MAX_LAYERS in coating.rs).
-    static constexpr uint32_t MaxRounds = 2 + 16;
+    static constexpr uint32_t MaxRounds = 1 + 16;
 
     /// One lane's replay of a query over a nested Mitsuba BSDF: what the
     /// external callbacks (jit_external_*) answer from and record into.
     struct Replay {
-        uint32_t round = 0, calls = 0;
+        uint32_t round = 0;
         /// The context every call must carry (the query's, shifted).
         uint32_t mode = 0, type_mask = 0, component = 0;
+        /// Whether a call found no answer (the result is not final).
+        bool missed = false;
         float albedo[4] = {};
+        /// The rows of the earlier rounds, AnswerRows per round.
         uint32_t answers[MaxRounds * AnswerRows];
-        uint32_t kind = 0;
-        float request[6] = {};
+        /// This round's requests.
+        uint32_t flags = 0;
+        float eval_request[6] = {}, sample_request[6] = {};
 
-        /// The answer row `j` of call `k` as a float.
-        float at(uint32_t k, uint32_t j) const {
+        float at(const uint32_t *a, uint32_t j) const {
             float x;
-            std::memcpy(&x, &answers[k * AnswerRows + j], 4);
+            std::memcpy(&x, a + j, 4);
             return x;
         }
-        /// The index of this call if it is answered (-1 otherwise; the call
-        /// of this round is recorded).
-        int32_t next(const lamina_context *c, uint32_t kind_, const float *req) {
+        /// The answer rows of the round that recorded this call (the same
+        /// kind and the same bits), or NULL: then the call is recorded if
+        /// it is this round's first of its kind.
+        const uint32_t *next(const lamina_context *c, uint32_t kind, const float *req) {
             if (c->mode != mode || c->type_mask != type_mask || c->component != component)
-                return -1; // another context than the shim evaluates with
-            uint32_t k = calls++;
-            if (k < round)
-                return answers[k * AnswerRows] == kind_ ? (int32_t) k : -1;
-            if (k == round) {
-                kind = kind_;
-                std::memcpy(request, req, sizeof(request));
+                return nullptr; // another context than the shim evaluates with: a failure
+            const uint32_t first = kind == 1 ? 1 : 7;
+            for (uint32_t k = 0; k < round; ++k) {
+                const uint32_t *a = answers + k * AnswerRows;
+                if ((a[0] & kind) && std::memcmp(a + first, req, 24) == 0)
+                    return a;
             }
-            return -1;
+            missed = true;
+            if (!(flags & kind)) {
+                flags |= kind;
+                std::memcpy(kind == 1 ? eval_request : sample_request, req, 24);
+            }
+            return nullptr;
         }
     };
 
@@ -586,12 +603,12 @@ private:
                                                lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
         Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
         float req[6] = { wi.x, wi.y, wi.z, wo.x, wo.y, wo.z };
-        int32_t k = r ? r->next(c, 1, req) : -1;
-        if (k < 0)
+        const uint32_t *a = r ? r->next(c, 1, req) : nullptr;
+        if (!a)
             return LAMINA_ERROR_ARGUMENT;
         for (uint32_t j = 0; j < 4; ++j)
-            value->v[j] = j < Channels ? r->at(k, 1 + j) : 0.f;
-        *pdf = r->at(k, 1 + Channels);
+            value->v[j] = j < Channels ? r->at(a, EvalAnswer + j) : 0.f;
+        *pdf = r->at(a, EvalAnswer + Channels);
         return LAMINA_OK;
     }
 
@@ -599,16 +616,17 @@ private:
                                              float u2x, float u2y, lamina_bsdf_sample *out) {
         Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
         float req[6] = { wi.x, wi.y, wi.z, u1, u2x, u2y };
-        int32_t k = r ? r->next(c, 2, req) : -1;
-        if (k < 0)
+        const uint32_t *a = r ? r->next(c, 2, req) : nullptr;
+        if (!a)
             return LAMINA_ERROR_ARGUMENT;
-        out->wo = lamina_vec3{ r->at(k, 1), r->at(k, 2), r->at(k, 3) };
-        out->pdf = r->at(k, 4);
-        out->eta = r->at(k, 5);
-        out->sampled_type = r->answers[k * AnswerRows + 6];
-        out->sampled_component = r->answers[k * AnswerRows + 7];
+        a += SampleAnswer;
+        out->wo = lamina_vec3{ r->at(a, 0), r->at(a, 1), r->at(a, 2) };
+        out->pdf = r->at(a, 3);
+        out->eta = r->at(a, 4);
+        out->sampled_type = a[5];
+        out->sampled_component = a[6];
         for (uint32_t j = 0; j < 4; ++j)
-            out->weight.v[j] = j < Channels ? r->at(k, 8 + j) : 0.f;
+            out->weight.v[j] = j < Channels ? r->at(a, 7 + j) : 0.f;
         return LAMINA_OK;
     }
 
@@ -621,36 +639,35 @@ private:
         return LAMINA_OK;
     }
 
-    /// Dr.Jit's answers to one round's requests: the nested BSDF evaluated
-    /// (eval_pdf) and sampled at the coat's shading point with wi replaced,
-    /// as the scalar variants' callbacks do per query, masked by kind.
+    /// Dr.Jit's answers to one round's requests (whose flags are zero in
+    /// the lanes that are done): the nested BSDF evaluated and sampled at
+    /// the coat's shading point with wi replaced, as the scalar variants'
+    /// callbacks do per query, each masked by its flag.
     std::vector<lamina_jit::U32> jit_answer(const std::vector<lamina_jit::U32> &req, const BSDFContext &ctx,
-                                            const SurfaceInteraction3f &si, const Mask &pending) const {
+                                            const SurfaceInteraction3f &si) const {
         using U = lamina_jit::U32;
-        UInt32 kind(req[0]);
-        Mask is_eval = pending && dr::eq(kind, 1u), is_sample = pending && dr::eq(kind, 2u);
-        SurfaceInteraction3f si2 = si;
-        si2.wi = Vector3f(jit_float(req[1]), jit_float(req[2]), jit_float(req[3]));
-        Vector3f a(jit_float(req[4]), jit_float(req[5]), jit_float(req[6]));
+        UInt32 flags(req[0]);
+        Mask is_eval = dr::neq(flags & 1u, 0u), is_sample = dr::neq(flags & 2u, 0u);
         BSDFContext nctx(ctx.mode, ctx.type_mask, base_component(ctx.component, m_ext_layers));
-        auto [v, p] = m_ext->eval_pdf(nctx, si2, a, is_eval);
-        auto [bs, w] = m_ext->sample(nctx, si2, a.x(), Point2f(a.y(), a.z()), is_sample);
+        SurfaceInteraction3f se = si, ss = si;
+        se.wi = Vector3f(jit_float(req[1]), jit_float(req[2]), jit_float(req[3]));
+        ss.wi = Vector3f(jit_float(req[7]), jit_float(req[8]), jit_float(req[9]));
+        Vector3f wo(jit_float(req[4]), jit_float(req[5]), jit_float(req[6]));
+        auto [v, p] = m_ext->eval_pdf(nctx, se, wo, is_eval);
+        auto [bs, w] = m_ext->sample(nctx, ss, jit_float(req[10]), Point2f(jit_float(req[11]), jit_float(req[12])),
+                                     is_sample);
         UnpolarizedSpectrum uv = unpolarized_spectrum(v), uw = unpolarized_spectrum(w);
         auto bits = [](const Float &x) { return dr::reinterpret_array<U>(lamina_jit::F32::borrow(x.index())); };
         auto ubits = [](const UInt32 &x) { return U::borrow(x.index()); };
-        lamina_jit::B e = lamina_jit::B::borrow(is_eval.index()), smp = lamina_jit::B::borrow(is_sample.index());
-        U zero(0u);
-        std::vector<U> eval_rows, sample_rows = { bits(bs.wo.x()), bits(bs.wo.y()), bits(bs.wo.z()), bits(bs.pdf),
-                                                 bits(bs.eta), ubits(bs.sampled_type), ubits(bs.sampled_component) };
+        std::vector<U> out(req.begin(), req.end());
         for (uint32_t j = 0; j < Channels; ++j)
-            eval_rows.push_back(bits(uv[j]));
-        eval_rows.push_back(bits(p));
+            out.push_back(bits(uv[j]));
+        out.push_back(bits(p));
+        for (const U &x : { bits(bs.wo.x()), bits(bs.wo.y()), bits(bs.wo.z()), bits(bs.pdf), bits(bs.eta),
+                            ubits(bs.sampled_type), ubits(bs.sampled_component) })
+            out.push_back(x);
         for (uint32_t j = 0; j < Channels; ++j)
-            sample_rows.push_back(bits(uw[j]));
-        std::vector<U> out = { drjit::select(e || smp, U::borrow(kind.index()), zero) };
-        for (uint32_t j = 0; j + 1 < AnswerRows; ++j)
-            out.push_back(drjit::select(e, j < eval_rows.size() ? eval_rows[j] : zero,
-                                        drjit::select(smp, sample_rows[j], zero)));
+            out.push_back(bits(uw[j]));
         return out;
     }
 
@@ -907,13 +924,13 @@ private:
             uint32_t rows = 9 + (is_spectral_v<Spectrum> ? 4 : 0) + Channels; // the combined query, albedo
             for (const auto &sl : slots)
                 rows += sl.second ? 1 : Channels;
-            rows += (2 + layers) * AnswerRows;
-            if (!externals.empty() && (layers + 2 > MaxRounds || rows > lamina_jit::MaxIn)) {
+            rows += (1 + layers) * AnswerRows;
+            if (!externals.empty() && (layers + 1 > MaxRounds || rows > lamina_jit::MaxIn)) {
                 lamina_material_destroy(material);
                 Throw("%s: %u coats and %zu textured parameters over a nested Mitsuba BSDF (%s) need %u rounds and "
                       "%u values per query in the LLVM variants, more than the %u and %u they pass; use fewer coats "
                       "or textures",
-                      m_type, layers, slots.size(), externals[0]->class_name(), layers + 2, rows, MaxRounds,
+                      m_type, layers, slots.size(), externals[0]->class_name(), layers + 1, rows, MaxRounds,
                       lamina_jit::MaxIn);
             }
         }

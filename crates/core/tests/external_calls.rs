@@ -1,26 +1,32 @@
-//! How often one query of a coat calls its external (host) base, and with
-//! which context: the bound the Mitsuba shim's LLVM variants rely on.
+//! How often one query of a coat calls its external (host) base, with which
+//! context, and whether a replay of the query gives the query: what the
+//! Mitsuba shim's LLVM variants rely on.
 //!
 //! In `llvm_ad_*` a nested Mitsuba BSDF is a Dr.Jit BSDF that cannot be
 //! called from inside the native packet call, so the shim replays each query
-//! over a fixed number of rounds, answering one more external call per round
-//! (crates/mitsuba/plugins.cpp, `ExternalRounds`; docs/llvm.md). That is
-//! exact only if no query makes more eval_pdf/sample calls than the rounds:
-//! eval, pdf and eval_pdf at most 1; sample at most 1 + L for a stack of L
-//! layers (the base's sample, then at every layer the sub-stack's eval_pdf
-//! at the sampled direction, for the weight); eval_pdf_sample at most 2 + L. The shim also evaluates the base with one context per query, the
-//! coat's context with the component index shifted by one per layer above
-//! the base (`inner_context` of coating.rs): this test checks every call
-//! against that rule. The per-query albedo (`HostBsdf::albedo`) is answered
-//! without a round (it does not depend on the directions) and is not counted.
-//! A change to the coat's code that calls its base more often, or with
-//! another context, fails here before it makes the LLVM variants wrong.
+//! over a fixed number of rounds; each round answers the calls earlier
+//! rounds recorded and records the first other eval_pdf and the first other
+//! sample (crates/mitsuba/plugins.cpp, `external_rounds`, `Replay`;
+//! docs/llvm.md#nested-mitsuba-bsdfs).
 //!
-//! A second test runs the shim's algorithm itself in Rust: each query
-//! replayed over its rounds (answers from the base for the calls recorded in
-//! earlier rounds, a failure for the rest) must give bit for bit what the
-//! query calling its base directly gives: lamina's computation depends on
-//! nothing but its inputs and those answers.
+//! The first test counts the calls: eval, pdf and eval_pdf at most 1;
+//! sample at most 1 + L for a stack of L layers (the base's sample, then at
+//! every layer the sub-stack's eval_pdf at the sampled direction, for the
+//! weight); eval_pdf_sample at most 2 + L. It also checks the context of
+//! every call against the one the shim evaluates the base with: the
+//! coat's, the component index shifted by one per layer (`inner_context`
+//! of coating.rs), L counted as the shim does, from the components. The
+//! per-query albedo (`HostBsdf::albedo`) is answered without a round (it
+//! does not depend on the directions) and is not counted.
+//!
+//! The second runs the shim's algorithm itself in Rust: each query replayed
+//! over its rounds (eval_pdf 1; sample and eval_pdf_sample 1 + L: the eval
+//! part's call and the base's sample share the first round) must miss no
+//! call in the last run and give bit for bit what the query calling its
+//! base directly gives — lamina's computation depends on nothing but its
+//! inputs and those answers — and the rounds must be reached. A change to
+//! the coat's code that calls its base more often, in another order or with
+//! another context fails here before it makes the LLVM variants wrong.
 //!
 //! The random walk (`mode = "reference"`) calls its base per scattering
 //! event, without a bound; the shim rejects it over a nested Mitsuba BSDF in
@@ -302,10 +308,21 @@ enum Request {
     Sample(HostQuery, Context, Vec3, f32, Vec2),
 }
 
+impl Request {
+    /// The bits the shim compares (plugins.cpp, Replay::next): the kind and
+    /// the six floats (the context is checked apart).
+    fn key(&self) -> (u8, [u32; 6]) {
+        let b = |v: [f32; 6]| v.map(f32::to_bits);
+        match *self {
+            Request::Eval(_, _, wi, wo) => (1, b([wi.x, wi.y, wi.z, wo.x, wo.y, wo.z])),
+            Request::Sample(_, _, wi, u1, u2) => (2, b([wi.x, wi.y, wi.z, u1, u2.x, u2.y])),
+        }
+    }
+}
+
 /// What the base answered (the shim's Dr.Jit evaluation between rounds).
 #[derive(Clone, Copy, Debug)]
 enum Answer {
-    None,
     Eval(Option<(Spectrum, f32)>),
     Sample(Option<Sample>),
 }
@@ -313,15 +330,18 @@ enum Answer {
 #[derive(Debug, Default)]
 struct ReplayState {
     replaying: bool,
-    round: usize,
-    calls: usize,
-    answers: Vec<Answer>,
-    request: Option<Request>,
+    /// The requests of the earlier rounds and their answers.
+    answered: Vec<(Request, Answer)>,
+    /// This round's first unanswered eval_pdf and sample.
+    eval: Option<Request>,
+    sample: Option<Request>,
+    missed: bool,
 }
 
 /// The shim's record and replay (plugins.cpp, `Replay`) in Rust, over the
-/// counting host: answers the calls before `round` from `answers`, records
-/// call `round`, fails it and every later one.
+/// counting host: a call whose request an earlier round recorded gets that
+/// round's answer; the first other eval_pdf and the first other sample of
+/// a round are recorded; every unanswered call fails.
 #[derive(Debug)]
 struct Replaying {
     inner: Counting,
@@ -333,20 +353,28 @@ struct Replaying {
 unsafe impl Send for ReplayState {}
 
 impl Replaying {
-    fn next(&self, request: Request) -> Result<Answer, ()> {
+    fn next(&self, request: Request) -> Result<Option<Answer>, ()> {
         let mut s = self.state.lock().unwrap();
         if !s.replaying {
             return Err(());
         }
-        let k = s.calls;
-        s.calls += 1;
-        if k < s.round {
-            return Ok(s.answers[k]);
+        if let Some((_, a)) = s.answered.iter().find(|(r, _)| r.key() == request.key()) {
+            return Ok(Some(*a));
         }
-        if k == s.round {
-            s.request = Some(request);
+        s.missed = true;
+        let slot = match request {
+            Request::Eval(..) => &mut s.eval,
+            Request::Sample(..) => &mut s.sample,
+        };
+        slot.get_or_insert(request);
+        Ok(None)
+    }
+
+    fn answer(&self, r: Request) -> Answer {
+        match r {
+            Request::Eval(q, c, wi, wo) => Answer::Eval(self.inner.eval_pdf(&q, &c, wi, wo)),
+            Request::Sample(q, c, wi, u1, u2) => Answer::Sample(self.inner.sample(&q, &c, wi, u1, u2)),
         }
-        Ok(Answer::None)
     }
 }
 
@@ -354,14 +382,14 @@ impl HostBsdf for Replaying {
     fn eval_pdf(&self, q: &HostQuery, ctx: &Context, wi: Vec3, wo: Vec3) -> Option<(Spectrum, f32)> {
         match self.next(Request::Eval(*q, *ctx, wi, wo)) {
             Err(()) => self.inner.eval_pdf(q, ctx, wi, wo),
-            Ok(Answer::Eval(a)) => a,
+            Ok(Some(Answer::Eval(a))) => a,
             Ok(_) => None,
         }
     }
     fn sample(&self, q: &HostQuery, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
         match self.next(Request::Sample(*q, *ctx, wi, u1, u2)) {
             Err(()) => self.inner.sample(q, ctx, wi, u1, u2),
-            Ok(Answer::Sample(a)) => a,
+            Ok(Some(Answer::Sample(a))) => a,
             Ok(_) => None,
         }
     }
@@ -371,38 +399,48 @@ impl HostBsdf for Replaying {
 }
 
 impl Replaying {
-    /// `query` directly, and replayed over `rounds` rounds: the two must be
-    /// bit-identical, whatever answers the failed calls of the early rounds
-    /// changed on the way.
-    fn check<T: PartialEq + std::fmt::Debug>(&self, rounds: usize, what: &str, query: impl Fn() -> T) {
+    /// `query` directly, and replayed over `rounds` rounds and a last run:
+    /// the last run must miss no call and give bit for bit what the direct
+    /// query gives, whatever the failed calls of the earlier rounds changed
+    /// on the way. Returns the rounds the query needed.
+    fn check<T: PartialEq + std::fmt::Debug>(&self, rounds: usize, what: &str, query: impl Fn() -> T) -> usize {
         *self.state.lock().unwrap() = ReplayState::default();
         let direct = query();
-        let mut answers = Vec::new();
+        let mut answered = Vec::new();
+        let mut needed = 0;
         for round in 0..=rounds {
             *self.state.lock().unwrap() =
-                ReplayState { replaying: true, round, calls: 0, answers: answers.clone(), request: None };
+                ReplayState { replaying: true, answered: answered.clone(), ..Default::default() };
             let replayed = query();
             let s = std::mem::take(&mut *self.state.lock().unwrap());
+            if !s.missed && needed == 0 {
+                needed = round;
+                assert_eq!(replayed, direct, "{what}: replayed over {round} rounds");
+            }
             if round == rounds {
-                assert!(s.calls <= rounds, "{what}: {} calls, more than {rounds} rounds", s.calls);
+                assert!(!s.missed, "{what}: calls left unanswered after {rounds} rounds");
                 assert_eq!(replayed, direct, "{what}: replayed over {rounds} rounds");
             }
-            answers.push(match s.request {
-                None => Answer::None,
-                Some(Request::Eval(q, c, wi, wo)) => Answer::Eval(self.inner.eval_pdf(&q, &c, wi, wo)),
-                Some(Request::Sample(q, c, wi, u1, u2)) => Answer::Sample(self.inner.sample(&q, &c, wi, u1, u2)),
-            });
+            for r in [s.eval, s.sample].into_iter().flatten() {
+                answered.push((r, self.answer(r)));
+            }
         }
+        needed
     }
 }
 
 /// What the shim's LLVM variants compute (a query replayed over its rounds)
 /// is what the scalar variants compute (the same query calling the base
-/// directly), bit for bit, over every coat and base of the first test.
+/// directly), bit for bit, over every coat and base of the first test; the
+/// rounds (plugins.cpp, external_rounds: eval_pdf 1, sample and
+/// eval_pdf_sample 1 + L) suffice and are needed.
 #[test]
 fn a_query_replayed_over_its_rounds_is_the_direct_query() {
     let dirs: Vec<Vec3> = directions().into_iter().step_by(2).collect();
     let mut checked = 0usize;
+    // The most rounds a query needed, per number of layers: eval_pdf,
+    // sample, eval_pdf_sample.
+    let mut most = [[0usize; 3]; 4];
     for json in coats() {
         for lobe in [Lobe::Diffuse, Lobe::Glossy, Lobe::Mirror] {
             let inner =
@@ -413,6 +451,7 @@ fn a_query_replayed_over_its_rounds_is_the_direct_query() {
             let m = Material::from_json_with_externals(&json, ColorMode::Rgb, std::slice::from_ref(&e)).unwrap();
             let l = m.layer_count();
             let q = Query::RGB;
+            let mut note = |k: usize, n: usize| most[l][k] = most[l][k].max(n);
             for ctx in [
                 Context::default(),
                 Context::component(l as u32),
@@ -420,21 +459,28 @@ fn a_query_replayed_over_its_rounds_is_the_direct_query() {
             ] {
                 for &wi in &dirs {
                     for &wo in &dirs {
-                        h.check(1, &format!("{json} eval_pdf {wi} {wo}"), || m.eval_pdf(&ctx, &q, wi, wo));
+                        note(0, h.check(1, &format!("{json} eval_pdf {wi} {wo}"), || m.eval_pdf(&ctx, &q, wi, wo)));
                     }
                     for i in 0..12 {
                         let u1 = (i as f32 + 0.5) / 12.0;
                         let u2 = Vec2::new(((i * 7) % 12) as f32 / 12.0 + 0.01, ((i * 5) % 12) as f32 / 12.0 + 0.02);
-                        h.check(1 + l, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2));
+                        note(1, h.check(1 + l, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2)));
                         let wo = dirs[i % dirs.len()];
-                        h.check(2 + l, &format!("{json} eval_pdf_sample {wi} {u1}"), || {
-                            m.eval_pdf_sample(&ctx, &q, wi, wo, u1, u2)
-                        });
+                        note(
+                            2,
+                            h.check(1 + l, &format!("{json} eval_pdf_sample {wi} {u1}"), || {
+                                m.eval_pdf_sample(&ctx, &q, wi, wo, u1, u2)
+                            }),
+                        );
                         checked += 1;
                     }
                 }
             }
         }
     }
-    eprintln!("{checked} sample queries (and their eval_pdf) replayed");
+    eprintln!("{checked} sample queries (and their eval_pdf) replayed; most rounds needed per layer count: {most:?}");
+    for (l, m) in most.iter().enumerate() {
+        // (check() asserted that the rounds suffice; they are also reached.)
+        assert!(m[0] == 1 && m[1] <= 1 + l && m[2] == 1 + l, "{l} layers: rounds needed {m:?}");
+    }
 }
