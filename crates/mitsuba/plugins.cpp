@@ -13,7 +13,12 @@
 // llvm_ad_spectral. In the LLVM variants a query records a native call per
 // SIMD packet into Dr.Jit's kernel (packet_call.h), so the plugins work in
 // Mitsuba's default symbolic mode and in evaluated mode alike; the textures
-// are evaluated by Dr.Jit and passed in as slot values. Every other variant
+// are evaluated by Dr.Jit and passed in as slot values. A nested Mitsuba
+// BSDF under a coat is a Dr.Jit BSDF there, which the packet call cannot
+// call per lane: the query is replayed over a fixed number of rounds, each
+// answering more of lamina's calls of its base from the nested BSDF's
+// values that Dr.Jit computed between the rounds (`jit_query`, `Replay`;
+// docs/llvm.md#nested-mitsuba-bsdfs). Every other variant
 // is registered with a constructor that throws a message naming the
 // supported ones, so a user sees why the plugin cannot load.
 
@@ -323,7 +328,15 @@ private:
     }
 
     /// Record one query of the LLVM variants: the textures evaluated by
-    /// Dr.Jit at `si`, everything else by lamina per packet.
+    /// Dr.Jit at `si`, everything else by lamina per packet. Over a nested
+    /// Mitsuba BSDF: `external_rounds(op)` packet calls that each record the
+    /// first eval_pdf (at wi, wo) and the first sample (at wi, u) of the
+    /// calls lamina makes of its base that no earlier round answered, each
+    /// followed by Dr.Jit's evaluation of the nested BSDF on those requests,
+    /// whose answers (with the requests, matched by value) the later rounds
+    /// take as inputs; lamina's computation is deterministic given its
+    /// inputs and those answers, so the last call, with every answer, is
+    /// the result.
     std::vector<lamina_jit::U32> jit_query(uint32_t op, const BSDFContext &ctx, const SurfaceInteraction3f &si,
                                            const Vector3f *wo, const Float *s1, const Point2f *s2,
                                            const Mask &active) const {
@@ -347,8 +360,35 @@ private:
                         put(v[j]);
                 }
             }
+            lamina_jit::B mask = lamina_jit::B::borrow(active.index());
+            if (!m_ext)
+                return lamina_jit::call(site(op, ctx, (uint32_t) in.size()), in, mask);
+            // A nested Mitsuba BSDF (docs/llvm.md#nested-mitsuba-bsdfs): its
+            // per-point albedo first, then rounds of record and replay.
+            if (m_ext_albedo) {
+                UnpolarizedSpectrum a = unpolarized_spectrum(m_ext->eval_diffuse_reflectance(si, active));
+                for (uint32_t j = 0; j < Channels; ++j)
+                    put(a[j]);
+            }
+            const uint32_t rounds = external_rounds(op);
+            lamina_jit::B pending = mask;
+            for (uint32_t r = 0; r < rounds; ++r) {
+                lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
+                s.stage = r;
+                s.stages = rounds + 1;
+                s.n_out = RequestRows;
+                // Lanes that made no request in the last round are done:
+                // they sit out the later rounds but the last.
+                std::vector<lamina_jit::U32> req = lamina_jit::call(s, in, pending);
+                pending = pending && drjit::neq(req[0], 0u);
+                req[0] = drjit::select(pending, req[0], lamina_jit::U32(0u));
+                for (lamina_jit::U32 &a : jit_answer(req, ctx, si))
+                    in.push_back(std::move(a));
+            }
             lamina_jit::Site s = site(op, ctx, (uint32_t) in.size());
-            return lamina_jit::call(s, in, lamina_jit::B::borrow(active.index()));
+            s.stages = rounds + 1;
+            s.stage = rounds;
+            return lamina_jit::call(s, in, mask);
         } else {
             return {};
         }
@@ -401,9 +441,35 @@ private:
         c.user = nullptr;
         constexpr uint32_t First = 3 + (Wo ? 3 : 0) + (Smp ? 3 : 0); // wavelengths, then slots
         const size_t n_slots = self->m_slots.size();
+        // A nested Mitsuba BSDF: this round answers the calls the earlier
+        // rounds recorded (rows Dr.Jit computed), records the first other
+        // eval_pdf and the first other sample.
+        const bool ext = self->m_ext != nullptr, last = s.stage + 1 == s.stages;
+        Replay rep;
+        if (ext) {
+            rep.round = s.stage;
+            rep.mode = s.mode;
+            rep.type_mask = s.type_mask;
+            rep.component = base_component(s.component, self->m_ext_layers);
+            c.user = &rep;
+        }
+        uint32_t first_answer = 0;
+        for (size_t k = 0; k < n_slots; ++k)
+            first_answer += self->m_slots[k].second ? 1 : Channels;
+        const uint32_t first_albedo = First + (is_spectral_v<Spectrum> ? 4 : 0) + first_answer;
+        first_answer = first_albedo + (self->m_ext_albedo ? Channels : 0);
         for (uint32_t l = 0; l < width; ++l) {
             if (valid && !valid[l])
                 continue;
+            if (ext) {
+                rep.missed = false;
+                rep.flags = 0;
+                for (uint32_t j = 0; j < Channels && self->m_ext_albedo; ++j)
+                    rep.albedo[j] = get(first_albedo + j, l);
+                for (uint32_t k = 0; k < s.stage; ++k)
+                    for (uint32_t j = 0; j < AnswerRows; ++j)
+                        rep.answers[k * AnswerRows + j] = in[(first_answer + k * AnswerRows + j) * width + l];
+            }
             lamina_vec3 wi{ get(0, l), get(1, l), get(2, l) }, wo{ 0.f, 0.f, 1.f };
             if constexpr (Wo)
                 wo = lamina_vec3{ get(3, l), get(4, l), get(5, l) };
@@ -430,7 +496,18 @@ private:
                 st = lamina_sample(self->m_material, &c, wi, u[0], u[1], u[2], &bs);
             else
                 st = lamina_eval_pdf_sample(self->m_material, &c, wi, wo, u[0], u[1], u[2], &value, &pdf, &bs);
-            if (st != LAMINA_OK)
+            if (ext && !last) {
+                // A round before the last: its requests (flags 0: none).
+                out[l] = rep.flags;
+                for (uint32_t j = 0; j < 6; ++j) {
+                    put(1 + j, l, rep.eval_request[j]);
+                    put(7 + j, l, rep.sample_request[j]);
+                }
+                continue;
+            }
+            // A call the rounds did not answer (none by the bound that
+            // tests/external_calls.rs checks): a zero value, no sample.
+            if (st != LAMINA_OK || (ext && rep.missed))
                 continue;
             uint32_t o = 0;
             if constexpr (Wo) {
@@ -452,6 +529,146 @@ private:
                 }
             }
         }
+    }
+
+    /// Rounds of record and replay of a query over a nested Mitsuba BSDF,
+    /// each answering the first eval_pdf and the first sample call not yet
+    /// answered: eval_pdf 1; sample and both 1 + L over L layers (the eval
+    /// part's call and the base's sample in the first round, then one
+    /// weight's eval_pdf per layer; tests/external_calls.rs checks it).
+    uint32_t external_rounds(uint32_t op) const { return op == OpEvalPdf ? 1 : 1 + m_ext_layers; }
+
+    /// The component index the base of `layers` coats is queried with
+    /// (coating.rs's inner_context once per layer; tests/external_calls.rs
+    /// checks the rule).
+    static uint32_t base_component(uint32_t c, uint32_t layers) {
+        for (uint32_t i = 0; i < layers; ++i)
+            c = c == UINT32_MAX ? UINT32_MAX : c == 0 ? UINT32_MAX - 1 : c - 1;
+        return c;
+    }
+
+    /// Rows of a round's requests: flags (1: an eval_pdf, 2: a sample),
+    /// the eval_pdf's wi and wo, the sample's wi, u1 and u2.
+    static constexpr uint32_t RequestRows = 13;
+    /// Rows of a round's answers: the requests again (matched by value in
+    /// the later rounds), the eval_pdf's value (Channels) and pdf, the
+    /// sample's wo, pdf, eta, type, component and weight (Channels).
+    static constexpr uint32_t EvalAnswer = RequestRows, SampleAnswer = EvalAnswer + Channels + 1;
+    static constexpr uint32_t AnswerRows = SampleAnswer + 7 + Channels;
+    /// At most this many rounds (16 layers, MAX_LAYERS in coating.rs).
+    static constexpr uint32_t MaxRounds = 1 + 16;
+
+    /// One lane's replay of a query over a nested Mitsuba BSDF: what the
+    /// external callbacks (jit_external_*) answer from and record into.
+    struct Replay {
+        uint32_t round = 0;
+        /// The context every call must carry (the query's, shifted).
+        uint32_t mode = 0, type_mask = 0, component = 0;
+        /// Whether a call found no answer (the result is not final).
+        bool missed = false;
+        float albedo[4] = {};
+        /// The rows of the earlier rounds, AnswerRows per round.
+        uint32_t answers[MaxRounds * AnswerRows];
+        /// This round's requests.
+        uint32_t flags = 0;
+        float eval_request[6] = {}, sample_request[6] = {};
+
+        float at(const uint32_t *a, uint32_t j) const {
+            float x;
+            std::memcpy(&x, a + j, 4);
+            return x;
+        }
+        /// The answer rows of the round that recorded this call (the same
+        /// kind and the same bits), or NULL: then the call is recorded if
+        /// it is this round's first of its kind.
+        const uint32_t *next(const lamina_context *c, uint32_t kind, const float *req) {
+            if (c->mode != mode || c->type_mask != type_mask || c->component != component)
+                return nullptr; // another context than the shim evaluates with: a failure
+            const uint32_t first = kind == 1 ? 1 : 7;
+            for (uint32_t k = 0; k < round; ++k) {
+                const uint32_t *a = answers + k * AnswerRows;
+                if ((a[0] & kind) && std::memcmp(a + first, req, 24) == 0)
+                    return a;
+            }
+            missed = true;
+            if (!(flags & kind)) {
+                flags |= kind;
+                std::memcpy(kind == 1 ? eval_request : sample_request, req, 24);
+            }
+            return nullptr;
+        }
+    };
+
+    static lamina_status jit_external_eval_pdf(const void *, const lamina_context *c, lamina_vec3 wi,
+                                               lamina_vec3 wo, lamina_spectrum *value, float *pdf) {
+        Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
+        float req[6] = { wi.x, wi.y, wi.z, wo.x, wo.y, wo.z };
+        const uint32_t *a = r ? r->next(c, 1, req) : nullptr;
+        if (!a)
+            return LAMINA_ERROR_ARGUMENT;
+        for (uint32_t j = 0; j < 4; ++j)
+            value->v[j] = j < Channels ? r->at(a, EvalAnswer + j) : 0.f;
+        *pdf = r->at(a, EvalAnswer + Channels);
+        return LAMINA_OK;
+    }
+
+    static lamina_status jit_external_sample(const void *, const lamina_context *c, lamina_vec3 wi, float u1,
+                                             float u2x, float u2y, lamina_bsdf_sample *out) {
+        Replay *r = static_cast<Replay *>(const_cast<void *>(c->user));
+        float req[6] = { wi.x, wi.y, wi.z, u1, u2x, u2y };
+        const uint32_t *a = r ? r->next(c, 2, req) : nullptr;
+        if (!a)
+            return LAMINA_ERROR_ARGUMENT;
+        a += SampleAnswer;
+        out->wo = lamina_vec3{ r->at(a, 0), r->at(a, 1), r->at(a, 2) };
+        out->pdf = r->at(a, 3);
+        out->eta = r->at(a, 4);
+        out->sampled_type = a[5];
+        out->sampled_component = a[6];
+        for (uint32_t j = 0; j < 4; ++j)
+            out->weight.v[j] = j < Channels ? r->at(a, 7 + j) : 0.f;
+        return LAMINA_OK;
+    }
+
+    static lamina_status jit_external_albedo(const void *, const lamina_context *c, lamina_spectrum *out) {
+        const Replay *r = static_cast<const Replay *>(c->user);
+        if (!r)
+            return LAMINA_ERROR_ARGUMENT;
+        for (uint32_t j = 0; j < 4; ++j)
+            out->v[j] = j < Channels ? r->albedo[j] : 0.f;
+        return LAMINA_OK;
+    }
+
+    /// Dr.Jit's answers to one round's requests (whose flags are zero in
+    /// the lanes that are done): the nested BSDF evaluated and sampled at
+    /// the coat's shading point with wi replaced, as the scalar variants'
+    /// callbacks do per query, each masked by its flag.
+    std::vector<lamina_jit::U32> jit_answer(const std::vector<lamina_jit::U32> &req, const BSDFContext &ctx,
+                                            const SurfaceInteraction3f &si) const {
+        using U = lamina_jit::U32;
+        UInt32 flags(req[0]);
+        Mask is_eval = dr::neq(flags & 1u, 0u), is_sample = dr::neq(flags & 2u, 0u);
+        BSDFContext nctx(ctx.mode, ctx.type_mask, base_component(ctx.component, m_ext_layers));
+        SurfaceInteraction3f se = si, ss = si;
+        se.wi = Vector3f(jit_float(req[1]), jit_float(req[2]), jit_float(req[3]));
+        ss.wi = Vector3f(jit_float(req[7]), jit_float(req[8]), jit_float(req[9]));
+        Vector3f wo(jit_float(req[4]), jit_float(req[5]), jit_float(req[6]));
+        auto [v, p] = m_ext->eval_pdf(nctx, se, wo, is_eval);
+        auto [bs, w] = m_ext->sample(nctx, ss, jit_float(req[10]), Point2f(jit_float(req[11]), jit_float(req[12])),
+                                     is_sample);
+        UnpolarizedSpectrum uv = unpolarized_spectrum(v), uw = unpolarized_spectrum(w);
+        auto bits = [](const Float &x) { return dr::reinterpret_array<U>(lamina_jit::F32::borrow(x.index())); };
+        auto ubits = [](const UInt32 &x) { return U::borrow(x.index()); };
+        std::vector<U> out(req.begin(), req.end());
+        for (uint32_t j = 0; j < Channels; ++j)
+            out.push_back(bits(uv[j]));
+        out.push_back(bits(p));
+        for (const U &x : { bits(bs.wo.x()), bits(bs.wo.y()), bits(bs.wo.z()), bits(bs.pdf), bits(bs.eta),
+                            ubits(bs.sampled_type), ubits(bs.sampled_component) })
+            out.push_back(x);
+        for (uint32_t j = 0; j < Channels; ++j)
+            out.push_back(bits(uw[j]));
+        return out;
     }
 
     static Float jit_float(const lamina_jit::U32 &bits) {
@@ -628,10 +845,6 @@ private:
             if (auto *lamina = dynamic_cast<const LaminaBSDF *>(m_nested.get())) {
                 json += ",\"base\":" + lamina->describe(slots, externals, warnings);
             } else {
-                if constexpr (Jit)
-                    Throw("%s: a nested Mitsuba BSDF (%s) under a coat works in the scalar variants only so far; in "
-                          "%s use a lamina base (e.g. lambert, torrancesparrow)",
-                          m_type, m_nested->class_name(), "the LLVM variants");
                 json += ",\"base\":{\"type\":\"external\",\"index\":" + std::to_string(externals.size()) + "}";
                 externals.push_back(m_nested.get());
             }
@@ -648,15 +861,30 @@ private:
 
         m_ext_flags.assign(externals.size(), {});
         std::vector<lamina_external_bsdf> table(externals.size());
-        // (The LLVM variants have no externals: describe() rejects them.)
-        if constexpr (!Jit) for (size_t k = 0; k < externals.size(); ++k) {
+        if constexpr (Jit) {
+            if (!externals.empty()) {
+                // Record and replay (docs/llvm.md#nested-mitsuba-bsdfs) needs a
+                // bound on a query's calls of its base; the walk has none.
+                if (json.find("\"mode\":\"reference\"") != std::string::npos)
+                    Throw("%s: mode \"reference\" (the random walk) over a nested Mitsuba BSDF (%s) works in the "
+                          "scalar variants only (the walk calls its base once per scattering event, without a "
+                          "bound); use mode \"closed\" or a lamina base in %s",
+                          m_type, externals[0]->class_name(), "the LLVM variants");
+            }
+        }
+        for (size_t k = 0; k < externals.size(); ++k) {
             const Base *b = externals[k];
             for (size_t c = 0; c < b->component_count(); ++c)
                 m_ext_flags[k].push_back((uint32_t) b->flags(c));
             lamina_external_bsdf &e = table[k];
             e.user = b;
-            e.eval_pdf = &LaminaBSDF::external_eval_pdf;
-            e.sample = &LaminaBSDF::external_sample;
+            if constexpr (Jit) {
+                e.eval_pdf = &LaminaBSDF::jit_external_eval_pdf;
+                e.sample = &LaminaBSDF::jit_external_sample;
+            } else {
+                e.eval_pdf = &LaminaBSDF::external_eval_pdf;
+                e.sample = &LaminaBSDF::external_sample;
+            }
             e.component_count = (uint32_t) m_ext_flags[k].size();
             e.component_flags = m_ext_flags[k].data();
             e.albedo = estimate_albedo(b);
@@ -665,7 +893,13 @@ private:
             e.diffuse_fraction = diffuse ? (glossy ? 0.5f : 1.f) : 0.f;
             // A purely diffuse base knows its albedo at each point and
             // wavelength (eval_diffuse_reflectance); others use the estimate.
-            e.albedo_at = (diffuse && !glossy) ? &LaminaBSDF::external_albedo : nullptr;
+            e.albedo_at = nullptr;
+            if (diffuse && !glossy) {
+                if constexpr (Jit)
+                    e.albedo_at = &LaminaBSDF::jit_external_albedo;
+                else
+                    e.albedo_at = &LaminaBSDF::external_albedo;
+            }
         }
 
         lamina_material *material = nullptr;
@@ -674,6 +908,32 @@ private:
         if (lamina_material_create_with_externals(json.c_str(), mode, table.data(), table.size(), &material, err,
                                                   sizeof(err)) != LAMINA_OK)
             Throw("%s: %s", m_type, err);
+        // The layers of lamina's stack above the nested Mitsuba BSDF (there
+        // is one at most: every coat has one base, other models none): one
+        // component each, then the base's (an index-matched coat without
+        // absorption vanishes from the stack; tests/external_calls.rs
+        // checks the count).
+        uint32_t layers = 0;
+        if (!externals.empty()) {
+            uint32_t all = 0;
+            lamina_material_component_count(material, &all);
+            layers = all >= m_ext_flags[0].size() ? all - (uint32_t) m_ext_flags[0].size() : 0;
+        }
+        if constexpr (Jit) {
+            // (lamina allows 16 coats, within both bounds: a guard for changes.)
+            uint32_t rows = 9 + (is_spectral_v<Spectrum> ? 4 : 0) + Channels; // the combined query, albedo
+            for (const auto &sl : slots)
+                rows += sl.second ? 1 : Channels;
+            rows += (1 + layers) * AnswerRows;
+            if (!externals.empty() && (layers + 1 > MaxRounds || rows > lamina_jit::MaxIn)) {
+                lamina_material_destroy(material);
+                Throw("%s: %u coats and %zu textured parameters over a nested Mitsuba BSDF (%s) need %u rounds and "
+                      "%u values per query in the LLVM variants, more than the %u and %u they pass; use fewer coats "
+                      "or textures",
+                      m_type, layers, slots.size(), externals[0]->class_name(), layers + 1, rows, MaxRounds,
+                      lamina_jit::MaxIn);
+            }
+        }
         lamina_material_destroy(m_material);
         m_material = material;
         m_json = json;
@@ -689,6 +949,9 @@ private:
         m_externals.clear();
         for (const Base *b : externals)
             m_externals.emplace_back(const_cast<Base *>(b));
+        m_ext = Jit && !externals.empty() ? externals[0] : nullptr;
+        m_ext_layers = layers;
+        m_ext_albedo = m_ext && table[0].albedo_at;
 
         uint32_t flags = 0, count = 0;
         lamina_material_flags(m_material, &flags);
@@ -708,7 +971,10 @@ private:
     static lamina_spectrum estimate_albedo(const Base *b) {
         lamina_spectrum out{ { .5f, .5f, .5f, .5f } };
         try {
-            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>();
+            const int n = 16;
+            // The LLVM variants take the n * n samples as one array, in the
+            // scalar variants' order (the same estimate).
+            SurfaceInteraction3f si = dr::zeros<SurfaceInteraction3f>(Jit ? n * n : 1);
             si.n = Normal3f(0.f, 0.f, 1.f);
             si.sh_frame = Frame3f(si.n);
             si.uv = Point2f(.5f, .5f);
@@ -717,16 +983,38 @@ private:
                 si.wavelengths = Wavelength(550.f);
             BSDFContext ctx;
             double acc[4] = { 0, 0, 0, 0 };
-            const int n = 16;
             constexpr size_t C = dr::size_v<UnpolarizedSpectrum>;
-            for (int a = 0; a < n; ++a)
-                for (int c = 0; c < n; ++c) {
-                    auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
-                    UnpolarizedSpectrum u = unpolarized_spectrum(w);
-                    for (size_t j = 0; j < C && j < 4; ++j)
-                        if (std::isfinite((float) u[j]))
-                            acc[j] += u[j];
+            if constexpr (Jit) {
+                std::vector<float> u1, ux, uy;
+                for (int a = 0; a < n; ++a)
+                    for (int c = 0; c < n; ++c) {
+                        u1.push_back((a + .5f) / n);
+                        ux.push_back((c + .5f) / n);
+                        uy.push_back((a * 7 % n + .5f) / n);
+                    }
+                auto [bs, w] = b->sample(ctx, si, dr::load<Float>(u1.data(), u1.size()),
+                                         Point2f(dr::load<Float>(ux.data(), ux.size()),
+                                                 dr::load<Float>(uy.data(), uy.size())));
+                UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                dr::eval(u);
+                for (size_t j = 0; j < C && j < 4; ++j) {
+                    std::vector<float> v(n * n);
+                    for (size_t i = 0; i < v.size(); ++i)
+                        v[i] = dr::width(u[j]) == 1 ? (float) dr::slice(u[j], 0) : (float) dr::slice(u[j], i);
+                    for (float x : v)
+                        if (std::isfinite(x))
+                            acc[j] += x;
                 }
+            } else {
+                for (int a = 0; a < n; ++a)
+                    for (int c = 0; c < n; ++c) {
+                        auto [bs, w] = b->sample(ctx, si, (a + .5f) / n, Point2f((c + .5f) / n, (a * 7 % n + .5f) / n));
+                        UnpolarizedSpectrum u = unpolarized_spectrum(w);
+                        for (size_t j = 0; j < C && j < 4; ++j)
+                            if (std::isfinite((float) u[j]))
+                                acc[j] += u[j];
+                    }
+            }
             double mean = 0.0;
             for (size_t j = 0; j < C && j < 4; ++j)
                 mean += acc[j] / (n * n) / C;
@@ -867,6 +1155,12 @@ private:
     /// their component flags (lamina copies them; kept for clarity).
     std::vector<ref<Base>> m_externals;
     std::vector<std::vector<uint32_t>> m_ext_flags;
+    /// The LLVM variants' nested Mitsuba BSDF (NULL without one or in the
+    /// scalar variants), the coats above it, and whether its per-point
+    /// albedo is passed in (a purely diffuse base, as in scalar).
+    const Base *m_ext = nullptr;
+    uint32_t m_ext_layers = 0;
+    bool m_ext_albedo = false;
 
     MI_TRAVERSE_CB(Base, m_textures, m_nested)
 };

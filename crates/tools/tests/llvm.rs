@@ -6,6 +6,10 @@
 //!   variants (tests/builtin.rs); every plugin of the harness's table (and a
 //!   textured coat) gives in the LLVM variants what it gives in the scalar
 //!   ones to 1e-5;
+//! - a coat over nested Mitsuba BSDFs (tests/llvm/nested.py; replayed over
+//!   rounds that Dr.Jit answers, docs/llvm.md#nested-mitsuba-bsdfs) gives in
+//!   the LLVM variants what it gives in the scalar ones, per query and in a
+//!   render;
 //! - renders: the report's comparison scenes, ours beside the built-in in
 //!   llvm_ad_rgb, in Mitsuba's default symbolic mode and in evaluated mode
 //!   (the statistics of tests/scenes.rs), a coat over Lambert in llvm_ad_rgb
@@ -70,6 +74,35 @@ fn queries_equal_the_builtins_and_the_scalar_variants() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Mitsuba BSDFs nested under the coats of tests/llvm/nested.py: a glossy
+/// conductor, textured diffuse bases (a checkerboard and a bitmap that
+/// nested.py writes; their per-point albedo is passed in), a plastic
+/// (diffuse and glossy), smooth delta lobes in reflection and in
+/// transmission (nested.py puts the first and the fourth under two coats).
+const NESTED: [&str; 6] = [
+    r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><string name="material" value="Au"/></bsdf>"#,
+    r#"<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><rgb name="color0" value="0.1, 0.2, 0.3"/><rgb name="color1" value="0.8, 0.7, 0.6"/></texture></bsdf>"#,
+    r#"<bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="{BITMAP}"/></texture></bsdf>"#,
+    r#"<bsdf type="roughplastic"><string name="distribution" value="beckmann"/><float name="alpha" value="0.1"/><rgb name="diffuse_reflectance" value="0.5, 0.2, 0.1"/></bsdf>"#,
+    r#"<bsdf type="conductor"><string name="material" value="Cu"/></bsdf>"#,
+    r#"<bsdf type="dielectric"/>"#,
+];
+
+#[test]
+fn a_coat_over_a_nested_mitsuba_bsdf_queries_in_llvm_as_in_scalar() {
+    let dir = scratch("nested");
+    let out = python("nested.py", &serde_json::json!(NESTED), &dir);
+    eprintln!("{out}");
+    // Every nested BSDF under two coats and two of them under a stack of
+    // two, in both pairs of variants; five lobe selections and importance,
+    // two through a coat that vanishes from lamina's stack.
+    assert_eq!(out.lines().filter(|l| l.starts_with("same ")).count(), 2 * (2 * NESTED.len() + 2), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("selected ")).count(), 8, "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("walk: ")).count(), 2, "{out}");
+    assert!(out.lines().last() == Some("ok"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn comparison_scenes_render_like_the_builtins_in_both_modes() {
     let dir = scratch("scenes");
@@ -109,6 +142,41 @@ fn a_coat_renders_in_llvm_as_in_scalar() {
     let g = Comparison::new(&e0, &e1, &l0, &l1);
     eprintln!("evaluated vs symbolic: {g:?}");
     assert!(g.passes_identical(), "evaluated and symbolic mode differ: {g:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A coat over Mitsuba's own roughconductor (a nested BSDF, replayed over
+/// rounds of Dr.Jit's evaluation in the LLVM variants): as
+/// `a_coat_renders_in_llvm_as_in_scalar`, llvm_ad_rgb against scalar_rgb and
+/// llvm_ad_spectral against scalar_spectral (independent random numbers: the
+/// seed-independent statistics), evaluated against symbolic mode (the same
+/// numbers: same-seed error below 1 % of the noise).
+#[test]
+fn a_coat_over_a_nested_mitsuba_bsdf_renders_in_llvm_as_in_scalar() {
+    let dir = scratch("coat-nested");
+    let scene = render::scene("compare_coated_conductor.xml");
+    let r = |variant: &str, seed: u32, tag: &str| {
+        let d = [
+            ("base", "roughconductor".to_string()),
+            ("seed", render::independent_seed(seed)),
+            ("spp", "32".to_string()),
+        ];
+        render::render(&scene, variant, &d, &dir.join(format!("{tag}.exr")))
+            .unwrap_or_else(|e| panic!("{variant}: {e}"))
+    };
+    for (scalar, llvm) in [("scalar_rgb", "llvm_ad_rgb"), ("scalar_spectral", "llvm_ad_spectral")] {
+        let (s0, s1) = (r(scalar, 0, "s0"), r(scalar, 1, "s1"));
+        let (l0, l1) = (r(llvm, 0, "l0"), r(llvm, 1, "l1"));
+        let evaluated = format!("{llvm}{EVALUATED}");
+        let (e0, e1) = (r(&evaluated, 0, "e0"), r(&evaluated, 1, "e1"));
+        let f = Comparison::new(&l0, &l1, &s0, &s1);
+        eprintln!("{llvm} vs {scalar}: {f:?}");
+        assert!(f.passes(), "the coat over roughconductor in {llvm} differs from {scalar}: {f:?}");
+        let g = Comparison::new(&e0, &e1, &l0, &l1);
+        eprintln!("{llvm} evaluated vs symbolic: {g:?}");
+        g.check_identical(&format!("the coat over roughconductor in {llvm}, evaluated vs symbolic"))
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
