@@ -17,6 +17,8 @@ fn main() {
     let sdk = sdk::Sdk::from_dependency();
     sdk.configure(&mut cxx_build::bridge("src/ffi.rs")).file("cpp/host.cpp").include("cpp").compile("lamina_host");
     sdk.link();
+    // The LLVM variants' arrays (dr::DiffArray) call Dr.Jit's AD layer.
+    println!("cargo:rustc-link-lib=dylib=drjit-extra");
 
     // Facts the harness, tests and report need at run time.
     println!("cargo:rustc-env=LAMINA_MITSUBA_PYTHON={}", sdk.python.display());

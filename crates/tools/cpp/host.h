@@ -13,6 +13,7 @@ struct HostDir;
 struct HostSpec;
 struct HostEval;
 struct HostSample;
+struct HostRand;
 
 class HostBsdf {
 public:
@@ -22,14 +23,29 @@ public:
     virtual HostEval eval_pdf(const HostCtx &ctx, HostDir wi, HostDir wo, HostSpec wavelengths) const = 0;
     virtual HostSample sample(const HostCtx &ctx, HostDir wi, float u1, float u2x, float u2y,
                               HostSpec wavelengths) const = 0;
+
+    // Batches: query i uses wi[i] and wo[i] (or u[i]) and writes out[i].
+    // In the JIT variants each call is one Dr.Jit evaluation.
+    virtual void eval_batch(const HostCtx &ctx, rust::Slice<const HostDir> wi, rust::Slice<const HostDir> wo,
+                            HostSpec wavelengths, rust::Slice<HostSpec> out) const = 0;
+    virtual void pdf_batch(const HostCtx &ctx, rust::Slice<const HostDir> wi, rust::Slice<const HostDir> wo,
+                           HostSpec wavelengths, rust::Slice<float> out) const = 0;
+    virtual void eval_pdf_batch(const HostCtx &ctx, rust::Slice<const HostDir> wi,
+                                rust::Slice<const HostDir> wo, HostSpec wavelengths,
+                                rust::Slice<HostEval> out) const = 0;
+    virtual void sample_batch(const HostCtx &ctx, rust::Slice<const HostDir> wi, rust::Slice<const HostRand> u,
+                              HostSpec wavelengths, rust::Slice<HostSample> out) const = 0;
+
     virtual uint32_t flags() const = 0;
     virtual uint32_t component_count() const = 0;
     virtual uint32_t component_flags(uint32_t index) const = 0;
     virtual uint32_t channels() const = 0;
+    virtual bool is_jit() const = 0;
     virtual rust::String describe() const = 0;
 };
 
 void init_host(rust::Str plugin_dir);
+void init_llvm(rust::Str libllvm);
 std::unique_ptr<HostBsdf> load_bsdf(rust::Str variant, rust::Str xml);
 
 } // namespace lamina::host

@@ -43,6 +43,14 @@ pub mod bridge {
         sampled_component: u32,
     }
 
+    /// The random numbers of one sample() query.
+    #[derive(Clone, Copy, Debug, Default, PartialEq)]
+    struct HostRand {
+        u1: f32,
+        u2x: f32,
+        u2y: f32,
+    }
+
     unsafe extern "C++" {
         include!("lamina-tools/cpp/host.h");
 
@@ -52,8 +60,13 @@ pub mod bridge {
         /// Initialise libmitsuba once (threads, logger, colour tables, file
         /// resolver with the wheel's folder and `plugin_dir`).
         fn init_host(plugin_dir: &str) -> Result<()>;
+        /// Start Dr.Jit's LLVM back end once, with `libllvm` as
+        /// DRJIT_LIBLLVM_PATH (for the llvm_ad_* variants); an error names
+        /// DRJIT_LIBLLVM_PATH when it cannot start.
+        fn init_llvm(libllvm: &str) -> Result<()>;
         /// Instantiate one `<bsdf>` from an XML fragment in `variant`
-        /// (scalar_rgb or scalar_spectral).
+        /// (scalar_rgb, scalar_spectral, or after `init_llvm` llvm_ad_rgb,
+        /// llvm_ad_spectral).
         fn load_bsdf(variant: &str, xml: &str) -> Result<UniquePtr<HostBsdf>>;
 
         fn eval(self: &HostBsdf, ctx: &HostCtx, wi: HostDir, wo: HostDir, wavelengths: HostSpec) -> Result<HostSpec>;
@@ -75,11 +88,49 @@ pub mod bridge {
             u2y: f32,
             wavelengths: HostSpec,
         ) -> Result<HostSample>;
+        /// Batches: query i reads wi[i] and wo[i] (or u[i]) and writes
+        /// out[i]; every slice of a call has the same length (else an error
+        /// naming the parameter). One Dr.Jit evaluation per call in the JIT
+        /// variants, a loop over the single queries in the scalar ones.
+        fn eval_batch(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: &[HostDir],
+            wo: &[HostDir],
+            wavelengths: HostSpec,
+            out: &mut [HostSpec],
+        ) -> Result<()>;
+        fn pdf_batch(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: &[HostDir],
+            wo: &[HostDir],
+            wavelengths: HostSpec,
+            out: &mut [f32],
+        ) -> Result<()>;
+        fn eval_pdf_batch(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: &[HostDir],
+            wo: &[HostDir],
+            wavelengths: HostSpec,
+            out: &mut [HostEval],
+        ) -> Result<()>;
+        fn sample_batch(
+            self: &HostBsdf,
+            ctx: &HostCtx,
+            wi: &[HostDir],
+            u: &[HostRand],
+            wavelengths: HostSpec,
+            out: &mut [HostSample],
+        ) -> Result<()>;
         fn flags(self: &HostBsdf) -> u32;
         fn component_count(self: &HostBsdf) -> u32;
         fn component_flags(self: &HostBsdf, index: u32) -> u32;
         /// Number of spectral channels of the variant (3 or 4).
         fn channels(self: &HostBsdf) -> u32;
+        /// Whether the variant is a Dr.Jit one (queries best made in batches).
+        fn is_jit(self: &HostBsdf) -> bool;
         fn describe(self: &HostBsdf) -> String;
     }
 }

@@ -1,7 +1,7 @@
 //! Safe access to the Mitsuba host of the harness (through [`crate::ffi`]).
 
-use crate::ffi::bridge::{self, HostCtx, HostDir, HostSpec};
-use glam::{Vec3, Vec4};
+use crate::ffi::bridge::{self, HostCtx, HostDir, HostRand, HostSpec};
+use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -57,14 +57,37 @@ pub fn init() -> Result<(), String> {
     .clone()
 }
 
-/// A Mitsuba BSDF (ours or any other) instantiated in a scalar variant.
+static LLVM: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Start Dr.Jit's LLVM back end once for this process, with [`libllvm`].
+pub fn init_llvm() -> Result<(), String> {
+    init()?;
+    LLVM.get_or_init(|| {
+        let lib = libllvm()?;
+        if !lib.is_file() {
+            return Err(format!(
+                "DRJIT_LIBLLVM_PATH={}: no such file (Mitsuba's LLVM variants need libLLVM 19 or newer)",
+                lib.display()
+            ));
+        }
+        bridge::init_llvm(&lib.to_string_lossy()).map_err(|e| e.what().to_string())
+    })
+    .clone()
+}
+
+/// The variants the host can load a BSDF in.
+pub const VARIANTS: &[&str] = &["scalar_rgb", "scalar_spectral", "llvm_ad_rgb", "llvm_ad_spectral"];
+
+/// A Mitsuba BSDF (ours or any other) instantiated in a scalar variant or
+/// an LLVM one.
 pub struct MitsubaBsdf {
     inner: cxx::UniquePtr<bridge::HostBsdf>,
     pub variant: String,
 }
 
 // The host objects are immutable after instantiation; Mitsuba's scalar BSDFs
-// are safe to query from several threads.
+// are safe to query from several threads, and in the LLVM variants the host
+// serialises every use of Dr.Jit behind one lock (cpp/host.cpp).
 unsafe impl Send for MitsubaBsdf {}
 unsafe impl Sync for MitsubaBsdf {}
 
@@ -76,6 +99,10 @@ fn dir(v: Vec3) -> HostDir {
     HostDir { x: v.x, y: v.y, z: v.z }
 }
 
+fn dirs(v: &[Vec3]) -> Vec<HostDir> {
+    v.iter().map(|&d| dir(d)).collect()
+}
+
 fn spec(v: Vec4) -> HostSpec {
     HostSpec { v: v.to_array() }
 }
@@ -84,6 +111,9 @@ impl MitsubaBsdf {
     /// Instantiate `<bsdf ...>` from an XML fragment in `variant`.
     pub fn load(variant: &str, xml: &str) -> Result<Self, String> {
         init()?;
+        if variant.starts_with("llvm_") && VARIANTS.contains(&variant) {
+            init_llvm().map_err(|e| format!("variant {variant}: {e}"))?;
+        }
         let inner = bridge::load_bsdf(variant, xml).map_err(|e| e.what().to_string())?;
         Ok(Self { inner, variant: variant.to_string() })
     }
@@ -113,15 +143,59 @@ impl MitsubaBsdf {
     }
 
     /// Mitsuba's (BSDFSample, weight): a failed sample has pdf 0.
-    pub fn sample(
+    pub fn sample(&self, c: &Context, wi: Vec3, u1: f32, u2: Vec2, wavelengths: Vec4) -> Result<HostSample, String> {
+        self.inner.sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths)).map_err(|e| e.what().to_string())
+    }
+
+    pub fn eval_batch(&self, c: &Context, wi: &[Vec3], wo: &[Vec3], wavelengths: Vec4) -> Result<Vec<Vec4>, String> {
+        let mut out = vec![HostSpec::default(); wi.len()];
+        self.inner
+            .eval_batch(&ctx(c), &dirs(wi), &dirs(wo), spec(wavelengths), &mut out)
+            .map_err(|e| e.what().to_string())?;
+        Ok(out.into_iter().map(|s| Vec4::from_array(s.v)).collect())
+    }
+
+    pub fn pdf_batch(&self, c: &Context, wi: &[Vec3], wo: &[Vec3], wavelengths: Vec4) -> Result<Vec<f32>, String> {
+        let mut out = vec![0f32; wi.len()];
+        self.inner
+            .pdf_batch(&ctx(c), &dirs(wi), &dirs(wo), spec(wavelengths), &mut out)
+            .map_err(|e| e.what().to_string())?;
+        Ok(out)
+    }
+
+    pub fn eval_pdf_batch(
         &self,
         c: &Context,
-        wi: Vec3,
-        u1: f32,
-        u2: glam::Vec2,
+        wi: &[Vec3],
+        wo: &[Vec3],
         wavelengths: Vec4,
-    ) -> Result<HostSample, String> {
-        self.inner.sample(&ctx(c), dir(wi), u1, u2.x, u2.y, spec(wavelengths)).map_err(|e| e.what().to_string())
+    ) -> Result<Vec<(Vec4, f32)>, String> {
+        let mut out = vec![HostEval::default(); wi.len()];
+        self.inner
+            .eval_pdf_batch(&ctx(c), &dirs(wi), &dirs(wo), spec(wavelengths), &mut out)
+            .map_err(|e| e.what().to_string())?;
+        Ok(out.into_iter().map(|e| (Vec4::from_array(e.value.v), e.pdf)).collect())
+    }
+
+    /// Mitsuba's (BSDFSample, weight) per query: `u[i]` is (u1, u2.x, u2.y).
+    pub fn sample_batch(
+        &self,
+        c: &Context,
+        wi: &[Vec3],
+        u: &[(f32, Vec2)],
+        wavelengths: Vec4,
+    ) -> Result<Vec<HostSample>, String> {
+        let u: Vec<HostRand> = u.iter().map(|&(u1, u2)| HostRand { u1, u2x: u2.x, u2y: u2.y }).collect();
+        let mut out = vec![HostSample::default(); wi.len()];
+        self.inner
+            .sample_batch(&ctx(c), &dirs(wi), &u, spec(wavelengths), &mut out)
+            .map_err(|e| e.what().to_string())?;
+        Ok(out)
+    }
+
+    /// Whether the BSDF lives in a Dr.Jit variant (best queried in batches).
+    pub fn is_jit(&self) -> bool {
+        self.inner.is_jit()
     }
 
     pub fn flags(&self) -> u32 {
