@@ -41,6 +41,85 @@ pub trait Subject: Sync {
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> Result<(Vec4, f32), String>;
     /// `None` for a failed sample (Mitsuba: pdf 0 or zero weight).
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String>;
+
+    // Batches: query i is (wi[i], wo[i]) or (wi[i], u[i]); the results come
+    // in query order. The defaults make the single queries one by one; a
+    // subject in a JIT variant answers a batch in one evaluation.
+
+    fn eval_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<Vec4>, String> {
+        lengths(wi.len(), wo.len())?;
+        wi.iter().zip(wo).map(|(&a, &b)| self.eval(ctx, a, b)).collect()
+    }
+    fn pdf_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<f32>, String> {
+        lengths(wi.len(), wo.len())?;
+        wi.iter().zip(wo).map(|(&a, &b)| self.pdf(ctx, a, b)).collect()
+    }
+    fn eval_pdf_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<(Vec4, f32)>, String> {
+        lengths(wi.len(), wo.len())?;
+        wi.iter().zip(wo).map(|(&a, &b)| self.eval_pdf(ctx, a, b)).collect()
+    }
+    /// `u[i]` is (u1, u2) of query i.
+    fn sample_batch(&self, ctx: &Context, wi: &[Vec3], u: &[(f32, Vec2)]) -> Result<Vec<Option<SampleRec>>, String> {
+        lengths(wi.len(), u.len())?;
+        wi.iter().zip(u).map(|(&w, &(u1, u2))| self.sample(ctx, w, u1, u2)).collect()
+    }
+    /// Queries per batch call: the harness cuts longer lists into batches of
+    /// this size and runs them on rayon's threads.
+    fn batch_size(&self) -> usize {
+        4096
+    }
+}
+
+fn lengths(wi: usize, other: usize) -> Result<(), String> {
+    if wi != other {
+        return Err(format!("a batch of {wi} incident directions with {other} second arguments"));
+    }
+    Ok(())
+}
+
+/// `f` over `0..n` in batches of `s.batch_size()` on rayon's threads, the
+/// results concatenated in order.
+fn batched<T: Send>(
+    s: &dyn Subject,
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> Result<Vec<T>, String> + Sync,
+) -> Result<Vec<T>, String> {
+    let size = s.batch_size().max(1);
+    let parts: Result<Vec<Vec<T>>, String> =
+        (0..n.div_ceil(size)).into_par_iter().map(|k| f(k * size..((k + 1) * size).min(n))).collect();
+    Ok(parts?.into_iter().flatten().collect())
+}
+
+/// eval_pdf of (wi, wo[i]) for every i, batched.
+fn eval_pdf_all(s: &dyn Subject, ctx: &Context, wi: Vec3, wo: &[Vec3]) -> Result<Vec<(Vec4, f32)>, String> {
+    batched(s, wo.len(), |r| s.eval_pdf_batch(ctx, &vec![wi; r.len()], &wo[r]))
+}
+
+/// pdf of (wi, wo[i]) for every i, batched.
+fn pdf_all(s: &dyn Subject, ctx: &Context, wi: Vec3, wo: &[Vec3]) -> Result<Vec<f32>, String> {
+    batched(s, wo.len(), |r| s.pdf_batch(ctx, &vec![wi; r.len()], &wo[r]))
+}
+
+/// `n` samples at `wi` with random numbers drawn from `rng` in the order of
+/// the single-query loops (u1, then u2.x, u2.y), batched.
+fn sample_all(
+    s: &dyn Subject,
+    ctx: &Context,
+    wi: Vec3,
+    rng: &mut rand_pcg::Pcg64,
+    n: usize,
+) -> Result<Vec<Option<SampleRec>>, String> {
+    let u = draw(rng, n);
+    batched(s, n, |r| s.sample_batch(ctx, &vec![wi; r.len()], &u[r]))
+}
+
+fn draw(rng: &mut rand_pcg::Pcg64, n: usize) -> Vec<(f32, Vec2)> {
+    (0..n)
+        .map(|_| {
+            let u1: f32 = rng.random();
+            (u1, Vec2::new(rng.random(), rng.random()))
+        })
+        .collect()
 }
 
 const ALL_ANGLES: &[f32] = &[0.0, 30.0, 60.0, 85.0];
@@ -214,20 +293,46 @@ impl Subject for MitsubaSubject {
         self.0.eval_pdf(ctx, wi, wo, WAVELENGTHS)
     }
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Result<Option<SampleRec>, String> {
-        let s = self.0.sample(ctx, wi, u1, u2, WAVELENGTHS)?;
-        let weight = Vec4::from_array(s.weight.v);
-        if s.pdf == 0.0 || weight == Vec4::ZERO {
-            return Ok(None);
-        }
-        Ok(Some(SampleRec {
-            wo: sample_wo(&s),
-            pdf: s.pdf,
-            eta: s.eta,
-            weight,
-            sampled_type: s.sampled_type,
-            sampled_component: s.sampled_component,
-        }))
+        Ok(sample_rec(&self.0.sample(ctx, wi, u1, u2, WAVELENGTHS)?))
     }
+    fn eval_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<Vec4>, String> {
+        self.0.eval_batch(ctx, wi, wo, WAVELENGTHS)
+    }
+    fn pdf_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<f32>, String> {
+        self.0.pdf_batch(ctx, wi, wo, WAVELENGTHS)
+    }
+    fn eval_pdf_batch(&self, ctx: &Context, wi: &[Vec3], wo: &[Vec3]) -> Result<Vec<(Vec4, f32)>, String> {
+        self.0.eval_pdf_batch(ctx, wi, wo, WAVELENGTHS)
+    }
+    fn sample_batch(&self, ctx: &Context, wi: &[Vec3], u: &[(f32, Vec2)]) -> Result<Vec<Option<SampleRec>>, String> {
+        Ok(self.0.sample_batch(ctx, wi, u, WAVELENGTHS)?.iter().map(sample_rec).collect())
+    }
+    fn batch_size(&self) -> usize {
+        // A JIT batch is one kernel over all cores; a scalar one a loop.
+        if self.0.is_jit() {
+            JIT_BATCH
+        } else {
+            4096
+        }
+    }
+}
+
+/// Queries per batch in a JIT variant (see docs/harness.md for the timing).
+pub const JIT_BATCH: usize = 1 << 16;
+
+fn sample_rec(s: &crate::host::HostSample) -> Option<SampleRec> {
+    let weight = Vec4::from_array(s.weight.v);
+    if s.pdf == 0.0 || weight == Vec4::ZERO {
+        return None;
+    }
+    Some(SampleRec {
+        wo: sample_wo(s),
+        pdf: s.pdf,
+        eta: s.eta,
+        weight,
+        sampled_type: s.sampled_type,
+        sampled_component: s.sampled_component,
+    })
 }
 
 /// A lamina material queried directly (RGB, constant parameters).
@@ -422,89 +527,186 @@ pub fn integrate_cell(
     cell: usize,
     n: f64,
 ) -> Result<(f64, f64, bool), String> {
-    let (iz, ip) = (cell / grid.nphi, cell % grid.nphi);
+    Ok(integrate_cells(s, ctx, wi, grid, &[cell], n)?[0])
+}
+
+/// One rectangle of the adaptive quadrature of [`integrate_cell`].
+struct Rect {
+    /// Index into the cells being integrated.
+    cell: usize,
+    s: (f64, f64),
+    phi: (f64, f64),
+    /// NaN for a cell's first rectangle (its tolerance follows its value).
+    tol: f64,
+    depth: u32,
+    /// Index of its first of four children, or 0 if it was accepted.
+    children: usize,
+    /// Accepted value and, at the deepest level, its error estimate.
+    value: f64,
+    error: f64,
+}
+
+/// [`integrate_cell`] for many cells at once: the rectangles of one level of
+/// every cell's refinement are evaluated together (two batched queries per
+/// level: eval_pdf at the midpoints, pdf on the lattices), and each cell's
+/// sum is then taken over its tree in the order of the one-cell recursion, so
+/// the result is bit for bit that of integrating cell by cell.
+pub fn integrate_cells(
+    s: &dyn Subject,
+    ctx: &Context,
+    wi: Vec3,
+    grid: Grid,
+    cells: &[usize],
+    n: f64,
+) -> Result<Vec<(f64, f64, bool)>, String> {
+    const MAX_DEPTH: u32 = 7;
+    const K: usize = 4;
+    const W: [f64; 5] = [0.125, 0.25, 0.25, 0.25, 0.125];
     let dz = 2.0 / grid.nz as f64;
     let dphi = 2.0 * PI / grid.nphi as f64;
-    let (z0, z1) = (-1.0 + iz as f64 * dz, -1.0 + (iz + 1) as f64 * dz);
-    let upper = z0 >= 0.0;
-    let (s0, s1) = if upper {
-        ((1.0 - z1).max(0.0).sqrt(), (1.0 - z0).sqrt())
-    } else {
-        ((1.0 + z0).max(0.0).sqrt(), (1.0 + z1).sqrt())
-    };
-    let p0 = ip as f64 * dphi;
-    let mut any_eval = false;
-    // Midpoint rule on k × k points; also whether the pdf was zero at some
-    // points and positive at others (an edge of its support inside).
-    let mut midpoint = |sa: f64, sb: f64, pa: f64, pb: f64, k: usize| -> Result<(f64, bool), String> {
-        let (ds, dp) = ((sb - sa) / k as f64, (pb - pa) / k as f64);
-        let (mut acc, mut zeros, mut positives) = (0.0, 0, 0);
-        for a in 0..k {
-            let sv = sa + (a as f64 + 0.5) * ds;
-            let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
-            for b in 0..k {
-                let (v, p) = s.eval_pdf(ctx, wi, Grid::dir(z, pa + (b as f64 + 0.5) * dp))?;
-                if v.max_element() > 0.0 {
-                    any_eval = true;
-                }
-                if p > 0.0 {
-                    positives += 1;
-                } else {
-                    zeros += 1;
-                }
-                acc += p as f64 * 2.0 * sv;
-            }
-        }
-        Ok((acc * ds * dp, zeros > 0 && positives > 0))
-    };
-    const MAX_DEPTH: u32 = 7;
-    // Explicit stack of rectangles: (s0, s1, phi0, phi1, tolerance, depth);
-    // the first rectangle's tolerance follows the cell's expected count.
-    let mut stack = vec![(s0, s1, p0, p0 + dphi, f64::NAN, 0u32)];
-    let (mut total, mut error) = (0.0, 0.0);
-    while let Some((sa, sb, pa, pb, tol, depth)) = stack.pop() {
-        let (fine, edge_inside) = midpoint(sa, sb, pa, pb, 4)?;
-        // The other estimate is the trapezoid rule on the 5 × 5 lattice of
-        // quarter points (corners and border included). Its nodes interleave
-        // with the midpoints, so a jump anywhere in the rectangle makes the
-        // two rules disagree (by an eighth of the jump's share at least). The
-        // lattice also detects an edge of the pdf's support.
-        let mut trapezoid = 0.0;
-        let mut probe_zero = false;
-        let mut probe_positive = false;
-        const W: [f64; 5] = [0.125, 0.25, 0.25, 0.25, 0.125];
-        for (i, wi_s) in W.iter().enumerate() {
-            let sv = sa + (sb - sa) * i as f64 / 4.0;
-            let z = if upper { 1.0 - sv * sv } else { sv * sv - 1.0 };
-            for (j, wj) in W.iter().enumerate() {
-                let p = s.pdf(ctx, wi, Grid::dir(z, pa + (pb - pa) * j as f64 / 4.0))?;
-                probe_zero |= p <= 0.0;
-                probe_positive |= p > 0.0;
-                trapezoid += wi_s * wj * p as f64 * 2.0 * sv;
-            }
-        }
-        trapezoid *= (sb - sa) * (pb - pa);
-        let edge = edge_inside || (probe_zero && (probe_positive || fine > 0.0));
-        // Accepted value: (2 midpoint + trapezoid) / 3, Simpson's combination.
-        let (coarse, fine) = (trapezoid, (2.0 * fine + trapezoid) / 3.0);
-        let tol = if tol.is_nan() { 0.05 * (n * fine).max(1.0).sqrt() / n } else { tol };
-        let diff = (fine - coarse).abs();
-        if depth >= MAX_DEPTH || (diff <= tol && !edge) {
-            total += fine;
-            // Only rectangles left unresolved at the deepest level (a jump
-            // still inside) carry an error; converged ones are trusted, so
-            // the error does not dilute the test on smooth pdfs.
-            if depth >= MAX_DEPTH {
-                error += diff;
-            }
-            continue;
-        }
-        let (sm, pm) = (0.5 * (sa + sb), 0.5 * (pa + pb));
-        for (x0, x1, y0, y1) in [(sa, sm, pa, pm), (sm, sb, pa, pm), (sa, sm, pm, pb), (sm, sb, pm, pb)] {
-            stack.push((x0, x1, y0, y1, 0.5 * tol, depth + 1));
-        }
+    // Per cell: whether it lies in the upper hemisphere (the sign of z).
+    let mut upper = Vec::with_capacity(cells.len());
+    let mut rects = Vec::with_capacity(cells.len());
+    for (k, &cell) in cells.iter().enumerate() {
+        let (iz, ip) = (cell / grid.nphi, cell % grid.nphi);
+        let (z0, z1) = (-1.0 + iz as f64 * dz, -1.0 + (iz + 1) as f64 * dz);
+        let up = z0 >= 0.0;
+        let (s0, s1) = if up {
+            ((1.0 - z1).max(0.0).sqrt(), (1.0 - z0).sqrt())
+        } else {
+            ((1.0 + z0).max(0.0).sqrt(), (1.0 + z1).sqrt())
+        };
+        let p0 = ip as f64 * dphi;
+        upper.push(up);
+        rects.push(Rect {
+            cell: k,
+            s: (s0, s1),
+            phi: (p0, p0 + dphi),
+            tol: f64::NAN,
+            depth: 0,
+            children: 0,
+            value: 0.0,
+            error: 0.0,
+        });
     }
-    Ok((total, error, any_eval))
+    let zof = |up: bool, sv: f64| if up { 1.0 - sv * sv } else { sv * sv - 1.0 };
+    let mut any_eval = vec![false; cells.len()];
+    let mut level: Vec<usize> = (0..rects.len()).collect();
+    while !level.is_empty() {
+        // Midpoints (K × K, s outer) and lattice (5 × 5, s outer) of every
+        // rectangle of the level.
+        let mut mid = Vec::with_capacity(level.len() * K * K);
+        let mut lattice = Vec::with_capacity(level.len() * 25);
+        for &r in &level {
+            let Rect { s: (sa, sb), phi: (pa, pb), cell, .. } = rects[r];
+            let (ds, dp) = ((sb - sa) / K as f64, (pb - pa) / K as f64);
+            for a in 0..K {
+                let z = zof(upper[cell], sa + (a as f64 + 0.5) * ds);
+                for b in 0..K {
+                    mid.push(Grid::dir(z, pa + (b as f64 + 0.5) * dp));
+                }
+            }
+            for i in 0..5 {
+                let z = zof(upper[cell], sa + (sb - sa) * i as f64 / 4.0);
+                for j in 0..5 {
+                    lattice.push(Grid::dir(z, pa + (pb - pa) * j as f64 / 4.0));
+                }
+            }
+        }
+        let mid = eval_pdf_all(s, ctx, wi, &mid)?;
+        let lattice = pdf_all(s, ctx, wi, &lattice)?;
+        let mut next = Vec::new();
+        for (k, &r) in level.iter().enumerate() {
+            let Rect { s: (sa, sb), phi: (pa, pb), cell, tol, depth, .. } = rects[r];
+            // Midpoint rule; also whether the pdf was zero at some points and
+            // positive at others (an edge of its support inside).
+            let (ds, dp) = ((sb - sa) / K as f64, (pb - pa) / K as f64);
+            let (mut acc, mut zeros, mut positives) = (0.0, 0, 0);
+            for a in 0..K {
+                let sv = sa + (a as f64 + 0.5) * ds;
+                for b in 0..K {
+                    let (v, p) = mid[k * K * K + a * K + b];
+                    if v.max_element() > 0.0 {
+                        any_eval[cell] = true;
+                    }
+                    if p > 0.0 {
+                        positives += 1;
+                    } else {
+                        zeros += 1;
+                    }
+                    acc += p as f64 * 2.0 * sv;
+                }
+            }
+            let (fine, edge_inside) = (acc * ds * dp, zeros > 0 && positives > 0);
+            // The other estimate is the trapezoid rule on the 5 × 5 lattice of
+            // quarter points (corners and border included). Its nodes interleave
+            // with the midpoints, so a jump anywhere in the rectangle makes the
+            // two rules disagree (by an eighth of the jump's share at least). The
+            // lattice also detects an edge of the pdf's support.
+            let mut trapezoid = 0.0;
+            let mut probe_zero = false;
+            let mut probe_positive = false;
+            for (i, wi_s) in W.iter().enumerate() {
+                let sv = sa + (sb - sa) * i as f64 / 4.0;
+                for (j, wj) in W.iter().enumerate() {
+                    let p = lattice[k * 25 + i * 5 + j];
+                    probe_zero |= p <= 0.0;
+                    probe_positive |= p > 0.0;
+                    trapezoid += wi_s * wj * p as f64 * 2.0 * sv;
+                }
+            }
+            trapezoid *= (sb - sa) * (pb - pa);
+            let edge = edge_inside || (probe_zero && (probe_positive || fine > 0.0));
+            // Accepted value: (2 midpoint + trapezoid) / 3, Simpson's combination.
+            let (coarse, fine) = (trapezoid, (2.0 * fine + trapezoid) / 3.0);
+            let tol = if tol.is_nan() { 0.05 * (n * fine).max(1.0).sqrt() / n } else { tol };
+            let diff = (fine - coarse).abs();
+            if depth >= MAX_DEPTH || (diff <= tol && !edge) {
+                rects[r].value = fine;
+                // Only rectangles left unresolved at the deepest level (a jump
+                // still inside) carry an error; converged ones are trusted, so
+                // the error does not dilute the test on smooth pdfs.
+                if depth >= MAX_DEPTH {
+                    rects[r].error = diff;
+                }
+                continue;
+            }
+            rects[r].children = rects.len();
+            let (sm, pm) = (0.5 * (sa + sb), 0.5 * (pa + pb));
+            for (x0, x1, y0, y1) in [(sa, sm, pa, pm), (sm, sb, pa, pm), (sa, sm, pm, pb), (sm, sb, pm, pb)] {
+                next.push(rects.len());
+                rects.push(Rect {
+                    cell,
+                    s: (x0, x1),
+                    phi: (y0, y1),
+                    tol: 0.5 * tol,
+                    depth: depth + 1,
+                    children: 0,
+                    value: 0.0,
+                    error: 0.0,
+                });
+            }
+        }
+        level = next;
+    }
+    // Each cell's sums in the order of a depth-first walk that pushes the
+    // four children in turn and pops the last pushed first.
+    Ok((0..cells.len())
+        .map(|k| {
+            let (mut total, mut error) = (0.0, 0.0);
+            let mut stack = vec![k];
+            while let Some(r) = stack.pop() {
+                let rect = &rects[r];
+                if rect.children == 0 {
+                    total += rect.value;
+                    error += rect.error;
+                } else {
+                    stack.extend(rect.children..rect.children + 4);
+                }
+            }
+            (total, error, any_eval[k])
+        })
+        .collect())
 }
 
 /// Chi-square goodness of fit of sample() against pdf() for one incident
@@ -532,10 +734,10 @@ pub fn chi2_test(
             let mut hist = vec![0u32; cells];
             let mut failed = 0u64;
             let count = CHUNK.min(n - c * CHUNK);
-            for _ in 0..count {
-                let u1: f32 = rng.random();
-                let u2 = Vec2::new(rng.random(), rng.random());
-                match s.sample(ctx, wi, u1, u2)? {
+            // One batch per chunk (a JIT variant's batch is one kernel).
+            let u = draw(&mut rng, count);
+            for r in s.sample_batch(ctx, &vec![wi; count], &u)? {
+                match r {
                     Some(r) if r.sampled_type & flags::DELTA == 0 => hist[grid.cell_of(r.wo)] += 1,
                     _ => failed += 1,
                 }
@@ -553,14 +755,9 @@ pub fn chi2_test(
         failed_observed += f as f64;
     }
     let nf = n as f64;
-    let integrals: Result<Vec<(f64, f64, bool)>, String> = (0..cells)
-        .into_par_iter()
-        .map(|c| {
-            let r = integrate_cell(s, ctx, wi, grid, c, nf);
-            bar.inc(1);
-            r
-        })
-        .collect();
+    let all: Vec<usize> = (0..cells).collect();
+    let integrals = integrate_cells(s, ctx, wi, grid, &all, nf);
+    bar.inc(cells as u64);
     bar.finish_and_clear();
     let integrals = integrals?;
     let expected: Vec<f64> = integrals.iter().map(|(i, _, _)| i * nf).collect();
@@ -847,32 +1044,36 @@ pub fn consistency(s: &dyn Subject, opts: &Options) -> CheckResult {
     let n = s.channels();
     for &deg in &opts.wi_deg {
         let wi = incident(deg);
-        for _ in 0..5000 {
-            let u1: f32 = rng.random();
-            let u2 = Vec2::new(rng.random(), rng.random());
-            let r = match s.sample(&ctx, wi, u1, u2) {
-                Ok(Some(r)) => r,
-                Ok(None) => continue,
-                Err(e) => return CheckResult::error(name, e),
+        let samples = match sample_all(s, &ctx, wi, &mut rng, 5000) {
+            Ok(v) => v.into_iter().flatten().collect::<Vec<_>>(),
+            Err(e) => return CheckResult::error(name, e),
+        };
+        // A delta lobe has no density: eval and pdf must not see it (other
+        // lobes may have a value in its direction). The other samples are
+        // compared with eval, pdf and eval_pdf at their direction.
+        let is_delta = |r: &SampleRec| r.sampled_type & flags::DELTA != 0;
+        delta += samples.iter().filter(|r| is_delta(r)).count();
+        let probed: Vec<&SampleRec> = samples.iter().filter(|r| delta_only || !is_delta(r)).collect();
+        let wo: Vec<Vec3> = probed.iter().map(|r| r.wo).collect();
+        let (e, p) =
+            match (batched(s, wo.len(), |r| s.eval_batch(&ctx, &vec![wi; r.len()], &wo[r])), pdf_all(s, &ctx, wi, &wo))
+            {
+                (Ok(e), Ok(p)) => (e, p),
+                (Err(x), _) | (_, Err(x)) => return CheckResult::error(name, x),
             };
-            if r.sampled_type & flags::DELTA != 0 {
-                // A delta lobe has no density: eval and pdf must not see it
-                // (other lobes may have a value in its direction).
-                delta += 1;
-                if !delta_only {
-                    continue;
-                }
-                match (s.eval(&ctx, wi, r.wo), s.pdf(&ctx, wi, r.wo)) {
-                    (Ok(e), Ok(p)) if e.max_element() > 0.0 || p > 0.0 => delta_seen += 1,
-                    (Err(x), _) | (_, Err(x)) => return CheckResult::error(name, x),
-                    _ => {}
-                }
-                continue;
-            }
-            let (e, p, (e2, p2)) = match (s.eval(&ctx, wi, r.wo), s.pdf(&ctx, wi, r.wo), s.eval_pdf(&ctx, wi, r.wo)) {
-                (Ok(e), Ok(p), Ok(ep)) => (e, p, ep),
-                (Err(x), ..) | (_, Err(x), _) | (.., Err(x)) => return CheckResult::error(name, x),
-            };
+        if delta_only {
+            delta_seen += probed
+                .iter()
+                .zip(e.iter().zip(&p))
+                .filter(|(r, (e, &p))| is_delta(r) && (e.max_element() > 0.0 || p > 0.0))
+                .count();
+            continue;
+        }
+        let ep = match eval_pdf_all(s, &ctx, wi, &wo) {
+            Ok(v) => v,
+            Err(x) => return CheckResult::error(name, x),
+        };
+        for (((r, e), &p), &(e2, p2)) in probed.iter().zip(&e).zip(&p).zip(&ep) {
             checked += 1;
             p_err = p_err.max(rel_err(r.pdf, p));
             ep_err = ep_err.max(rel_err(p2, p));
@@ -920,19 +1121,16 @@ pub fn energy(s: &dyn Subject, opts: &Options) -> (CheckResult, Vec<(f32, Vec<f6
         let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed ^ deg.to_bits() as u64);
         let mut sum = vec![0f64; channels];
         let mut sum2 = vec![0f64; channels];
-        for _ in 0..n {
-            let u1: f32 = rng.random();
-            let u2 = Vec2::new(rng.random(), rng.random());
-            match s.sample(&ctx, wi, u1, u2) {
-                Ok(Some(r)) => {
-                    for c in 0..channels {
-                        let w = r.weight[c] as f64;
-                        sum[c] += w;
-                        sum2[c] += w * w;
-                    }
-                }
-                Ok(None) => {}
-                Err(e) => return (CheckResult::error(name, e), curve),
+        let samples = match sample_all(s, &ctx, wi, &mut rng, n) {
+            Ok(v) => v,
+            Err(e) => return (CheckResult::error(name, e), curve),
+        };
+        // Summed in sample order, as the single-query loop did.
+        for r in samples.into_iter().flatten() {
+            for c in 0..channels {
+                let w = r.weight[c] as f64;
+                sum[c] += w;
+                sum2[c] += w * w;
             }
         }
         let mean: Vec<f64> = sum.iter().map(|v| v / n as f64).collect();
@@ -974,16 +1172,18 @@ pub fn reciprocity(s: &dyn Subject, opts: &Options) -> CheckResult {
         })
         .collect();
     let n = s.channels();
-    for &a in &dirs {
-        for &b in &dirs {
-            let (fa, fb) = match (s.eval(&ctx, a, b), s.eval(&ctx, b, a)) {
-                (Ok(x), Ok(y)) => (x / b.z, y / a.z),
-                (Err(e), _) | (_, Err(e)) => return CheckResult::error(name, e),
-            };
-            for c in 0..n {
-                let scale = (fa[c].abs().max(fb[c].abs()) as f64).max(1e-3);
-                worst = worst.max((fa[c] - fb[c]).abs() as f64 / scale);
-            }
+    // Every pair (a, b) of the grid, and each reversed, in two batches.
+    let a: Vec<Vec3> = dirs.iter().flat_map(|&a| dirs.iter().map(move |_| a)).collect();
+    let b: Vec<Vec3> = dirs.iter().flat_map(|_| dirs.iter().copied()).collect();
+    let (fab, fba) = match (s.eval_batch(&ctx, &a, &b), s.eval_batch(&ctx, &b, &a)) {
+        (Ok(x), Ok(y)) => (x, y),
+        (Err(e), _) | (_, Err(e)) => return CheckResult::error(name, e),
+    };
+    for (((a, b), x), y) in a.iter().zip(&b).zip(&fab).zip(&fba) {
+        let (fa, fb) = (*x / b.z, *y / a.z);
+        for c in 0..n {
+            let scale = (fa[c].abs().max(fb[c].abs()) as f64).max(1e-3);
+            worst = worst.max((fa[c] - fb[c]).abs() as f64 / scale);
         }
     }
     let pass = worst <= 1e-3;
@@ -1019,39 +1219,45 @@ pub fn hygiene(s: &dyn Subject) -> CheckResult {
         }
     };
     let us = [0.0f32, 1e-7, 0.25, 0.5, 0.75, 0.999_999_9];
+    // Every (wi, wo) pair and every (wi, u) sample, each kind in one batch.
+    let (mut pi, mut po, mut si, mut su) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for &wi in &dirs {
         let mut wos = dirs.clone();
         wos.push(lamina_core::frame::reflect_z(wi));
         wos.push(-wi);
-        for &wo in &wos {
-            match s.eval_pdf(&ctx, wi, wo) {
-                Ok((v, p)) => {
-                    v.to_array().into_iter().for_each(&mut tally);
-                    tally(p)
-                }
-                Err(e) => return CheckResult::error(name, e),
-            }
-            match (s.eval(&ctx, wi, wo), s.pdf(&ctx, wi, wo)) {
-                (Ok(v), Ok(p)) => {
-                    v.to_array().into_iter().for_each(&mut tally);
-                    tally(p)
-                }
-                (Err(e), _) | (_, Err(e)) => return CheckResult::error(name, e),
-            }
+        for wo in wos {
+            pi.push(wi);
+            po.push(wo);
         }
         for &a in &us {
             for &b in &us {
-                match s.sample(&ctx, wi, a, Vec2::new(b, a)) {
-                    Ok(Some(r)) => {
-                        r.weight.to_array().into_iter().for_each(&mut tally);
-                        tally(r.pdf);
-                        r.wo.to_array().into_iter().for_each(|x| tally(if x.is_finite() { x.abs() } else { x }));
-                    }
-                    Ok(None) => {}
-                    Err(e) => return CheckResult::error(name, e),
-                }
+                si.push(wi);
+                su.push((a, Vec2::new(b, a)));
             }
         }
+    }
+    let all = (|| -> Result<_, String> {
+        Ok((
+            s.eval_pdf_batch(&ctx, &pi, &po)?,
+            s.eval_batch(&ctx, &pi, &po)?,
+            s.pdf_batch(&ctx, &pi, &po)?,
+            s.sample_batch(&ctx, &si, &su)?,
+        ))
+    })();
+    let (ep, e, p, samples) = match all {
+        Ok(v) => v,
+        Err(x) => return CheckResult::error(name, x),
+    };
+    for (((v, p), v2), p2) in ep.iter().map(|x| x.0).zip(ep.iter().map(|x| x.1)).zip(&e).zip(&p) {
+        v.to_array().into_iter().for_each(&mut tally);
+        tally(p);
+        v2.to_array().into_iter().for_each(&mut tally);
+        tally(*p2);
+    }
+    for r in samples.into_iter().flatten() {
+        r.weight.to_array().into_iter().for_each(&mut tally);
+        tally(r.pdf);
+        r.wo.to_array().into_iter().for_each(|x| tally(if x.is_finite() { x.abs() } else { x }));
     }
     CheckResult::new(name, format!("{nan} NaN, {inf} Inf, {neg} negative of {total}"), "all 0", nan + inf + neg == 0)
         .with("nan", nan as f64)
@@ -1075,39 +1281,43 @@ pub fn flag_check(s: &dyn Subject, opts: &Options) -> CheckResult {
     for i in 0..comps.len() {
         contexts.push((Some(i as u32), Context::component(i as u32)));
     }
+    const N: usize = 2000;
     for (sel, ctx) in contexts {
         for &deg in &opts.wi_deg {
-            for _ in 0..2000 {
-                let u1: f32 = rng.random();
-                let u2 = Vec2::new(rng.random(), rng.random());
-                match s.sample(&ctx, incident(deg), u1, u2) {
-                    Ok(Some(r)) => {
-                        let c = r.sampled_component as usize;
-                        if c >= comps.len() {
-                            bad.push(format!("sampled component {c} of {}", comps.len()));
-                        } else if r.sampled_type.count_ones() != 1 || comps[c] & r.sampled_type == 0 {
-                            bad.push(format!(
-                                "sampled type {:#x} not a lobe of component {c} ({:#x})",
-                                r.sampled_type, comps[c]
-                            ));
-                        }
-                        if let Some(i) = sel {
-                            if r.sampled_component != i {
-                                bad.push(format!("component {i} selected, {} sampled", r.sampled_component));
-                            }
-                        }
-                        if r.sampled_type
-                            & (flags::DIFFUSE_REFLECTION | flags::GLOSSY_REFLECTION | flags::DELTA_REFLECTION)
-                            != 0
-                            && r.wo.z < 0.0
-                        {
-                            bad.push("a reflection lobe sampled below the surface".into());
+            // The batch draws all N samples' random numbers; where the
+            // one-by-one loop stopped early (more than 5 mismatches), the
+            // generator is put back to where that loop left it.
+            let start = rng.clone();
+            let samples = match sample_all(s, &ctx, incident(deg), &mut rng, N) {
+                Ok(v) => v,
+                Err(e) => return CheckResult::error(name, e),
+            };
+            for (k, r) in samples.into_iter().enumerate() {
+                if let Some(r) = r {
+                    let c = r.sampled_component as usize;
+                    if c >= comps.len() {
+                        bad.push(format!("sampled component {c} of {}", comps.len()));
+                    } else if r.sampled_type.count_ones() != 1 || comps[c] & r.sampled_type == 0 {
+                        bad.push(format!(
+                            "sampled type {:#x} not a lobe of component {c} ({:#x})",
+                            r.sampled_type, comps[c]
+                        ));
+                    }
+                    if let Some(i) = sel {
+                        if r.sampled_component != i {
+                            bad.push(format!("component {i} selected, {} sampled", r.sampled_component));
                         }
                     }
-                    Ok(None) => {}
-                    Err(e) => return CheckResult::error(name, e),
+                    if r.sampled_type & (flags::DIFFUSE_REFLECTION | flags::GLOSSY_REFLECTION | flags::DELTA_REFLECTION)
+                        != 0
+                        && r.wo.z < 0.0
+                    {
+                        bad.push("a reflection lobe sampled below the surface".into());
+                    }
                 }
                 if bad.len() > 5 {
+                    rng = start;
+                    draw(&mut rng, k + 1);
                     break;
                 }
             }
