@@ -374,9 +374,10 @@ void init_llvm(rust::Str libllvm_) {
         // Dr.Jit reads the variable when its LLVM back end starts.
         if (!path.empty())
             setenv("DRJIT_LIBLLVM_PATH", path.c_str(), 1);
-        jit_init(1u << (uint32_t) JitBackend::LLVM);
-        // Warnings and errors only (not every kernel launch).
+        // Warnings and errors only (not the start-up messages nor every
+        // kernel launch).
         jit_set_log_level_stderr(::LogLevel::Warn);
+        jit_init(1u << (uint32_t) JitBackend::LLVM);
         if (!jit_has_backend(JitBackend::LLVM)) {
             g_llvm_error = "Dr.Jit could not start its LLVM back end with DRJIT_LIBLLVM_PATH=\"" + path +
                            "\": Mitsuba's LLVM variants need libLLVM 19 or newer (scripts/install-llvm.sh "
