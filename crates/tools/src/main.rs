@@ -23,7 +23,8 @@ enum Command {
         /// An XML fragment ('<bsdf type="roughconductor">...</bsdf>') or a path
         /// to an XML file holding one <bsdf>.
         bsdf: String,
-        /// scalar_rgb or scalar_spectral.
+        /// scalar_rgb, scalar_spectral, llvm_ad_rgb or llvm_ad_spectral (the
+        /// LLVM variants need libLLVM 19+: DRJIT_LIBLLVM_PATH, docs/llvm.md).
         #[arg(long, default_value = "scalar_rgb")]
         variant: String,
         /// Incident zenith angles in degrees, comma-separated.
@@ -243,12 +244,21 @@ fn check(
         }
     };
     let opts = Options { wi_deg: wi, samples, seed, expect_reciprocal, progress: true, ..Options::default() };
+    let start = std::time::Instant::now();
     let mut report = harness::check(&subject, &opts);
+    let queried = start.elapsed();
     report.subject = format!("{} ({variant})", xml.split_whitespace().collect::<Vec<_>>().join(" "));
     let has_delta = subject.0.flags() & lamina_core::bsdf::flags::DELTA != 0;
     let scratch = images.join("scenes");
+    // The renders use the same variant (Mitsuba's renderer, one process each).
     report.results.extend(harness::render_checks(&xml, variant, has_delta, &scratch));
     print!("{}", report.table());
+    println!(
+        "{variant}: {:.1} s ({:.1} s of queries, {:.1} s of renders)",
+        start.elapsed().as_secs_f64(),
+        queried.as_secs_f64(),
+        (start.elapsed() - queried).as_secs_f64()
+    );
     for (k, c) in report.failed_chi2.iter().enumerate() {
         match harness::write_chi2_images(c, &images, &format!("chi2_{k}")) {
             Ok(paths) => println!(

@@ -289,7 +289,9 @@ fn cli_exit_codes() {
         vec!["check", r#"<texture type="checkerboard"/>"#],
         vec!["check", "/no/such/file.xml"],
         vec!["check", r#"<bsdf type="diffuse"/>"#, "--wi", "NaN"],
-        vec!["check", r#"<bsdf type="diffuse"/>"#, "--variant", "llvm_ad_rgb"],
+        // Variants the host does not load (CUDA, mono): the reason names the supported ones.
+        vec!["check", r#"<bsdf type="diffuse"/>"#, "--variant", "cuda_ad_rgb"],
+        vec!["check", r#"<bsdf type="diffuse"/>"#, "--variant", "llvm_ad_mono"],
         vec!["check", r#"<bsdf type="diffuse"/>"#, "--samples", "lots"],
     ] {
         let o = run(&bad);
@@ -301,6 +303,10 @@ fn cli_exit_codes() {
             String::from_utf8_lossy(&o.stderr)
         );
         assert!(!o.stderr.is_empty(), "{bad:?} gave no reason");
+        if bad.contains(&"--variant") {
+            let e = String::from_utf8_lossy(&o.stderr);
+            assert!(e.contains("scalar_rgb, scalar_spectral, llvm_ad_rgb, llvm_ad_spectral"), "{bad:?}: {e}");
+        }
     }
     // A failing check: exit 1, JSON written.
     let json = std::env::temp_dir().join(format!("lamina-check-{}.json", std::process::id()));
@@ -335,4 +341,135 @@ fn render_checks_pass() {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---- Mitsuba's LLVM variants (the host's batched queries, docs/harness.md).
+
+fn cli(args: &[&str], env: &[(&str, &str)]) -> std::process::Output {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_lamina"));
+    cmd.args(args).current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().unwrap()
+}
+
+const COAT_OVER_LAMBERT: &str = r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.1"/><rgb name="sigma_a" value="0.1, 0.4, 0.8"/><bsdf type="lambert"/></bsdf>"#;
+
+/// `lamina check --variant llvm_ad_rgb`, renders included (they run in the
+/// same variant), passes Mitsuba's `diffuse`, a lamina `torrancesparrow` (GGX
+/// 0.3) and a lamina coat (GGX 0.3) over `lambert`. 2e5 samples at 0 and 60
+/// degrees keep it short (about 15 s each, most of it the 36 renders); the
+/// criteria are the harness's own (p >= Sidak-corrected 0.01, and so on).
+/// The coat is GGX 0.3 because at 0.1 the render check `emitter vs BSDF
+/// sampling` fails in llvm_ad_rgb for Mitsuba's own `roughplastic` (GGX 0.1)
+/// exactly as for the coat: one 8 x 8 block at the sphere's silhouette whose
+/// emitter-sampling estimate is 3 % low (z 9.4 and 9.1; z 2.8 in scalar_rgb;
+/// docs/harness.md). At GGX 0.3 that block gives z 5.2 of the allowed 6.
+#[test]
+fn llvm_check_passes_builtin_and_lamina_bsdfs() {
+    for xml in [
+        r#"<bsdf type="diffuse"/>"#,
+        r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>"#,
+        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><rgb name="sigma_a" value="0.1, 0.4, 0.8"/><bsdf type="lambert"/></bsdf>"#,
+    ] {
+        let o = cli(&["check", xml, "--variant", "llvm_ad_rgb", "--samples", "200000", "--wi", "0,60"], &[]);
+        let table = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(o.status.code(), Some(0), "{xml}:\n{table}{}", String::from_utf8_lossy(&o.stderr));
+        for check in ["chi2 all, wi 60 deg", "energy: max directional albedo", "render: white furnace"] {
+            assert!(
+                table.lines().any(|l| l.starts_with(check) && l.ends_with("PASS")),
+                "{xml}: no {check} PASS:\n{table}"
+            );
+        }
+        assert!(table.contains("(llvm_ad_rgb)") && table.contains("llvm_ad_rgb: "), "{table}");
+    }
+}
+
+/// Known-wrong BSDFs fail in llvm_ad_rgb exactly as in scalar_rgb (the
+/// negative controls of `beckmann_rational_g1_is_detected_at_grazing` and
+/// `energy_gain_of_empirical_models_is_detected`, same samples and angles):
+/// Beckmann `roughconductor`'s rational-G1 pdf at 85 degrees (chi-square and
+/// pdf integral), and the energy gain of classic Phong (lamina's plugin).
+#[test]
+fn llvm_check_rejects_what_scalar_rejects() {
+    let beckmann = mitsuba("llvm_ad_rgb", r#"<bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf>"#);
+    assert_eq!(
+        failing_checks(&beckmann, &opts(&[85.0])),
+        vec!["chi2 all, wi 85 deg".to_string(), "pdf integral, wi 85 deg".to_string()]
+    );
+    let phong = r#"<bsdf type="phong"><float name="exponent" value="1"/><float name="specular_reflectance" value="1"/><float name="diffuse_reflectance" value="0"/></bsdf>"#;
+    assert_eq!(
+        failing_checks(&mitsuba("llvm_ad_rgb", phong), &opts(&[0.0, 60.0])),
+        vec!["energy: max directional albedo".to_string()]
+    );
+}
+
+/// The LLVM variants' figures agree with the scalar ones' on the same BSDF:
+/// the harness draws the same random numbers in both, so a figure differs
+/// only by the rounding of the two builds of the BSDF. A lamina coat over
+/// Lambert (the same Rust code behind both variants' plugins; measured: equal
+/// to the last bit) in RGB and in spectral, and Mitsuba's `roughconductor`
+/// (GGX 0.3, Au; its LLVM kernel and its scalar C++ round differently:
+/// measured 8e-8 relative in albedo and pdf integral, 3e-5 in the chi-square
+/// statistic). Tolerances: directional albedo per angle and
+/// channel and the pdf's integral 1e-5 relative (means of 1e5 and 2e5 terms
+/// each within 1e-6); the chi-square statistic 1 % (a sample that rounds
+/// across a cell border moves one count of ~2e5); both runs pass.
+#[test]
+fn llvm_figures_agree_with_scalar() {
+    let conductor = r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><string name="material" value="Au"/></bsdf>"#;
+    let cases: &[(&str, &str, &str, &[f32])] = &[
+        (COAT_OVER_LAMBERT, "scalar_rgb", "llvm_ad_rgb", &[0.0, 60.0]),
+        (COAT_OVER_LAMBERT, "scalar_spectral", "llvm_ad_spectral", &[60.0]),
+        (conductor, "scalar_rgb", "llvm_ad_rgb", &[0.0, 60.0]),
+    ];
+    for &(xml, scalar, llvm, wi) in cases {
+        let o = Options { samples: 200_000, ..opts(wi) };
+        let t = std::time::Instant::now();
+        let a = check(&mitsuba(scalar, xml), &o);
+        let ta = t.elapsed();
+        let b = check(&mitsuba(llvm, xml), &o);
+        eprintln!("{scalar} {:.1} s, {llvm} {:.1} s: {xml}", ta.as_secs_f64(), (t.elapsed() - ta).as_secs_f64());
+        assert!(a.passed() && b.passed(), "{}\n{}", a.table(), b.table());
+        let rel = |x: f64, y: f64| (x - y).abs() / x.abs().max(1e-6);
+        let mut worst = 0f64;
+        assert_eq!(a.albedo_curve.len(), b.albedo_curve.len());
+        for ((t, x, _), (_, y, _)) in a.albedo_curve.iter().zip(&b.albedo_curve) {
+            assert_eq!(x.len(), y.len());
+            for (x, y) in x.iter().zip(y) {
+                assert!(rel(*x, *y) <= 1e-5, "{llvm} albedo at {t} deg: {y} vs {scalar} {x}");
+                worst = worst.max(rel(*x, *y));
+            }
+        }
+        let value = |r: &harness::Report, check: &str, key: &str| {
+            let c = r.results.iter().find(|c| c.check == check).unwrap_or_else(|| panic!("no {check}"));
+            c.values.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no {key} in {check}")).1
+        };
+        let mut chi2 = 0f64;
+        for deg in wi {
+            let (check, key) = (format!("pdf integral, wi {deg} deg"), "pdf_integral");
+            let (x, y) = (value(&a, &check, key), value(&b, &check, key));
+            assert!(rel(x, y) <= 1e-5, "{llvm} pdf integral at {deg}: {y} vs {x}");
+            worst = worst.max(rel(x, y));
+            let check = format!("chi2 all, wi {deg} deg");
+            let (x, y) = (value(&a, &check, "statistic"), value(&b, &check, "statistic"));
+            assert!(rel(x, y) <= 1e-2, "{llvm} chi-square statistic at {deg}: {y} vs {x}");
+            chi2 = chi2.max(rel(x, y));
+        }
+        eprintln!("{llvm}: albedo and pdf integral within {worst:.1e} of {scalar}, chi-square statistic {chi2:.1e}");
+    }
+}
+
+/// Without a usable libLLVM the LLVM variants are a clear error (exit 2)
+/// naming DRJIT_LIBLLVM_PATH, not a crash.
+#[test]
+fn llvm_without_libllvm_is_a_clear_error() {
+    let o = cli(
+        &["check", r#"<bsdf type="diffuse"/>"#, "--variant", "llvm_ad_rgb"],
+        &[("DRJIT_LIBLLVM_PATH", "/no/such/libLLVM.so")],
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("DRJIT_LIBLLVM_PATH"), "{e}");
 }
