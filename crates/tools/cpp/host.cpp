@@ -341,7 +341,8 @@ std::unique_ptr<HostBsdf> wrap(ref<Object> obj) {
     return std::make_unique<HostBsdfImpl<Float, Spectrum>>(ref<mitsuba::BSDF<Float, Spectrum>>(bsdf));
 }
 
-/// Set by init_llvm: whether it ran, and why it failed (empty on success).
+/// Set by init_llvm: whether it ran, and why it failed (empty on success);
+/// read and written under jit_mutex().
 bool g_llvm_tried = false;
 std::string g_llvm_error;
 
@@ -397,10 +398,6 @@ std::unique_ptr<HostBsdf> load_bsdf(rust::Str variant_, rust::Str xml_) {
     bool llvm = variant == "llvm_ad_rgb" || variant == "llvm_ad_spectral";
     if (variant != "scalar_rgb" && variant != "scalar_spectral" && !llvm)
         throw std::runtime_error("unsupported variant \"" + variant + "\" (supported: " + SUPPORTED + ")");
-    if (llvm && (!g_llvm_tried || !g_llvm_error.empty()))
-        throw std::runtime_error("variant " + variant + ": Dr.Jit's LLVM back end is not initialised" +
-                                 (g_llvm_error.empty() ? std::string(" (call init_llvm first)")
-                                                       : ": " + g_llvm_error));
     // Fragments without a version attribute are taken as Mitsuba 3 syntax.
     size_t open = xml.find('<');
     size_t close = xml.find('>', open);
@@ -410,8 +407,13 @@ std::unique_ptr<HostBsdf> load_bsdf(rust::Str variant_, rust::Str xml_) {
         xml.insert(name_end, " version=\"3.0.0\"");
     }
     std::unique_lock<std::mutex> guard(jit_mutex(), std::defer_lock);
-    if (llvm)
+    if (llvm) {
         guard.lock();
+        if (!g_llvm_tried || !g_llvm_error.empty())
+            throw std::runtime_error("variant " + variant + ": Dr.Jit's LLVM back end is not initialised" +
+                                     (g_llvm_error.empty() ? std::string(" (call init_llvm first)")
+                                                           : ": " + g_llvm_error));
+    }
     parser::ParserConfig config(variant);
     config.parallel = false;
     parser::ParserState state = parser::parse_string(config, xml);
