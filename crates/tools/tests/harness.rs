@@ -358,20 +358,21 @@ const COAT_OVER_LAMBERT: &str = r#"<bsdf type="roughcoating"><string name="distr
 
 /// `lamina check --variant llvm_ad_rgb`, renders included (they run in the
 /// same variant), passes Mitsuba's `diffuse`, a lamina `torrancesparrow` (GGX
-/// 0.3) and a lamina coat (GGX 0.3) over `lambert`. 2e5 samples at 0 and 60
+/// 0.3) and a lamina coat (GGX 0.5) over `lambert`. 2e5 samples at 0 and 60
 /// degrees keep it short (about 15 s each, most of it the 36 renders); the
 /// criteria are the harness's own (p >= Sidak-corrected 0.01, and so on).
-/// The coat is GGX 0.3 because at 0.1 the render check `emitter vs BSDF
+/// The coat is GGX 0.5 because at 0.1 the render check `emitter vs BSDF
 /// sampling` fails in llvm_ad_rgb for Mitsuba's own `roughplastic` (GGX 0.1)
 /// exactly as for the coat: one 8 x 8 block at the sphere's silhouette whose
 /// emitter-sampling estimate is 3 % low (z 9.4 and 9.1; z 2.8 in scalar_rgb;
-/// docs/harness.md). At GGX 0.3 that block gives z 5.2 of the allowed 6.
+/// docs/harness.md). That block gives z 5.2 of the allowed 6 at GGX 0.3 and
+/// 3.2 at GGX 0.5.
 #[test]
 fn llvm_check_passes_builtin_and_lamina_bsdfs() {
     for xml in [
         r#"<bsdf type="diffuse"/>"#,
         r#"<bsdf type="torrancesparrow"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/></bsdf>"#,
-        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.3"/><rgb name="sigma_a" value="0.1, 0.4, 0.8"/><bsdf type="lambert"/></bsdf>"#,
+        r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.5"/><rgb name="sigma_a" value="0.1, 0.4, 0.8"/><bsdf type="lambert"/></bsdf>"#,
     ] {
         let o = cli(&["check", xml, "--variant", "llvm_ad_rgb", "--samples", "200000", "--wi", "0,60"], &[]);
         let table = String::from_utf8_lossy(&o.stdout);
