@@ -1,12 +1,14 @@
 <!-- lamina bench: Mitsuba's roughplastic (nonlinear, the closed form a coat over
      Lambert has) on every surface, beside bench_coating.xml. Parameters:
-     distribution, alpha, spp, res, seed. -->
+     distribution, alpha, spp, res, seed, origin (the camera). -->
 <scene version="3.0.0">
     <default name="distribution" value="ggx"/>
     <default name="alpha" value="0.2"/>
     <default name="spp" value="32"/>
     <default name="res" value="128"/>
     <default name="seed" value="0"/>
+    <!-- the camera; lamina bench's grazing view sets "0, 0.3, 3.4" -->
+    <default name="origin" value="0, 1.6, 3.4"/>
 
     <integrator type="path">
         <integer name="max_depth" value="5"/>
@@ -15,7 +17,7 @@
     <sensor type="perspective">
         <float name="fov" value="28"/>
         <transform name="to_world">
-            <lookat origin="0, 1.6, 3.4" target="0, 0.5, 0" up="0, 1, 0"/>
+            <lookat origin="$origin" target="0, 0.5, 0" up="0, 1, 0"/>
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="$spp"/>

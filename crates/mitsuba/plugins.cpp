@@ -533,10 +533,12 @@ private:
 
     /// Rounds of record and replay of a query over a nested Mitsuba BSDF,
     /// each answering the first eval_pdf and the first sample call not yet
-    /// answered: eval_pdf 1; sample and both 1 + L over L layers (the eval
-    /// part's call and the base's sample in the first round, then one
-    /// weight's eval_pdf per layer; tests/external_calls.rs checks it).
-    uint32_t external_rounds(uint32_t op) const { return op == OpEvalPdf ? 1 : 1 + m_ext_layers; }
+    /// answered: eval_pdf 1; sample and both 2 under any number of layers
+    /// (the eval part's call and the base's sample in the first round, then
+    /// the whole stack's eval_pdf at the sampled direction, for the weight:
+    /// lamina weights a sample once, at the top; tests/external_calls.rs
+    /// checks it).
+    uint32_t external_rounds(uint32_t op) const { return op == OpEvalPdf || m_ext_layers == 0 ? 1 : 2; }
 
     /// The component index the base of `layers` coats is queried with
     /// (coating.rs's inner_context once per layer; tests/external_calls.rs

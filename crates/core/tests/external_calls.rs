@@ -10,9 +10,10 @@
 //! docs/llvm.md#nested-mitsuba-bsdfs).
 //!
 //! The first test counts the calls: eval, pdf and eval_pdf at most 1;
-//! sample at most 1 + L for a stack of L layers (the base's sample, then at
-//! every layer the sub-stack's eval_pdf at the sampled direction, for the
-//! weight); eval_pdf_sample at most 2 + L. It also checks the context of
+//! sample at most 2 over any number of layers (the base's sample, then the
+//! whole stack's eval_pdf at the sampled direction, for the weight: a stack
+//! weights its sample once, at the top); eval_pdf_sample at most 3 (1 and
+//! 2 without a layer). It also checks the context of
 //! every call against the one the shim evaluates the base with: the
 //! coat's, the component index shifted by one per layer (`inner_context`
 //! of coating.rs), L counted as the shim does, from the components. The
@@ -20,8 +21,8 @@
 //! does not depend on the directions) and is not counted.
 //!
 //! The second runs the shim's algorithm itself in Rust: each query replayed
-//! over its rounds (eval_pdf 1; sample and eval_pdf_sample 1 + L: the eval
-//! part's call and the base's sample share the first round) must miss no
+//! over its rounds (eval_pdf 1; sample and eval_pdf_sample 2, 1 without a
+//! layer: the eval part's call and the base's sample share the first round) must miss no
 //! call in the last run and give bit for bit what the query calling its
 //! base directly gives — lamina's computation depends on nothing but its
 //! inputs and those answers — and the rounds must be reached. A change to
@@ -199,7 +200,7 @@ fn directions() -> Vec<Vec3> {
 /// The most calls of one query of each kind over every coat, base, context
 /// and direction pair or sample (checking each call's context).
 #[test]
-fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_sample() {
+fn a_coat_calls_its_external_base_once_per_eval_and_at_most_twice_per_sample() {
     let dirs = directions();
     // Per number of layers (0: a vanished coat, the base alone): eval_pdf
     // (and eval, pdf), sample, eval_pdf_sample.
@@ -276,7 +277,8 @@ fn a_coat_calls_its_external_base_once_per_eval_and_once_per_layer_more_per_samp
     eprintln!("{queries} queries; most calls per layer count (eval_pdf, sample, eval_pdf_sample): {most:?}");
     for (layers, m) in most.iter().enumerate() {
         // The shim's rounds (plugins.cpp, external_rounds): exact only within these ...
-        let bound = [1, layers as u32 + 1, layers as u32 + 2];
+        let over = layers.min(1) as u32;
+        let bound = [1, 1 + over, 2 + over];
         assert!(
             m.iter().zip(&bound).all(|(a, b)| a <= b),
             "{layers} layers: more external calls than the LLVM shim replays: {m:?} > {bound:?}"
@@ -433,7 +435,7 @@ impl Replaying {
 /// is what the scalar variants compute (the same query calling the base
 /// directly), bit for bit, over every coat and base of the first test; the
 /// rounds (plugins.cpp, external_rounds: eval_pdf 1, sample and
-/// eval_pdf_sample 1 + L) suffice and are needed.
+/// eval_pdf_sample 2, 1 without a layer) suffice and are needed.
 #[test]
 fn a_query_replayed_over_its_rounds_is_the_direct_query() {
     let dirs: Vec<Vec3> = directions().into_iter().step_by(2).collect();
@@ -464,11 +466,12 @@ fn a_query_replayed_over_its_rounds_is_the_direct_query() {
                     for i in 0..12 {
                         let u1 = (i as f32 + 0.5) / 12.0;
                         let u2 = Vec2::new(((i * 7) % 12) as f32 / 12.0 + 0.01, ((i * 5) % 12) as f32 / 12.0 + 0.02);
-                        note(1, h.check(1 + l, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2)));
+                        let rounds = 1 + l.min(1);
+                        note(1, h.check(rounds, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2)));
                         let wo = dirs[i % dirs.len()];
                         note(
                             2,
-                            h.check(1 + l, &format!("{json} eval_pdf_sample {wi} {u1}"), || {
+                            h.check(rounds, &format!("{json} eval_pdf_sample {wi} {u1}"), || {
                                 m.eval_pdf_sample(&ctx, &q, wi, wo, u1, u2)
                             }),
                         );
@@ -481,6 +484,6 @@ fn a_query_replayed_over_its_rounds_is_the_direct_query() {
     eprintln!("{checked} sample queries (and their eval_pdf) replayed; most rounds needed per layer count: {most:?}");
     for (l, m) in most.iter().enumerate() {
         // (check() asserted that the rounds suffice; they are also reached.)
-        assert!(m[0] == 1 && m[1] <= 1 + l && m[2] == 1 + l, "{l} layers: rounds needed {m:?}");
+        assert!(m[0] == 1 && m[1] <= 1 + l.min(1) && m[2] == 1 + l.min(1), "{l} layers: rounds needed {m:?}");
     }
 }

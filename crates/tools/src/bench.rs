@@ -1079,11 +1079,27 @@ fn render_config(
     seed: u32,
     dir: &Path,
 ) -> Result<(render::Image, render::RenderTime), String> {
+    render_config_with(c, &[], variant, res, spp, seed, dir)
+}
+
+/// [`render_config`] with more scene parameters (`extra`, after the
+/// configuration's own).
+fn render_config_with(
+    c: &Config,
+    extra: &[(&str, String)],
+    variant: &str,
+    res: u32,
+    spp: u32,
+    seed: u32,
+    dir: &Path,
+) -> Result<(render::Image, render::RenderTime), String> {
     let mut d: Vec<(&str, String)> = c.params.iter().map(|&(k, v)| (k, v.to_string())).collect();
+    d.extend(extra.iter().cloned());
     d.push(("res", res.to_string()));
     d.push(("spp", spp.to_string()));
     d.push(("seed", render::independent_seed(seed)));
-    let tag: String = c.label.chars().map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' }).collect();
+    let name = extra.iter().fold(c.label.to_string(), |n, (k, v)| format!("{n}_{k}_{v}"));
+    let tag: String = name.chars().map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' }).collect();
     let out = dir.join(format!("{tag}_{variant}_{res}_{spp}_{seed}.exr"));
     render::render_timed(&render::scene(c.scene), variant, &d, &out)
 }
@@ -1303,6 +1319,10 @@ pub fn calls_table(ts: &[CallTiming]) -> String {
 #[derive(Clone, Debug)]
 pub struct Efficiency {
     pub config: Config,
+    /// The roughness of the coat and of roughplastic (GGX).
+    pub alpha: f32,
+    /// The camera ([`CAMERAS`]).
+    pub view: &'static str,
     /// Mean squared error against the reference, over pixels and channels.
     pub mse: f64,
     /// Median render time, seconds.
@@ -1329,6 +1349,19 @@ fn mse(a: &render::Image, b: &render::Image) -> f64 {
 /// longer timing renders, less disturbed), times the samples of the measured
 /// renders; MSE × time is then the variance-times-cost figure of merit,
 /// independent of the spp.
+/// The roughnesses of the error × time part.
+pub const EFFICIENCY_ALPHAS: [f32; 3] = [0.05, 0.2, 0.5];
+
+/// The cameras of the error × time part: the bench scenes' own (the floor
+/// seen at about 30–60° from its normal) and one 0.3 above the floor, which
+/// sees it at 80–87° (the sphere at every angle in both).
+pub const CAMERAS: [(&str, &str); 2] = [("normal", "0, 1.6, 3.4"), ("grazing", "0, 0.3, 3.4")];
+
+/// Mean squared error at equal samples, against each material's own
+/// reference, for the coat (both samplings) and roughplastic at each
+/// roughness of [`EFFICIENCY_ALPHAS`] and each view of [`CAMERAS`]; times are
+/// the CPU seconds per sample of the timing renders (GGX 0.2, the bench's
+/// camera; the instruction counts differ by under 1 % across α).
 pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<Vec<Efficiency>, String> {
     let v = "scalar_rgb";
     let cpu_per_sample = |c: &Config| -> Option<f64> {
@@ -1343,49 +1376,75 @@ pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<
         })?;
         Some(t / (o.res as f64 * o.res as f64 * o.spp as f64))
     };
-    let coat_ref = render_config(&COAT_LOCAL, v, o.mse_res, o.ref_spp, 200, &o.dir)?.0;
-    let plastic_ref = render_config(&PLASTIC_MI, v, o.mse_res, o.ref_spp, 200, &o.dir)?.0;
     let samples = o.mse_res as f64 * o.mse_res as f64 * o.mse_spp as f64;
     let mut out = Vec::new();
-    for (c, r) in [(COAT_LOCAL, &coat_ref), (COAT_GLOBAL, &coat_ref), (PLASTIC_MI, &plastic_ref)] {
-        let mut errs = Vec::new();
-        for k in 0..o.mse_reps {
-            let (img, _) = render_config(&c, v, o.mse_res, o.mse_spp, 1 + k as u32, &o.dir)?;
-            errs.push(mse(&img, r));
+    for alpha in EFFICIENCY_ALPHAS {
+        for (view, origin) in CAMERAS {
+            let extra = [("alpha", alpha.to_string()), ("origin", origin.to_string())];
+            let reference = |c: &Config| render_config_with(c, &extra, v, o.mse_res, o.ref_spp, 200, &o.dir);
+            let coat_ref = reference(&COAT_LOCAL)?.0;
+            let plastic_ref = reference(&PLASTIC_MI)?.0;
+            for (c, r) in [(COAT_LOCAL, &coat_ref), (COAT_GLOBAL, &coat_ref), (PLASTIC_MI, &plastic_ref)] {
+                let mut errs = Vec::new();
+                for k in 0..o.mse_reps {
+                    let (img, _) = render_config_with(&c, &extra, v, o.mse_res, o.mse_spp, 1 + k as u32, &o.dir)?;
+                    errs.push(mse(&img, r));
+                }
+                out.push(Efficiency {
+                    config: c,
+                    alpha,
+                    view,
+                    mse: errs.iter().sum::<f64>() / errs.len() as f64,
+                    seconds: cpu_per_sample(&c).map_or(f64::NAN, |t| t * samples),
+                    ref_mean: r.mean(),
+                });
+            }
         }
-        out.push(Efficiency {
-            config: c,
-            mse: errs.iter().sum::<f64>() / errs.len() as f64,
-            seconds: cpu_per_sample(&c).map_or(f64::NAN, |t| t * samples),
-            ref_mean: r.mean(),
-        });
     }
     Ok(out)
 }
 
 pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
     let mut s = format!(
-        "error × time, scalar_rgb, {}×{} px, {} spp (MSE: mean of {} seeds, against {} spp references; time: CPU seconds per sample of the timing renders above × the samples):\n",
+        "error × time, scalar_rgb, {}×{} px, {} spp (MSE: mean of {} seeds, against {} spp references of the same material; time: CPU seconds per sample of the timing renders above × the samples); target: the coat (local) ≤ 1.0× roughplastic at every α and view:\n",
         o.mse_res, o.mse_res, o.mse_spp, o.mse_reps, o.ref_spp
     );
-    let plastic = es.iter().find(|e| e.config.label == PLASTIC_MI.label).map(|e| e.mse_time());
     let _ = writeln!(
         s,
-        "{:<30} {:>11} {:>9} {:>12} {:>14} {:>10}",
-        "mode", "MSE", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
+        "{:<30} {:>5} {:<8} {:>11} {:>9} {:>12} {:>14} {:>10}",
+        "mode", "alpha", "view", "MSE", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
     );
+    let plastic = |e: &Efficiency| {
+        es.iter()
+            .find(|p| p.config.label == PLASTIC_MI.label && p.alpha == e.alpha && p.view == e.view)
+            .map(|p| p.mse_time())
+    };
+    let mut verdicts = Vec::new();
     for e in es {
+        let ratio = plastic(e).map_or(f64::NAN, |p| e.mse_time() / p);
         let _ = writeln!(
             s,
-            "{:<30} {:>11.3e} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
+            "{:<30} {:>5} {:<8} {:>11.3e} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
             e.config.label,
+            e.alpha,
+            e.view,
             e.mse,
             e.seconds,
             e.mse_time(),
-            plastic.map_or(f64::NAN, |p| e.mse_time() / p),
+            ratio,
             e.ref_mean
         );
+        if e.config.label == COAT_LOCAL.label {
+            verdicts.push(format!(
+                "α {} {}: {:.3} ({})",
+                e.alpha,
+                e.view,
+                ratio,
+                if ratio <= 1.0 { "met" } else { "not met" }
+            ));
+        }
     }
+    let _ = writeln!(s, "  MSE × time of the coat (local) ÷ roughplastic's: {}", verdicts.join(", "));
     s
 }
 
