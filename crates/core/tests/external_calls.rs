@@ -467,7 +467,10 @@ fn a_query_replayed_over_its_rounds_is_the_direct_query() {
                         let u1 = (i as f32 + 0.5) / 12.0;
                         let u2 = Vec2::new(((i * 7) % 12) as f32 / 12.0 + 0.01, ((i * 5) % 12) as f32 / 12.0 + 0.02);
                         let rounds = 1 + l.min(1);
-                        note(1, h.check(rounds, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2)));
+                        note(
+                            1,
+                            h.check(rounds, &format!("{json} sample {wi} {u1}"), || m.sample(&ctx, &q, wi, u1, u2)),
+                        );
                         let wo = dirs[i % dirs.len()];
                         note(
                             2,

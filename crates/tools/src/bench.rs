@@ -1021,7 +1021,7 @@ impl Default for MitsubaOptions {
             mse_res: 64,
             mse_spp: 16,
             ref_spp: 2048,
-            mse_reps: 3,
+            mse_reps: 6,
             dir: PathBuf::from("target/bench"),
         }
     }

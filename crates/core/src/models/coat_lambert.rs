@@ -54,15 +54,14 @@ pub struct CoatLambert {
     sigma_d: Spectrum,
     specular: Spectrum,
     tables: Arc<Tables>,
-    reflectance: Spectrum,
     sampling: Sampling,
     /// The internal-reflection series of a diffuse base: 1 / (1 − ρ r̄_τ)
     /// in the physical form, 1 / (1 − ρ F_int ā) in the lossless one.
     series: Spectrum,
     /// What the series divides by ρ: r̄_τ (physical) or F_int ā (lossless).
     series_k: Spectrum,
-    /// The base's reflectance when it varies per query (`reflectance`,
-    /// `series` and `diffuse` then hold those of ρ = 0.5, unused).
+    /// The base's reflectance when it varies per query (`series`,
+    /// `diffuse` and `exit` then hold those of ρ = 0.5, unused).
     varying: Option<SpecParam>,
     /// ρ · series / (π η²): the base's term is this times T(θi) T(θo) cos θo
     /// without absorption (the refracted cosine cancels against the
@@ -70,6 +69,9 @@ pub struct CoatLambert {
     diffuse: Spectrum,
     /// The transmittances of the diffuse term.
     transmit: Transmit,
+    /// What the base sends back out of the coat (`Layer::exit_energy`, the
+    /// local sampling weight), of the constant reflectance.
+    exit: f32,
 }
 
 impl CoatLambert {
@@ -96,13 +98,13 @@ impl CoatLambert {
             sigma_d,
             specular,
             tables,
-            reflectance,
             sampling,
             series: Vec4::ONE,
             series_k: Vec4::ZERO,
             varying,
             diffuse: Vec4::ZERO,
             transmit: Transmit::Lossless,
+            exit: 0.0,
         };
         // Stack::series for a diffuse base: ρ̄ is the base's albedo estimate.
         let l = k.layer();
@@ -122,6 +124,7 @@ impl CoatLambert {
         };
         k.series_k = series_k;
         k.transmit = transmit;
+        k.exit = k.exit_energy(reflectance);
         (k.series, k.diffuse) = k.base_terms(reflectance);
         Some(k)
     }
@@ -133,14 +136,22 @@ impl CoatLambert {
         (series, reflectance * series * (std::f32::consts::FRAC_1_PI / (self.eta * self.eta)))
     }
 
+    /// `Layer::exit_energy` of a base of reflectance ρ (as the general
+    /// stack computes it, so that the two sample alike).
+    #[inline]
+    fn exit_energy(&self, reflectance: Spectrum) -> f32 {
+        self.layer().exit_energy(reflectance, !matches!(self.transmit, Transmit::Lossless))
+    }
+
     /// The kernel at query `q`: the constants, or those of the query's ρ.
     #[inline]
     pub fn at(&self, q: &Query) -> CoatLambertAt<'_> {
         match &self.varying {
-            None => CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse },
+            None => CoatLambertAt { k: self, diffuse: self.diffuse, exit: self.exit },
             Some(p) => {
                 let reflectance = p.get(q);
-                CoatLambertAt { k: self, reflectance, diffuse: self.base_terms(reflectance).1 }
+                let exit = self.exit_energy(reflectance);
+                CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
             }
         }
     }
@@ -176,10 +187,9 @@ impl CoatLambert {
     /// What depends on wi alone: Stack::p_spec with both lobes enabled,
     /// T(θi) and the diffuse term's transmittance at θi.
     #[inline]
-    fn at_wi(&self, l: &Layer, wi: Vec3, reflectance: Spectrum) -> AtWi {
+    fn at_wi(&self, l: &Layer, wi: Vec3, exit: f32) -> AtWi {
         let (r, tr) = (self.tables.r(wi.z), self.tables.t(wi.z));
-        let physical = !matches!(self.transmit, Transmit::Lossless);
-        let p = l.spec_probability(self.sampling, wi, r, tr, || l.exit_energy(reflectance, physical));
+        let p = l.spec_probability(self.sampling, wi, r, tr, || exit);
         let t_diffuse = match &self.transmit {
             Transmit::Physical(t) => Vec4::splat(Tables::lookup(t, wi.z)),
             Transmit::Absorbed(a) => Vec4::from_array(std::array::from_fn(|c| Tables::lookup(&a[c], wi.z))),
@@ -230,8 +240,9 @@ struct AtWi {
 #[derive(Clone, Copy, Debug)]
 pub struct CoatLambertAt<'a> {
     k: &'a CoatLambert,
-    reflectance: Spectrum,
     diffuse: Spectrum,
+    /// [`CoatLambert::exit_energy`] of this reflectance.
+    exit: f32,
 }
 
 impl Bsdf for CoatLambert {
@@ -243,13 +254,13 @@ impl Bsdf for CoatLambert {
     #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         debug_assert!(self.varying.is_none(), "a varying base is evaluated through CoatLambert::at");
-        CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse }.eval_pdf(ctx, wi, wo)
+        self.at(&Query::RGB).eval_pdf(ctx, wi, wo)
     }
 
     #[inline]
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
         debug_assert!(self.varying.is_none(), "a varying base is sampled through CoatLambert::at");
-        CoatLambertAt { k: self, reflectance: self.reflectance, diffuse: self.diffuse }.sample(ctx, wi, u1, u2)
+        self.at(&Query::RGB).sample(ctx, wi, u1, u2)
     }
 }
 
@@ -269,7 +280,7 @@ impl Bsdf for CoatLambertAt<'_> {
         }
         let k = self.k;
         let l = k.layer();
-        k.eval_pdf_with(&l, wi, wo, &k.at_wi(&l, wi, self.reflectance), self.diffuse)
+        k.eval_pdf_with(&l, wi, wo, &k.at_wi(&l, wi, self.exit), self.diffuse)
     }
 
     #[inline]
@@ -278,7 +289,7 @@ impl Bsdf for CoatLambertAt<'_> {
             return None;
         }
         let l = self.k.layer();
-        self.sample_with(&l, wi, u1, u2, &self.k.at_wi(&l, wi, self.reflectance))
+        self.sample_with(&l, wi, u1, u2, &self.k.at_wi(&l, wi, self.exit))
     }
 
     /// The lobe probability and T(θi) read once for both halves.
@@ -296,7 +307,7 @@ impl Bsdf for CoatLambertAt<'_> {
         }
         let k = self.k;
         let l = k.layer();
-        let w = k.at_wi(&l, wi, self.reflectance);
+        let w = k.at_wi(&l, wi, self.exit);
         let e = if wo.z > 0.0 { k.eval_pdf_with(&l, wi, wo, &w, self.diffuse) } else { (Vec4::ZERO, 0.0) };
         (e, self.sample_with(&l, wi, u1, u2, &w))
     }
