@@ -229,8 +229,10 @@ fn bad_input_is_a_clear_mitsuba_error() {
 
 #[test]
 fn unsupported_variant_names_the_supported_ones() {
-    let e = MitsubaBsdf::load("llvm_ad_rgb", r#"<bsdf type="lambert"/>"#).err().unwrap();
-    assert!(e.contains("scalar_rgb") && e.contains("scalar_spectral"), "{e}");
+    let e = MitsubaBsdf::load("cuda_ad_rgb", r#"<bsdf type="lambert"/>"#).err().unwrap();
+    for v in ["scalar_rgb", "scalar_spectral", "llvm_ad_rgb", "llvm_ad_spectral"] {
+        assert!(e.contains(v), "{e}");
+    }
 }
 
 #[test]
