@@ -149,9 +149,9 @@ fn least_squares(rows: &[([f32; 4], f32)]) -> [f32; 4] {
         m.swap(i, p);
         for r in 0..4 {
             if r != i {
-                let f = m[r][i] / m[i][i];
-                for c in 0..5 {
-                    m[r][c] -= f * m[i][c];
+                let (f, pivot) = (m[r][i] / m[i][i], m[i]);
+                for (x, p) in m[r].iter_mut().zip(pivot) {
+                    *x -= f * p;
                 }
             }
         }
