@@ -150,7 +150,8 @@ impl CoatLambert {
             None => CoatLambertAt { k: self, diffuse: self.diffuse, exit: self.exit },
             Some(p) => {
                 let reflectance = p.get(q);
-                let exit = self.exit_energy(reflectance);
+                // Only local sampling reads the weight.
+                let exit = if self.sampling == Sampling::Local { self.exit_energy(reflectance) } else { 0.0 };
                 CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
             }
         }
@@ -241,7 +242,8 @@ struct AtWi {
 pub struct CoatLambertAt<'a> {
     k: &'a CoatLambert,
     diffuse: Spectrum,
-    /// [`CoatLambert::exit_energy`] of this reflectance.
+    /// [`CoatLambert::exit_energy`] of this reflectance (local sampling's
+    /// weight; unused, 0 for a varying base, in global sampling).
     exit: f32,
 }
 
@@ -262,10 +264,6 @@ impl Bsdf for CoatLambert {
         debug_assert!(self.varying.is_none(), "a varying base is sampled through CoatLambert::at");
         self.at(&Query::RGB).sample(ctx, wi, u1, u2)
     }
-}
-
-impl CoatLambertAt<'_> {
-    const FLAGS: u32 = (Lambert::FLAGS | flags::GLOSSY_REFLECTION | flags::FRONT_SIDE) & !flags::BACK_SIDE;
 }
 
 impl Bsdf for CoatLambertAt<'_> {
@@ -292,7 +290,8 @@ impl Bsdf for CoatLambertAt<'_> {
         self.sample_with(&l, wi, u1, u2, &self.k.at_wi(&l, wi, self.exit))
     }
 
-    /// The lobe probability and T(θi) read once for both halves.
+    /// What depends on wi alone ([`CoatLambert::at_wi`]) read once for
+    /// both halves.
     #[inline]
     fn eval_pdf_sample(
         &self,
@@ -314,6 +313,8 @@ impl Bsdf for CoatLambertAt<'_> {
 }
 
 impl CoatLambertAt<'_> {
+    const FLAGS: u32 = (Lambert::FLAGS | flags::GLOSSY_REFLECTION | flags::FRONT_SIDE) & !flags::BACK_SIDE;
+
     /// `sample` given what depends on wi alone.
     #[inline]
     fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, w: &AtWi) -> Option<Sample> {
