@@ -5,12 +5,10 @@
 //! the normal, behind) for the walk and for the closed form at several
 //! β, and the β whose relative error over those caps is least (squares).
 //! `cargo run --release --example glossy_azimuth -p lamina-core -- [walks] [filter]`
-use glam::{Vec3, Vec4};
-use lamina_core::bsdf::Context;
-use lamina_core::material::{ColorMode, Material, Query};
+mod common;
+use glam::Vec3;
+use lamina_core::material::{ColorMode, Material};
 use lamina_core::models::glossy_coat::BETA_FORCED;
-use lamina_core::testkit;
-use rayon::prelude::*;
 use std::sync::atomic::Ordering;
 
 const METALS: [(&str, [f32; 3], [f32; 3]); 4] = [
@@ -22,9 +20,7 @@ const METALS: [(&str, [f32; 3], [f32; 3]); 4] = [
 
 /// Mean f·cos (over the three channels) over a cap of half-angle `deg` around `c`.
 fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> f32 {
-    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
-    let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
-    let s = rows.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32;
+    let s = common::cap(mat, wi, c, deg, k);
     (s.x + s.y + s.z) / 3.0
 }
 

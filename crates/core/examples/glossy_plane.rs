@@ -2,17 +2,13 @@
 //! incidence (mean over 5° caps every 10°, negative angles on the mirror
 //! side), for one material and view.
 //! `cargo run --release --example glossy_plane -- '<json>' <view deg> [walks]`
-use glam::{Vec3, Vec4};
-use lamina_core::bsdf::Context;
-use lamina_core::material::{ColorMode, Material, Query};
-use lamina_core::testkit;
-use rayon::prelude::*;
+mod common;
+use glam::Vec3;
+use lamina_core::material::{ColorMode, Material};
 
-/// Mean f·cos (over the three channels) over a cap of half-angle `deg` around `c`, rows in parallel.
+/// Mean f·cos (over the three channels) over a cap of half-angle `deg` around `c`.
 fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> f32 {
-    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
-    let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
-    let s = rows.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32;
+    let s = common::cap(mat, wi, c, deg, k);
     (s.x + s.y + s.z) / 3.0
 }
 

@@ -1,10 +1,10 @@
 //! Closed form against the random walk on glossy stacks: directional albedo
 //! and the mean of f·cos over a 5° cap at the mirror direction, per view.
 //! `cargo run --release --example glossy_probe -- [form] [walks]`
+mod common;
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
-use lamina_core::testkit;
 use rayon::prelude::*;
 
 pub const METALS: [(&str, [f32; 3], [f32; 3]); 4] = [
@@ -45,12 +45,6 @@ fn albedo(mat: &Material, wi: Vec3, n: usize, seed: u64) -> Vec4 {
         })
         .collect();
     chunks.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32
-}
-/// Mean f·cos over a cap of half-angle `deg` around `c`, rows in parallel.
-fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
-    let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
-    let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
-    rows.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32
 }
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -113,9 +107,9 @@ fn main() {
             let aw1 = if skip { Vec4::ONE } else { albedo(&w1, wi, 10_000, 11) };
             let aw2 = if skip { Vec4::ONE } else { albedo(&w2, wi, 10_000, 13) };
             let aw = (aw1 + aw2) * 0.5;
-            let cc = cap(&closed, wi, mirror, 5.0, 24);
-            let cw1 = cap(&w1, wi, mirror, 5.0, 24);
-            let cw2 = cap(&w2, wi, mirror, 5.0, 24);
+            let cc = common::cap(&closed, wi, mirror, 5.0, 24);
+            let cw1 = common::cap(&w1, wi, mirror, 5.0, 24);
+            let cw2 = common::cap(&w2, wi, mirror, 5.0, 24);
             let cw = (cw1 + cw2) * 0.5;
             let rel = |a: Vec4, b: Vec4| ((a.x + a.y + a.z) / (b.x + b.y + b.z) - 1.0) * 100.0;
             line_a += &format!(
