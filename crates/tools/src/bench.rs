@@ -828,7 +828,9 @@ pub fn layer_table(rows: &[(usize, f64, f64)]) -> String {
         "coats", "ns/eval", "×1", "+layer", "ns/sample", "×1", "+layer"
     );
     // The single coat as users get it (row 1: the kernel).
-    let one = rows[rows.len().min(2) - 1];
+    let Some(&one) = rows.get(1).or(rows.first()) else {
+        return s;
+    };
     for (i, &(n, e, smp)) in rows.iter().enumerate() {
         let label = if i == 0 { "1 (general stack, no kernel)".to_string() } else { n.to_string() };
         let (de, ds) = if i >= 2 { (e - rows[i - 1].1, smp - rows[i - 1].2) } else { (f64::NAN, f64::NAN) };
