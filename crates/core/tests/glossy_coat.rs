@@ -72,6 +72,14 @@ fn stacks() -> Vec<(&'static str, String, String, &'static [f32])> {
             &[0.0, 45.0, 70.0],
         ),
         (
+            // 13–19 % too dim in the cap before the widening was corrected
+            // for the base's roughness (glossy_fit::BASE).
+            "GGX 0.5 / 1.5 over GGX 0.2 Cu",
+            r#""distribution": "ggx", "alpha": 0.5, "int_ior": 1.5"#.into(),
+            format!(r#"{{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2, {CU}}}"#),
+            &[0.0, 45.0, 70.0],
+        ),
+        (
             "GGX 0.2 / 1.5 over GGX 0.05 Ag",
             r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5"#.into(),
             format!(r#"{{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.05, {AG}}}"#),

@@ -168,6 +168,34 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.3 coat, η 1.5, over GGX 0.1 copper (Cu)",
         coat("ggx", 0.3, 1.5, rough_metal("Cu", 0.1)),
     );
+    // Rough coats over rough conductors and Beckmann coats over glossy bases
+    // (issue #12's grid beyond the bench's stacks).
+    for b in [0.2, 0.3] {
+        add(
+            &format!("ggx0.5-copper{b}"),
+            &format!("GGX 0.5 coat, η 1.5, over GGX {b} copper (Cu)"),
+            coat("ggx", 0.5, 1.5, rough_metal("Cu", b)),
+        );
+    }
+    let mut beckmann_base = rough_metal("Cu", 0.2);
+    beckmann_base["distribution"] = json!("beckmann");
+    add(
+        "ggx0.3-copper-beckmann0.2",
+        "GGX 0.3 coat, η 1.5, over Beckmann 0.2 copper (Cu)",
+        coat("ggx", 0.3, 1.5, beckmann_base),
+    );
+    let mut aluminium = rough_metal("Al", 0.2);
+    aluminium["distribution"] = json!("beckmann");
+    add(
+        "beckmann0.4-eta1.3-aluminium0.2",
+        "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",
+        coat("beckmann", 0.4, 1.3, aluminium),
+    );
+    add(
+        "beckmann0.4-eta1.3-mirror",
+        "Beckmann 0.4 coat, η 1.3, over a smooth conductor (aluminium, Al)",
+        coat("beckmann", 0.4, 1.3, json!({"type": "smoothconductor", "material": "Al"})),
+    );
     add(
         "ggx0.5-mirror",
         "GGX 0.5 coat, η 1.5, over a smooth conductor (gold, Au)",

@@ -239,6 +239,23 @@ fn default_form_meets_the_albedo_target_over_rough_ggx() {
     check_targets(&rows);
 }
 
+/// The default closed form against the slab at a rough GGX coat over a
+/// moderately rough GGX conductor (GGX 0.5, η 1.5, over GGX 0.2 copper):
+/// every measure within the glossy targets (albedo 5 %, lobe 10 %) beyond
+/// 2 se at 0, 45 and 70° (se ≈ 0.3 % in albedo, 0.2–0.5 % in the caps at
+/// 4096 spp). Before the widening was corrected for the base's roughness
+/// (`glossy_fit::BASE`) its mirror caps were 13–18 % too dim (against the
+/// walk, `cargo run --release --example glossy_grid -p lamina-core`); the
+/// slab now puts them at −4.0 / −5.9 / −6.2 %.
+#[test]
+fn default_form_meets_the_targets_over_moderately_rough_ggx() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(&["ggx0.5-copper0.2"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 9);
+    check_targets(&rows);
+}
+
 fn check_targets(rows: &[Row]) {
     assert!(!rows.is_empty());
     let misses: Vec<_> = rows
