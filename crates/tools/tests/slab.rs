@@ -246,7 +246,7 @@ fn default_form_meets_the_albedo_target_over_rough_ggx() {
 /// 4096 spp). Before the widening was corrected for the base's roughness
 /// (`glossy_fit::BASE`) its mirror caps were 13–18 % too dim (against the
 /// walk, `cargo run --release --example glossy_grid -p lamina-core`); the
-/// slab now puts them at −4.0 / −5.9 / −6.2 %.
+/// slab puts them at −3.9 / −5.9 / −6.3 % (docs/slab-glossy-283fdca.txt).
 #[test]
 fn default_form_meets_the_targets_over_moderately_rough_ggx() {
     let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };

@@ -89,22 +89,23 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-glossy-beta3.txt): every glossy built-in stack within the targets
-//! (albedo 5 %, lobe 10 %) at 0/45/70° (coated gold, copper, silver,
-//! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper,
-//! Beckmann 0.5 over Beckmann 0.5 copper, the mirrors) but one row: GGX 0.5
-//! over a gold mirror at 70°, off cap +12.5 % (the lobe too wide there: 40°
-//! from the normal on the mirror side +16 % against the walk, +11 % with
-//! the direct lobe alone, `examples/glossy_plane.rs`). Rough over rough
-//! missed its mirror caps at 45 and 70° by −13 % and its off cap at 70° by
-//! −17 % while the compensation was even in azimuth (now +2.0, −3.2,
-//! −1.3 %). Known misses beyond the built-in stacks: the mirror caps of
-//! GGX 0.5 coats over GGX 0.1–0.3 bases (−11 to −20 %, at normal incidence
-//! too: the direct lobe's widening), the mirror cap of a Beckmann 0.4 /
-//! η 1.3 coat over Beckmann 0.2 aluminium at 70° (−16 % against the walk),
-//! Beckmann 0.5 over Beckmann 0.7 copper at 0° (albedo +7 %, which neither
-//! change here touches). Rough GGX coats over rough GGX bases are within
-//! 2.7 % in albedo since κ0 depends on both roughnesses (−8 to −15 % before).
+//! docs/slab-glossy-283fdca.txt): 112 of the 123 glossy rows within the
+//! targets (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper,
+//! silver, aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper,
+//! GGX 0.5 over GGX 0.2 and 0.3 copper, Beckmann 0.5 over Beckmann 0.5
+//! copper, the mirrors, every row; misses: GGX 0.5 over a gold mirror at
+//! 70°, off cap +12.5 % (the lobe too wide there: 40° from the normal on
+//! the mirror side +16 % against the walk, +11 % with the direct lobe
+//! alone, `examples/glossy_plane.rs`); GGX 0.3 over Beckmann 0.2 copper
+//! (mirror caps −18 to −26 %: light scattered more than once under the
+//! interface that the compensation spreads instead of leaving near the
+//! lobe; a nearly smooth coat over that base is already 7–24 % low near the
+//! mirror at 45°); a Beckmann 0.4 / η 1.3 coat at 70° over Beckmann 0.2
+//! aluminium (−13.9 %) and over a smooth conductor (mirror caps −8 to −13 %,
+//! off caps 2–4× the slab's small values: the lobe over a mirror has GGX's
+//! tails; a Beckmann-shaped one, tried, gained up to 1.6 % energy over a
+//! white mirror). Beyond the slab's stacks (walk): Beckmann 0.5 over
+//! Beckmann 0.7 copper at 0° (albedo +7 %).
 //! Cost: `lamina bench --parts ladder`, coated conductor: 202 ns per eval,
 //! lossless 136 (1.48×; 1.54× on the parent commit under the same load).
 
