@@ -16,6 +16,7 @@ pub(crate) mod registry;
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::ior;
+use crate::models::coat2_lambert::Coat2Lambert;
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{Diffuse, Form, Layer, Sampling, Stack, StackDiffuse, MAX_LAYERS};
 use crate::models::external::External;
@@ -312,6 +313,11 @@ macro_rules! with_model {
                 let $b = &at;
                 $e
             }
+            (Prebound::Coat2Lambert(k), _) if k.handles($ctx) => {
+                let at = k.at($q);
+                let $b = &at;
+                $e
+            }
             (_, Model::Stack(_)) => $m.with_bound($q, |bound| dispatch!(bound, $b => $e)),
             (_, leaf) => {
                 let $b = bind_leaf(leaf, $q);
@@ -324,8 +330,9 @@ macro_rules! with_model {
 /// A model bound once when the material is created, so that its queries
 /// skip the binding: a single model whose parameters are all constants (RGB
 /// mode, no slots, not an external BSDF), or the specialised kernel of one
-/// rough coat of constant parameters over Lambert ([`CoatLambert`]; the
-/// base's reflectance may be a slot or a spectral table).
+/// rough coat of constant parameters over Lambert ([`CoatLambert`]) or of
+/// two in the physical form ([`Coat2Lambert`]; in both the base's
+/// reflectance may be a slot or a spectral table).
 // The leaf stays inline: queries read it without following a pointer.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
@@ -333,6 +340,7 @@ enum Prebound {
     None,
     Leaf(Leaf<'static>),
     CoatLambert(Box<CoatLambert>),
+    Coat2Lambert(Box<Coat2Lambert>),
 }
 
 impl Prebound {
@@ -341,7 +349,7 @@ impl Prebound {
             // The kernel reads a varying base reflectance per query itself.
             Model::Stack(s) => match s.coat_lambert() {
                 Some(k) => Self::CoatLambert(Box::new(k)),
-                None => Self::None,
+                None => s.coat2_lambert().map_or(Self::None, |k| Self::Coat2Lambert(Box::new(k))),
             },
             _ if slot_count > 0 => Self::None,
             // Tabulated spectra depend on the query's wavelengths.
@@ -355,6 +363,7 @@ impl Prebound {
     fn heap_bytes(&self) -> usize {
         match self {
             Prebound::CoatLambert(k) => std::mem::size_of::<CoatLambert>() + k.heap_bytes(),
+            Prebound::Coat2Lambert(k) => std::mem::size_of::<Coat2Lambert>() + k.heap_bytes(),
             _ => 0,
         }
     }

@@ -323,6 +323,144 @@ fn coat_over_lambert_kernel_equals_the_stack() {
     }
 }
 
+/// The kernel of two rough coats over Lambert (constant coat parameters,
+/// physical form: `models/coat2_lambert.rs`) gives the general stack's
+/// values, as the one-coat kernel does: against the same material without
+/// its prebound kernel (its base's reflectance in a slot), the same eval
+/// and sample weights to 1e-6 relative, the same pdfs and sampled
+/// directions (with their lobe and component) exactly, over a grid of
+/// directions and random numbers, for the constant base, a slotted one and
+/// the spectral mode (a base reflectance per wavelength). Stacks: the
+/// bench's GGX 0.2 coats (η 1.5 over 1.7), Beckmann coats absorbing in
+/// both layers with a tinted specular scale and global sampling, an inner
+/// coat of lower index (η1 < 1: the base's light is proposed inside it),
+/// an outer coat of lower index than the medium above (η0 < 1: total
+/// reflection from outside) and near-smooth coats. And the stacks the
+/// kernel does not take (a smooth coat, a textured roughness, the lossless
+/// form, four coats, a glossy base) fall back to the general stack.
+#[test]
+fn two_coats_over_lambert_kernel_equals_the_stack() {
+    let two = |outer: &str, inner: &str, base: &str| {
+        format!(r#"{{"type": "roughcoating", {outer}, "base": {{"type": "roughcoating", {inner}, "base": {base}}}}}"#)
+    };
+    let stacks = [
+        (
+            r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5"#,
+            r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.7, "ext_ior": 1.5"#,
+        ),
+        (
+            r#""alpha": 0.4, "int_ior": 1.6, "sigma_a": [0.4, 0.1, 1.3], "thickness": 0.7, "specular_reflectance": [1, 0.8, 0.6], "sampling": "global""#,
+            r#""alpha": 0.1, "int_ior": 2.0, "ext_ior": 1.6, "sigma_a": [1.2, 0.3, 0.1], "thickness": 0.5"#,
+        ),
+        (
+            r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.7, "sigma_a": 0.3"#,
+            r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.3, "ext_ior": 1.7"#,
+        ),
+        (
+            r#""distribution": "ggx", "alpha": 0.25, "int_ior": 1.2, "ext_ior": 1.5"#,
+            r#""alpha": 0.3, "int_ior": 1.6, "ext_ior": 1.2, "sampling": "global""#,
+        ),
+        (
+            r#""distribution": "ggx", "alpha": 0.01, "int_ior": 1.33"#,
+            r#""alpha": 0.02, "int_ior": 1.5, "ext_ior": 1.33, "sigma_a": [0.5, 0.2, 0.0]"#,
+        ),
+    ];
+    let rho = [0.2f32, 0.45, 0.8];
+    let slots = [rho[0], rho[1], rho[2], 0.0];
+    let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
+    let spectral_q =
+        Query { wavelengths: Vec4::new(450.0, 520.0, 600.0, 680.0), slots: &[], user: std::ptr::null(), n_channels: 4 };
+    let ctx = Context::default();
+    let dirs: Vec<Vec3> = [0.0f32, 20.0, 45.0, 70.0, 85.0, 89.9]
+        .iter()
+        .flat_map(|&t| [0.0f32, 60.0, 150.0, 240.0].map(move |p| (t.to_radians(), p.to_radians())))
+        .map(|(t, p)| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()))
+        .collect();
+    let close = |a: Vec4, b: Vec4| (a - b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1e-30);
+    // Whether a material's queries run a prebound kernel (it owns its heap
+    // bytes; both clones, whose vectors have the same capacities).
+    let prebound = |mat: &Material| mat.clone().heap_bytes() > mat.clone().without_prebinding().heap_bytes();
+    let base = format!(r#"{{"type": "lambert", "reflectance": [{}, {}, {}]}}"#, rho[0], rho[1], rho[2]);
+    let slot = r#"{"type": "lambert", "reflectance": {"slot": 0}}"#;
+    let spectrum = r#"{"type": "lambert", "reflectance": {"wavelengths": [400, 550, 700], "values": [0.2, 0.5, 0.8]}}"#;
+    let mut spectral_stacks = 0;
+    // The kernel against the general stack: (kernel, its query, stack, its query).
+    let agree = |name: &str, kernel: &Material, kq: &Query, stack: &Material, sq: &Query| {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let mut kinds = [0usize; 3];
+        for &wi in &dirs {
+            for &wo in &dirs {
+                let (e, p) = kernel.eval_pdf(&ctx, kq, wi, wo);
+                let (e2, p2) = stack.eval_pdf(&ctx, sq, wi, wo);
+                assert!(close(e, e2), "{name}: eval_pdf {wi} {wo}: {e} vs {e2}");
+                assert_eq!(p, p2, "{name}: pdf {wi} {wo}");
+                assert_eq!(kernel.eval(&ctx, kq, wi, wo), e, "{name}: eval");
+                assert_eq!(kernel.pdf(&ctx, kq, wi, wo), p, "{name}: pdf");
+            }
+            for _ in 0..300 {
+                let (u1, u2) = (rng.random::<f32>(), Vec2::new(rng.random(), rng.random()));
+                match (kernel.sample(&ctx, kq, wi, u1, u2), stack.sample(&ctx, sq, wi, u1, u2)) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        let (ka, kb) = ((a.wo, a.pdf, a.sampled_type), (b.wo, b.pdf, b.sampled_type));
+                        assert_eq!(ka, kb, "{name}: sample {wi} {u1} {u2}");
+                        assert_eq!(a.sampled_component, b.sampled_component, "{name}: sample");
+                        assert!(close(a.weight, b.weight), "{name}: sample weight {} vs {}", a.weight, b.weight);
+                        kinds[a.sampled_component as usize] += 1;
+                    }
+                    (a, b) => panic!("{name}: sample {wi} {u1} {u2}: {a:?} vs {b:?}"),
+                }
+            }
+        }
+        // Every lobe was drawn: the test compares all three paths.
+        assert!(kinds.iter().all(|&n| n > 0), "{name}: lobes drawn {kinds:?}");
+    };
+    for (i, (outer, inner)) in stacks.iter().enumerate() {
+        let kernel = m(&two(outer, inner, &base));
+        let slotted = m(&two(outer, inner, slot));
+        let stack = slotted.clone().without_prebinding();
+        assert!(prebound(&kernel) && prebound(&slotted), "stack {i}: no kernel");
+        agree(&format!("stack {i}"), &kernel, &Query::RGB, &stack, &q);
+        agree(&format!("stack {i}, slotted"), &slotted, &q, &stack, &q);
+        // (RGB absorption needs the RGB mode.)
+        if let Ok(spectral) = Material::from_json(&two(outer, inner, spectrum), ColorMode::Spectral) {
+            assert!(prebound(&spectral), "stack {i}, spectral: no kernel");
+            let general = spectral.clone().without_prebinding();
+            agree(&format!("stack {i}, spectral"), &spectral, &spectral_q, &general, &spectral_q);
+            spectral_stacks += 1;
+        }
+    }
+    assert!(spectral_stacks >= 3, "{spectral_stacks} stacks in the spectral mode");
+    let (outer, inner) = stacks[0];
+    let others = [
+        two(r#""alpha": 0, "int_ior": 1.5"#, inner, &base),
+        two(r#""distribution": "ggx", "alpha": {"slot": 1}, "int_ior": 1.5"#, inner, &base),
+        two(&format!(r#"{outer}, "form": "lossless""#), inner, &base),
+        two(
+            outer,
+            inner,
+            &two(
+                r#""alpha": 0.3, "int_ior": 1.3, "ext_ior": 1.7"#,
+                r#""alpha": 0.3, "int_ior": 1.6, "ext_ior": 1.3"#,
+                &base,
+            ),
+        ),
+        two(outer, inner, r#"{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2}"#),
+    ];
+    let slots2 = [0.2f32, 0.2, 0.0, 0.0];
+    let q2 = Query { wavelengths: Vec4::ZERO, slots: &slots2, user: std::ptr::null(), n_channels: 3 };
+    for json in &others {
+        let mat = m(json);
+        assert!(!prebound(&mat), "{json}: a kernel");
+        let general = mat.clone().without_prebinding();
+        for &wi in &dirs {
+            for &wo in &dirs {
+                assert_eq!(mat.eval_pdf(&ctx, &q2, wi, wo), general.eval_pdf(&ctx, &q2, wi, wo), "{json}");
+            }
+        }
+    }
+}
+
 /// Directional albedo by the material's own sampler: the mean sample weight
 /// over `n` samples of a fixed seed (unbiased for the closed form and the walk,
 /// which shares its sampler), RGB.
@@ -389,16 +527,24 @@ fn physical_form_equals_the_walk_over_lambert() {
 /// `Material::eval_pdf_sample` (one call per path vertex, where models may
 /// share the work that depends on wi alone: the coat-over-Lambert kernel
 /// reads its lobe probability and T(θi) once) returns exactly what
-/// `eval_pdf` and `sample` return, bit for bit, for the kernel (constant
-/// and slotted base), the general stack and single models; and each half
-/// alone where the other's input is invalid.
+/// `eval_pdf` and `sample` return, bit for bit, for the kernels of one and
+/// two coats (constant and slotted base), the general stack and single
+/// models; and each half alone where the other's input is invalid.
 #[test]
 fn eval_pdf_sample_equals_the_two_calls() {
     let coat = r#""type": "roughcoating", "alpha": 0.3, "int_ior": 1.6, "sigma_a": [0.4, 0.1, 1.3], "thickness": 0.5"#;
+    let inner = r#""type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.8, "ext_ior": 1.6"#;
     let materials = [
         m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": [0.2, 0.5, 0.8]}}}}"#)),
         m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#)),
         m(&format!(r#"{{{coat}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}"#)).without_prebinding(),
+        // Two coats: their kernel (constant and slotted base) and the general stack.
+        m(&format!(
+            r#"{{{coat}, "base": {{{inner}, "base": {{"type": "lambert", "reflectance": [0.2, 0.5, 0.8]}}}}}}"#
+        )),
+        m(&format!(r#"{{{coat}, "base": {{{inner}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}}}"#)),
+        m(&format!(r#"{{{coat}, "base": {{{inner}, "base": {{"type": "lambert", "reflectance": {{"slot": 0}}}}}}}}"#))
+            .without_prebinding(),
         m(&format!(
             r#"{{{coat}, "base": {{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2, "eta": [0.2, 0.4, 1.4], "k": [3.6, 2.4, 1.8]}}}}"#
         )),

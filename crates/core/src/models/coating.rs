@@ -672,7 +672,7 @@ impl Layer<'_> {
 
     /// Refract a direction from inside out; None under total internal reflection.
     #[inline]
-    fn outside(&self, w: Vec3) -> Option<Vec3> {
+    pub(crate) fn outside(&self, w: Vec3) -> Option<Vec3> {
         if self.matched() {
             return Some(w);
         }
@@ -842,7 +842,7 @@ pub fn fill_albedos(layers: &[Layer], base: Spectrum, form: Form, out: &mut [Spe
 /// The albedo estimate of one layer `l` over what lies below it (of albedo
 /// estimate `below`).
 #[inline]
-fn level_albedo(l: &Layer, below: Spectrum, form: Form) -> Spectrum {
+pub(crate) fn level_albedo(l: &Layer, below: Spectrum, form: Form) -> Spectrum {
     match l.tables {
         None => below * l.mean_round_trip(),
         Some(t) if form == Form::Physical => {

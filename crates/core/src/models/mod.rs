@@ -4,6 +4,7 @@
 //! "Adding a model"). The registry below lists them.
 
 pub mod adding;
+pub mod coat2_lambert;
 pub mod coat_lambert;
 pub mod coating;
 pub mod external;

@@ -2,7 +2,8 @@
 //! declarations, the parser that flattens nested coatings into one stack of
 //! layers over a base that is not a coating, and the binding of that stack
 //! for one query. The stack's maths is `coating.rs` (closed forms),
-//! `random_walk.rs` (the reference), `adding.rs` and `coat_lambert.rs`.
+//! `random_walk.rs` (the reference), `adding.rs`, `coat_lambert.rs` and
+//! `coat2_lambert.rs`.
 //!
 //! Unlike the single models, the stack is not a `LeafModel`: it binds into
 //! `Bound::Stack` around its base's `Leaf`, so its variant `Model::Stack` is
@@ -16,6 +17,7 @@ use crate::material::{
     SpecParam,
 };
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
+use crate::models::coat2_lambert::{Coat, Coat2Lambert};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
     absorption_nodes, fill_albedos, AlbedoEstimate as _, AlphaTables, Form, Interface, Layer, Sampling, StackDiffuse,
@@ -375,6 +377,47 @@ impl StackDesc {
         let interface = interface(false, l.ggx, alpha);
         let sigma_d = sigma_a.max(Vec4::ZERO) * l.thickness;
         CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), rho, varying, *sampling, *form)
+    }
+
+    /// The kernel for two rough coats of constant parameters over a Lambert
+    /// base in the physical form (bound as [`Self::bind`] binds; the
+    /// reflectance constant or read per query), with the coats' added
+    /// tables ([`Self::add_coats`]).
+    pub(crate) fn coat2_lambert(&self) -> Option<Coat2Lambert> {
+        let StackDesc { layers, base, sampling, form: Form::Physical, reference: None, diffuse: Some(added) } = self
+        else {
+            return None;
+        };
+        let ([a, b], Model::Lambert(LambertDesc { reflectance })) = (layers.as_slice(), &**base) else {
+            return None;
+        };
+        let coat = |l: &LayerDesc| {
+            let (
+                FloatParam::Const(alpha),
+                SpecParam::Const(sigma_a),
+                SpecParam::Const(specular),
+                Some(LayerTables::Fixed(t)),
+            ) = (l.alpha, &l.sigma_a, &l.specular, &l.tables)
+            else {
+                return None;
+            };
+            if l.smooth {
+                return None;
+            }
+            Some(Coat {
+                interface: interface(false, l.ggx, sane_nonneg(alpha)),
+                eta: l.eta,
+                sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
+                specular: specular.max(Vec4::ZERO),
+                tables: t.clone(),
+            })
+        };
+        // A varying reflectance is read per query (`Coat2Lambert::at`).
+        let (rho, varying) = match reflectance {
+            SpecParam::Const(rho) => (*rho, None),
+            other => (Vec4::splat(0.5), Some(other.clone())),
+        };
+        Coat2Lambert::new([coat(a)?, coat(b)?], added.clone(), rho, varying, *sampling)
     }
 
     /// Component flags: one per coating layer (its reflection lobe; 0 for an
