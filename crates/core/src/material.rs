@@ -313,11 +313,7 @@ macro_rules! with_model {
                 let $b = &at;
                 $e
             }
-            (Prebound::Coat2Lambert(k), _) if k.handles($ctx) => {
-                let at = k.at($q);
-                let $b = &at;
-                $e
-            }
+            (Prebound::Coat2Lambert(k), _) if k.handles($ctx) => k.with_at($q, |$b| $e),
             (_, Model::Stack(_)) => $m.with_bound($q, |bound| dispatch!(bound, $b => $e)),
             (_, leaf) => {
                 let $b = bind_leaf(leaf, $q);

@@ -219,6 +219,15 @@ impl Coat2Lambert {
         }
     }
 
+    /// `f` of the kernel at query `q` ([`Self::at`]), in a function of its
+    /// own: inlined into `Material`'s boundary functions, this kernel's
+    /// code slowed the one-coat kernel's varying-base path there (the
+    /// textured and spectral rows of `bench --parts effects`, +9 ns).
+    #[inline(never)]
+    pub fn with_at<R>(&self, q: &Query, f: impl FnOnce(&Coat2LambertAt<'_>) -> R) -> R {
+        f(&self.at(q))
+    }
+
     /// Whether a query may use the kernel: every lobe and component enabled.
     #[inline]
     pub fn handles(&self, ctx: &Context) -> bool {
