@@ -411,7 +411,8 @@ impl Coat2LambertAt<'_> {
                     return None;
                 }
                 let wo_2 = warp::square_to_cosine_hemisphere(u2);
-                if !(warp::cosine_hemisphere_pdf(wo_2) > 0.0) {
+                // (Lambert's test pdf > 0; the pdf is never NaN.)
+                if warp::cosine_hemisphere_pdf(wo_2) <= 0.0 {
                     return None;
                 }
                 (l1.outside(wo_2)?, flags::DIFFUSE_REFLECTION, 2)
