@@ -6,8 +6,8 @@
 //! The formulas are the general stack's, term for term and in the same
 //! order (its `Layer` methods are called for the interface lobes, the
 //! refractions, the lobe probabilities and the albedo estimates); the
-//! values equal the general stack's to the bit here and to 1e-6 relative at
-//! most, the pdfs and the sampled directions exactly (`tests/coating.rs`,
+//! values equal the general stack's to 1e-6 relative, the pdfs and the
+//! sampled directions exactly (`tests/coating.rs`,
 //! `two_coats_over_lambert_kernel_equals_the_stack`). What the general
 //! stack computes per query and the kernel once per material (or, for a
 //! varying base reflectance, once per query instead of at every level and
@@ -30,10 +30,14 @@
 //! ([`StackDiffuse`]), T0 and r̄0 the outer coat's absorbed transmittance
 //! and internal reflectance ([`Absorbed`](crate::models::coating::Absorbed))
 //! and A1 the albedo estimate of the inner coat over the base. Its pdf is
-//! the mixture p0 · pdf_r0 + (1 − p0) · (p1 · pdf_r1 + (1 − p1) · cos θo''/π)
-//! · Jacobian, the base's light proposed by the cosine distribution between
-//! the coats when η1 > 1 (inside the inner coat and refracted out when
-//! η1 < 1), as the general stack proposes it.
+//! the mixture
+//!
+//!   p0 · pdf_r0(wi, wo) + (1 − p0) · (p1 · pdf_r1(wi', wo') + (1 − p1) · cos θo'/π)
+//!                                  · cos θo / (η0² cos θo'),
+//!
+//! the base's light proposed by the cosine distribution between the coats
+//! when η1 > 1 (inside the inner coat and refracted out when η1 < 1), as
+//! the general stack proposes it.
 //!
 //! Used by `Material` when both coats are rough with constant roughness,
 //! absorption and specular scale (any η ≠ 1), the form is physical and the
