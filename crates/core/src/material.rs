@@ -299,21 +299,46 @@ macro_rules! dispatch {
     };
 }
 
-/// Evaluate `$e` with `$b` bound to the material's model for query `$q`: a
-/// prebound model as it is (the coat kernel for the queries it handles), a
-/// single model bound directly (so its code inlines into the caller), a
-/// stack through [`Material::with_bound`].
-macro_rules! with_model {
-    ($m:expr, $q:expr, $ctx:expr, $b:ident => $e:expr) => {
-        match (&$m.prebound, &$m.model) {
-            (Prebound::Leaf($b), _) => $e,
-            (Prebound::CoatLambert(k), _) if k.handles($ctx) => {
+/// A bound model's `eval_pdf_sample` for a valid wi: the parts whose inputs
+/// are valid (wo a unit vector, the random numbers finite), zeros and no
+/// sample for the others.
+macro_rules! fused {
+    ($m:expr, $ctx:expr, $wi:expr, $wo:expr, $u1:expr, $u2:expr) => {
+        match (unit($wo), $u1.is_finite() && $u2.is_finite()) {
+            (true, true) => $m.eval_pdf_sample($ctx, $wi, $wo, $u1, $u2),
+            (true, false) => ($m.eval_pdf($ctx, $wi, $wo), None),
+            (false, true) => ((Spectrum::ZERO, 0.0), $m.sample($ctx, $wi, $u1, $u2)),
+            (false, false) => ((Spectrum::ZERO, 0.0), None),
+        }
+    };
+}
+
+/// Evaluate `$e` with `$b` bound to a prebound model (the coat kernel for
+/// the queries it handles), else evaluate `$general`: the hot path of a
+/// query, small enough to inline into the caller (the C ABI), the binding
+/// of the general path kept out of line (`Material::general_*`).
+macro_rules! with_prebound {
+    ($m:expr, $q:expr, $ctx:expr, $b:ident => $e:expr, else $general:expr) => {
+        match &$m.prebound {
+            Prebound::Leaf($b) => $e,
+            Prebound::CoatLambert(k) if k.handles($ctx) => {
                 let at = k.at($q);
                 let $b = &at;
                 $e
             }
-            (_, Model::Stack(_)) => $m.with_bound($q, |bound| dispatch!(bound, $b => $e)),
-            (_, leaf) => {
+            _ => $general,
+        }
+    };
+}
+
+/// Evaluate `$e` with `$b` bound to the material's model for query `$q`
+/// without a prebound model: a single model bound directly (its code
+/// inlined here), a stack through [`Material::with_bound`].
+macro_rules! with_general {
+    ($m:expr, $q:expr, $b:ident => $e:expr) => {
+        match &$m.model {
+            Model::Stack(_) => $m.with_bound($q, |bound| dispatch!(bound, $b => $e)),
+            leaf => {
                 let $b = bind_leaf(leaf, $q);
                 $e
             }
@@ -507,18 +532,20 @@ impl Material {
 
     /// f · |cos θo|. Invalid directions (NaN, Inf, or length off 1 by more
     /// than 1e-3) and non-finite results give zero.
+    #[inline]
     pub fn eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
         if !(unit(wi) && unit(wo)) {
             return Spectrum::ZERO;
         }
-        finite_or_zero(with_model!(self, q, ctx, m => m.eval(ctx, wi, wo)))
+        finite_or_zero(with_prebound!(self, q, ctx, m => m.eval(ctx, wi, wo), else self.general_eval(ctx, q, wi, wo)))
     }
 
+    #[inline]
     pub fn pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
         if !(unit(wi) && unit(wo)) {
             return 0.0;
         }
-        let p = with_model!(self, q, ctx, m => m.pdf(ctx, wi, wo));
+        let p = with_prebound!(self, q, ctx, m => m.pdf(ctx, wi, wo), else self.general_pdf(ctx, q, wi, wo));
         if p.is_finite() && p > 0.0 {
             p
         } else {
@@ -526,16 +553,19 @@ impl Material {
         }
     }
 
+    #[inline]
     pub fn eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if !(unit(wi) && unit(wo)) {
             return (Spectrum::ZERO, 0.0);
         }
-        clean_eval_pdf(with_model!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo)))
+        clean_eval_pdf(with_prebound!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo),
+            else self.general_eval_pdf(ctx, q, wi, wo)))
     }
 
     /// `eval_pdf(wi, wo)` and `sample(wi, u1, u2)` of one query (a
     /// renderer's path vertex: the light connection and the continuation),
     /// bound once; the values of the two calls.
+    #[inline]
     pub fn eval_pdf_sample(
         &self,
         ctx: &Context,
@@ -548,24 +578,57 @@ impl Material {
         if !unit(wi) {
             return ((Spectrum::ZERO, 0.0), None);
         }
-        let (e, s) = with_model!(self, q, ctx, m => {
-            match (unit(wo), u1.is_finite() && u2.is_finite()) {
-                (true, true) => m.eval_pdf_sample(ctx, wi, wo, u1, u2),
-                (true, false) => (m.eval_pdf(ctx, wi, wo), None),
-                (false, true) => ((Spectrum::ZERO, 0.0), m.sample(ctx, wi, u1, u2)),
-                (false, false) => ((Spectrum::ZERO, 0.0), None),
-            }
-        });
+        let (e, s) = with_prebound!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2),
+            else self.general_eval_pdf_sample(ctx, q, wi, wo, u1, u2));
         (clean_eval_pdf(e), clean_sample(s))
     }
 
     /// Sample `wo`; `None` when no direction could be drawn (including
     /// invalid input and non-finite results).
+    #[inline]
     pub fn sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
         if !unit(wi) || !u1.is_finite() || !u2.is_finite() {
             return None;
         }
-        clean_sample(with_model!(self, q, ctx, m => m.sample(ctx, wi, u1, u2)))
+        clean_sample(with_prebound!(self, q, ctx, m => m.sample(ctx, wi, u1, u2),
+            else self.general_sample(ctx, q, wi, u1, u2)))
+    }
+
+    // The general path of each query (no prebound model for it), out of
+    // line: the prebound path above inlines into its caller (the C ABI)
+    // without the stack's binding, its stack arrays and their code.
+
+    #[inline(never)]
+    fn general_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
+        with_general!(self, q, m => m.eval(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn general_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
+        with_general!(self, q, m => m.pdf(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn general_eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        with_general!(self, q, m => m.eval_pdf(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn general_eval_pdf_sample(
+        &self,
+        ctx: &Context,
+        q: &Query,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        with_general!(self, q, m => fused!(m, ctx, wi, wo, u1, u2))
+    }
+
+    #[inline(never)]
+    fn general_sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        with_general!(self, q, m => m.sample(ctx, wi, u1, u2))
     }
 }
 

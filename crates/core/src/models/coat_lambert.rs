@@ -143,18 +143,22 @@ impl CoatLambert {
         self.layer().exit_energy(reflectance, !matches!(self.transmit, Transmit::Lossless))
     }
 
-    /// The kernel at query `q`: the constants, or those of the query's ρ.
+    /// The kernel at query `q`: the constants, or those of the query's ρ
+    /// (out of line: a constant base's query inlines only the copy).
     #[inline]
     pub fn at(&self, q: &Query) -> CoatLambertAt<'_> {
         match &self.varying {
             None => CoatLambertAt { k: self, diffuse: self.diffuse, exit: self.exit },
-            Some(p) => {
-                let reflectance = p.get(q);
-                // Only local sampling reads the weight.
-                let exit = if self.sampling == Sampling::Local { self.exit_energy(reflectance) } else { 0.0 };
-                CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
-            }
+            Some(p) => self.at_varying(p, q),
         }
+    }
+
+    #[inline(never)]
+    fn at_varying(&self, p: &SpecParam, q: &Query) -> CoatLambertAt<'_> {
+        let reflectance = p.get(q);
+        // Only local sampling reads the weight.
+        let exit = if self.sampling == Sampling::Local { self.exit_energy(reflectance) } else { 0.0 };
+        CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
     }
 
     /// Whether a query may use the kernel: every lobe and component enabled.
