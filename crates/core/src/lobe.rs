@@ -119,6 +119,15 @@ impl Interface {
             Interface::Ggx(d) => Distribution::sample_visible(d, wi, u),
         }
     }
+    /// The normal of [`Self::sample_visible`] without its density.
+    #[inline]
+    pub fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        match self {
+            Interface::Smooth => Vec3::Z,
+            Interface::Beckmann(d) => Distribution::sample_visible_normal(d, wi, u),
+            Interface::Ggx(d) => Distribution::sample_visible_normal(d, wi, u),
+        }
+    }
     #[inline]
     pub fn pdf_visible(&self, wi: Vec3, m: Vec3) -> f32 {
         match self {
@@ -135,7 +144,7 @@ impl Interface {
 /// not leave on its side); None where the normal faces away.
 #[inline]
 pub fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32, f32, f32, f32)> {
-    let (m, _) = interface.sample_visible(wi, u);
+    let m = interface.sample_visible_normal(wi, u);
     let c = wi.dot(m);
     if c <= 0.0 {
         return None;

@@ -80,13 +80,16 @@ pub trait Distribution: Copy + Send + Sync {
     /// Sample a visible normal from `wi` (wi.z > 0). Returns (m, pdf).
     #[inline]
     fn sample_visible(&self, wi: Vec3, u: Vec2) -> (Vec3, f32) {
-        let (au, av) = (self.alpha_u(), self.alpha_v());
-        let wi_s = Vec3::new(au * wi.x, av * wi.y, wi.z).normalize();
-        let (sin_phi, cos_phi) = sincos_phi(wi_s);
-        let s = Self::sample_visible_11(wi_s.z, u);
-        let slope = Vec2::new((cos_phi * s.x - sin_phi * s.y) * au, (sin_phi * s.x + cos_phi * s.y) * av);
-        let m = Vec3::new(-slope.x, -slope.y, 1.0).normalize();
+        let m = visible_normal(self, wi, u);
         (m, self.pdf_visible(wi, m))
+    }
+
+    /// The normal of [`Self::sample_visible`] alone, for callers that do not
+    /// read its density (D and G1 of wi are then not computed: the call is
+    /// not inlined, so they were).
+    #[inline]
+    fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        self.sample_visible(wi, u).0
     }
 
     /// Sample a normal ∝ D(m) cos θm. Returns (m, pdf).
@@ -112,6 +115,19 @@ pub trait Distribution: Copy + Send + Sync {
     }
 }
 
+/// A visible normal from `wi` by the slopes of the standard configuration
+/// (`sample_visible_11`), stretched (Heitz 2014): the sampler of the
+/// distributions of this file, with or without its density.
+#[inline]
+fn visible_normal<D: Distribution>(d: &D, wi: Vec3, u: Vec2) -> Vec3 {
+    let (au, av) = (d.alpha_u(), d.alpha_v());
+    let wi_s = Vec3::new(au * wi.x, av * wi.y, wi.z).normalize();
+    let (sin_phi, cos_phi) = sincos_phi(wi_s);
+    let s = D::sample_visible_11(wi_s.z, u);
+    let slope = Vec2::new((cos_phi * s.x - sin_phi * s.y) * au, (sin_phi * s.x + cos_phi * s.y) * av);
+    Vec3::new(-slope.x, -slope.y, 1.0).normalize()
+}
+
 /// Beckmann–Spizzichino distribution.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Beckmann {
@@ -120,6 +136,10 @@ pub struct Beckmann {
 }
 
 impl Distribution for Beckmann {
+    #[inline]
+    fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        visible_normal(self, wi, u)
+    }
     fn family_ggx() -> Option<bool> {
         Some(false)
     }
@@ -185,6 +205,10 @@ impl Distribution for Beckmann {
 pub struct BeckmannExact(Beckmann);
 
 impl Distribution for BeckmannExact {
+    #[inline]
+    fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        visible_normal(self, wi, u)
+    }
     fn family_ggx() -> Option<bool> {
         Some(false)
     }
@@ -230,6 +254,10 @@ pub struct Ggx {
 }
 
 impl Distribution for Ggx {
+    #[inline]
+    fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        visible_normal(self, wi, u)
+    }
     fn family_ggx() -> Option<bool> {
         Some(true)
     }

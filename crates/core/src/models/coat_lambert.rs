@@ -324,7 +324,7 @@ impl CoatLambertAt<'_> {
     fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, w: &AtWi) -> Option<Sample> {
         let k = self.k;
         let (wo, sampled_type, sampled_component) = if u1 < w.p {
-            let (m, _) = l.interface.sample_visible(wi, u2);
+            let m = l.interface.sample_visible_normal(wi, u2);
             (reflect(wi, m), flags::GLOSSY_REFLECTION, 0)
         } else {
             // The diffuse base's light, proposed outside (see coating.rs).
