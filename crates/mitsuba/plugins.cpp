@@ -1104,20 +1104,32 @@ private:
         return { bs, spectrum(out.weight) };
     }
 
-    lamina_context context(const BSDFContext &ctx, const SurfaceInteraction3f &si, float *slots) const {
+    /// A query's context: inlined into every query (a few stores), the
+    /// slots' textures evaluated out of line where the material has any.
+    MI_INLINE lamina_context context(const BSDFContext &ctx, const SurfaceInteraction3f &si, float *slots) const {
         lamina_context c;
         c.mode = ctx.mode == TransportMode::Importance ? 1u : 0u;
         c.type_mask = ctx.type_mask;
         c.component = ctx.component;
-        for (int i = 0; i < 4; ++i)
-            c.wavelengths[i] = 0.f;
         if constexpr (is_spectral_v<Spectrum>) {
+            static_assert(dr::size_v<Wavelength> == 4, "four wavelengths per query");
             c.n_channels = (uint32_t) dr::size_v<Wavelength>;
-            for (size_t i = 0; i < dr::size_v<Wavelength>; ++i)
+            for (size_t i = 0; i < 4; ++i)
                 c.wavelengths[i] = si.wavelengths[i];
         } else {
             c.n_channels = 3;
+            for (int i = 0; i < 4; ++i)
+                c.wavelengths[i] = 0.f;
         }
+        if (!m_slots.empty())
+            eval_slots(si, slots);
+        c.slots = slots;
+        c.user = &si;
+        return c;
+    }
+
+    /// The slot values of a query: each texture at `si`, four floats per slot.
+    MI_NOINLINE void eval_slots(const SurfaceInteraction3f &si, float *slots) const {
         for (size_t k = 0; k < m_slots.size(); ++k) {
             float *s = slots + 4 * k;
             s[0] = s[1] = s[2] = s[3] = 0.f;
@@ -1129,9 +1141,6 @@ private:
                     s[j] = v[j];
             }
         }
-        c.slots = slots;
-        c.user = &si;
-        return c;
     }
 
     static lamina_vec3 vec(const Vector3f &v) { return lamina_vec3{ v.x(), v.y(), v.z() }; }
