@@ -12,7 +12,10 @@ use glam::Vec4;
 /// `cos_theta_t` carries the sign of the transmitted side (opposite to
 /// `cos_theta_i`), `eta_it` is the IOR ratio along the ray and `eta_ti` its
 /// inverse. Total internal reflection gives `F = 1`, `cos_theta_t = 0`.
-#[inline]
+/// Always inlined: its callers in the per-query paths (the coat's lobe, the
+/// dielectric models) read a part of the result, and a call spills their
+/// registers around it.
+#[inline(always)]
 pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
     let outside = cos_theta_i >= 0.0;
     let (eta_it, eta_ti) = if outside { (eta, 1.0 / eta) } else { (1.0 / eta, eta) };
@@ -36,8 +39,9 @@ pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
 
 /// Unpolarised Fresnel reflectance of a conductor with complex relative IOR
 /// `eta + i k`, per channel (Moeller, "Optics", 1988; the form Mitsuba uses).
-/// `cos_theta_i` must lie in [0, 1].
-#[inline]
+/// `cos_theta_i` must lie in [0, 1]. Always inlined, as [`dielectric`]:
+/// the conductors' eval and sample call it per query.
+#[inline(always)]
 pub fn conductor(cos_theta_i: f32, eta: Spectrum, k: Spectrum) -> Spectrum {
     let c2 = Vec4::splat(cos_theta_i * cos_theta_i);
     let s2 = Vec4::ONE - c2;
