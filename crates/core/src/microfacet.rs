@@ -46,8 +46,9 @@ pub trait Distribution: Copy + Send + Sync {
     }
 
     /// Smith masking of direction `v` by microfacets of normal `m`; zero when
-    /// `v` sees the back of `m` relative to the macro-surface.
-    #[inline]
+    /// `v` sees the back of `m` relative to the macro-surface. Always
+    /// inlined: the lobes' eval calls it per query with their registers live.
+    #[inline(always)]
     fn g1(&self, v: Vec3, m: Vec3) -> f32 {
         if v.dot(m) * v.z <= 0.0 {
             return 0.0;
