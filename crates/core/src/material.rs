@@ -635,7 +635,11 @@ impl Material {
 /// Non-finite values become zero, non-finite or negative pdfs zero.
 #[inline]
 fn clean_eval_pdf((v, p): (Spectrum, f32)) -> (Spectrum, f32) {
-    (finite_or_zero(v), if p.is_finite() && p > 0.0 { p } else { 0.0 })
+    // The pdf tested as a vector lane: the scalar test (`p.is_finite() &&
+    // p > 0.0`, or two comparisons) compiles to a classification of its bits.
+    let pv = Vec4::splat(p);
+    let ok = pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY));
+    (finite_or_zero(v), Vec4::select(ok, pv, Vec4::ZERO).x)
 }
 
 /// A sample with a non-finite weight channel zeroed; none without a

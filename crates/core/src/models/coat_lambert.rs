@@ -334,7 +334,9 @@ impl CoatLambertAt<'_> {
             return None;
         }
         let (value, pdf) = k.eval_pdf_with(l, wi, wo, w, self.diffuse);
-        if !(pdf > 0.0 && pdf.is_finite()) {
+        // Positive and finite in two comparisons (NaN fails both);
+        // `pdf.is_finite()` compiled to a classification of its bits.
+        if !(pdf > 0.0 && pdf < f32::INFINITY) {
             return None;
         }
         Some(Sample { wo, pdf, eta: 1.0, weight: value / pdf, sampled_type, sampled_component })
