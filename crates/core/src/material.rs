@@ -304,7 +304,7 @@ macro_rules! dispatch {
 /// sample for the others.
 macro_rules! fused {
     ($m:expr, $ctx:expr, $wi:expr, $wo:expr, $u1:expr, $u2:expr) => {
-        match (unit($wo), $u1.is_finite() && $u2.is_finite()) {
+        match (unit($wo), finite_u($u1, $u2)) {
             (true, true) => $m.eval_pdf_sample($ctx, $wi, $wo, $u1, $u2),
             (true, false) => ($m.eval_pdf($ctx, $wi, $wo), None),
             (false, true) => ((Spectrum::ZERO, 0.0), $m.sample($ctx, $wi, $u1, $u2)),
@@ -587,7 +587,7 @@ impl Material {
     /// invalid input and non-finite results).
     #[inline]
     pub fn sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
-        if !unit(wi) || !u1.is_finite() || !u2.is_finite() {
+        if !unit(wi) || !finite_u(u1, u2) {
             return None;
         }
         clean_sample(with_prebound!(self, q, ctx, m => m.sample(ctx, wi, u1, u2),
@@ -653,6 +653,14 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
     let v = s.wo.extend(s.pdf);
     let ok = v.abs().cmplt(Vec4::splat(f32::INFINITY)).all() && s.pdf > 0.0;
     ok.then_some(s)
+}
+
+/// Whether the random numbers are finite, in one comparison: x − x is 0
+/// for a finite x and NaN for an infinite or NaN one (three `is_finite`
+/// tests compiled to three classifications of the bits).
+#[inline]
+fn finite_u(u1: f32, u2: Vec2) -> bool {
+    (u1 - u1) + (u2.x - u2.x) + (u2.y - u2.y) == 0.0
 }
 
 /// Unit length to 2e-3 (NaN and infinite components fail the comparison).
