@@ -1579,6 +1579,120 @@ pub struct InstructionCount {
     /// Inclusive Ir of render_block, A and B.
     pub a_ir: u64,
     pub b_ir: u64,
+    /// The sphere's BSDF calls in the same renders ([`bsdf_calls`]), A and B.
+    pub a_calls: Vec<CallCost>,
+    pub b_calls: Vec<CallCost>,
+}
+
+/// One BSDF method's calls in a render's profile.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CallCost {
+    /// The class whose method it is (`LaminaBSDF`, `RoughPlastic`, and
+    /// `BSDF`: Mitsuba's base class, whose default `eval_pdf_sample` a
+    /// built-in inherits).
+    pub class: &'static str,
+    pub method: &'static str,
+    /// Calls from outside the method.
+    pub calls: u64,
+    /// Inclusive Ir of those calls and the method's own lines alone.
+    pub ir: u64,
+    pub own: u64,
+}
+
+impl CallCost {
+    pub fn per_call(&self) -> f64 {
+        self.ir as f64 / self.calls.max(1) as f64
+    }
+    pub fn own_per_call(&self) -> f64 {
+        self.own as f64 / self.calls.max(1) as f64
+    }
+}
+
+/// The BSDF methods a render's per-call figures are read for.
+pub const BSDF_METHODS: [&str; 5] = ["eval_pdf_sample", "eval_pdf", "sample", "eval", "pdf"];
+
+/// The Mitsuba class of a configuration's BSDF: lamina's adapter, or the
+/// built-in's class.
+pub fn bsdf_class(c: &Config) -> &'static str {
+    match c.label {
+        "roughplastic" => "RoughPlastic",
+        "roughconductor" => "RoughConductor",
+        _ => "LaminaBSDF",
+    }
+}
+
+/// Instructions per call of each method of [`BSDF_METHODS`] of `class`
+/// that the profile `text` calls (inclusive Ir ÷ calls), and of the base
+/// class's `eval_pdf_sample` (`BSDF`; in a render of a built-in it is the
+/// sphere's per-vertex call and the floor's, in a render of lamina the
+/// floor's alone).
+pub fn bsdf_calls(text: &str, class: &'static str) -> Vec<CallCost> {
+    let mut out = Vec::new();
+    let wanted = BSDF_METHODS.iter().map(|m| (class, *m)).chain([("BSDF", "eval_pdf_sample")]);
+    for (class, method) in wanted {
+        let (c, m) = (format!("::{class}<"), format!(">::{method}("));
+        if let Ok(p) = callgrind::inclusive(text, Some("Ir"), &|n: &str| n.contains(&c) && n.contains(&m)) {
+            if p.calls > 0 {
+                out.push(CallCost { class, method, calls: p.calls, ir: p.inclusive, own: p.own });
+            }
+        }
+    }
+    out
+}
+
+/// Instructions per vertex of a render: the one `eval_pdf_sample` call
+/// Mitsuba's path tracer makes per vertex. lamina's adapter implements it;
+/// a built-in inherits BSDF's, whose own lines (per call, the floor's calls
+/// included) call its `sample` and `eval_pdf`. With the parts: (total,
+/// [(name, per call)]).
+pub fn per_vertex(calls: &[CallCost], class: &str) -> Option<(f64, Vec<(String, f64)>)> {
+    let find = |cl: &str, m: &str| calls.iter().find(|c| c.class == cl && c.method == m);
+    if let Some(c) = find(class, "eval_pdf_sample") {
+        return Some((c.per_call(), vec![]));
+    }
+    let (w, s, e) = (find("BSDF", "eval_pdf_sample")?, find(class, "sample")?, find(class, "eval_pdf")?);
+    let parts = vec![
+        ("BSDF::eval_pdf_sample's own".to_string(), w.own_per_call()),
+        (format!("{class}::sample"), s.per_call()),
+        (format!("{class}::eval_pdf"), e.per_call()),
+    ];
+    Some((parts.iter().map(|p| p.1).sum(), parts))
+}
+
+/// The per-call table: for each counted material (GGX 0.2), instructions
+/// per path vertex in the render and what they are made of.
+pub fn instruction_calls_table(counts: &[InstructionCount]) -> String {
+    let mut s = String::from(
+        "instructions per BSDF call in the same renders (inclusive Ir ÷ calls of the sphere's BSDF methods, GGX 0.2): per path vertex, the path tracer's one eval_pdf_sample call, which lamina's adapter implements and a built-in inherits from BSDF (its own lines, the floor's calls included, then the built-in's sample and eval_pdf):\n",
+    );
+    let _ = writeln!(s, "{:<16} {:<32} {:>9} {:>10}   {}", "variant", "material", "vertices", "Ir/vertex", "made of");
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    for c in counts.iter().filter(|c| c.distribution == "ggx" && c.alpha == 0.2) {
+        for (cfg, calls) in [(&c.a, &c.a_calls), (&c.b, &c.b_calls)] {
+            if seen.contains(&(cfg.label, c.variant)) {
+                continue;
+            }
+            seen.push((cfg.label, c.variant));
+            let class = bsdf_class(cfg);
+            let Some((vertex, parts)) = per_vertex(calls, class) else {
+                let _ = writeln!(
+                    s,
+                    "{:<16} {:<32} {:>9} {:>10}   (no eval_pdf_sample in the profile)",
+                    c.variant, cfg.label, "—", "—"
+                );
+                continue;
+            };
+            let find = |m: &str| calls.iter().find(|x| x.class == class && x.method == m);
+            let n = find("eval_pdf_sample").or_else(|| find("sample")).map_or(0, |x| x.calls);
+            let made_of = if parts.is_empty() {
+                format!("{class}::eval_pdf_sample")
+            } else {
+                parts.iter().map(|(k, v)| format!("{k} {v:.1}")).collect::<Vec<_>>().join(" + ")
+            };
+            let _ = writeln!(s, "{:<16} {:<32} {:>9} {:>10.1}   {made_of}", c.variant, cfg.label, n, vertex);
+        }
+    }
+    s
 }
 
 impl InstructionCount {
@@ -1594,7 +1708,7 @@ pub fn count_config(
     distribution: &str,
     alpha: f32,
     o: &InstructionOptions,
-) -> Result<callgrind::Run, String> {
+) -> Result<(callgrind::Run, Vec<CallCost>), String> {
     let plugins = crate::host::plugin_dir().ok_or("lamina plugin folder not found (build first)")?;
     std::fs::create_dir_all(&o.dir).map_err(|e| format!("{}: {e}", o.dir.display()))?;
     let scene = o.dir.join(format!("instructions_{}", c.scene));
@@ -1618,47 +1732,53 @@ pub fn count_config(
         args.push(format!("{k}={v}").into());
     }
     args.push(scene.into());
-    let run = callgrind::run(
-        &o.valgrind,
-        &renderer_binary(),
-        &args,
-        &o.dir.join(format!("{tag}.callgrind")),
-        &is_render_loop,
-    )?;
+    let profile = o.dir.join(format!("{tag}.callgrind"));
+    let run = callgrind::run(&o.valgrind, &renderer_binary(), &args, &profile, &is_render_loop)?;
     if run.profile.calls == 0 || !run.log.contains("Rendering finished") {
         return Err(format!("{}: no render_block call under callgrind:\n{}", c.label, run.log));
     }
-    Ok(run)
+    let text = std::fs::read_to_string(&profile).map_err(|e| format!("{}: {e}", profile.display()))?;
+    Ok((run, bsdf_calls(&text, bsdf_class(c))))
 }
 
 /// Count every pair of [`INSTRUCTION_PAIRS`] in the options' variants,
 /// distributions and alphas (each configuration rendered once;
 /// roughplastic's count is shared by the coat's three configurations).
 pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCount>, String> {
-    let mut cache: HashMap<String, u64> = HashMap::new();
-    let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<u64, String> {
+    let mut cache: HashMap<String, (u64, Vec<CallCost>)> = HashMap::new();
+    let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<(u64, Vec<CallCost>), String> {
         let key = format!("{}|{variant}|{dist}|{alpha}", c.label);
-        if let Some(&ir) = cache.get(&key) {
-            return Ok(ir);
+        if let Some(hit) = cache.get(&key) {
+            return Ok(hit.clone());
         }
-        let run = count_config(c, variant, dist, alpha, o)?;
+        let (run, calls) = count_config(c, variant, dist, alpha, o)?;
         if o.progress {
             eprintln!(
                 "callgrind: {variant} {} {dist} {alpha}: {} Ir in render_block ({} calls; {} Ir in all), {:.1} s",
                 c.label, run.profile.inclusive, run.profile.calls, run.profile.total, run.seconds
             );
         }
-        cache.insert(key, run.profile.inclusive);
-        Ok(run.profile.inclusive)
+        cache.insert(key, (run.profile.inclusive, calls.clone()));
+        Ok((run.profile.inclusive, calls))
     };
     let mut out = Vec::new();
     for (a, b, variants) in INSTRUCTION_PAIRS {
         for &variant in variants.iter().filter(|v| o.variants.contains(v)) {
             for &distribution in &o.distributions {
                 for &alpha in &o.alphas {
-                    let a_ir = count(a, variant, distribution, alpha)?;
-                    let b_ir = count(b, variant, distribution, alpha)?;
-                    out.push(InstructionCount { a: *a, b: *b, variant, distribution, alpha, a_ir, b_ir });
+                    let (a_ir, a_calls) = count(a, variant, distribution, alpha)?;
+                    let (b_ir, b_calls) = count(b, variant, distribution, alpha)?;
+                    out.push(InstructionCount {
+                        a: *a,
+                        b: *b,
+                        variant,
+                        distribution,
+                        alpha,
+                        a_ir,
+                        b_ir,
+                        a_calls,
+                        b_calls,
+                    });
                 }
             }
         }
@@ -1704,7 +1824,8 @@ pub fn instructions_part(o: &InstructionOptions) -> Result<(String, Option<Vec<I
     let t = Instant::now();
     let counts = mitsuba_instructions(o)?;
     let mut s = instructions_table(&counts, o, &version);
-    let _ = writeln!(s, "({} pairs counted in {:.0} s)", counts.len(), t.elapsed().as_secs_f64());
+    let _ = writeln!(s, "({} pairs counted in {:.0} s)\n", counts.len(), t.elapsed().as_secs_f64());
+    s += &instruction_calls_table(&counts);
     Ok((s, Some(counts)))
 }
 

@@ -53,6 +53,9 @@ pub struct Inclusive {
     pub inclusive: u64,
     /// Calls into the selected functions from outside the selection.
     pub calls: u64,
+    /// The selected functions' own cost lines alone (their inclusive cost
+    /// less that of the calls they make outside the selection).
+    pub own: u64,
     /// The whole profile's cost of the event (`summary:`, else the sum of
     /// the parts' `totals:`).
     pub total: u64,
@@ -120,6 +123,7 @@ pub fn inclusive(text: &str, event: Option<&str>, selected: &dyn Fn(&str) -> boo
                 None => {
                     if current_selected {
                         out.inclusive += cost;
+                        out.own += cost;
                     }
                 }
             }

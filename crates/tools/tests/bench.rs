@@ -187,6 +187,8 @@ fn callgrind_inclusive_count_of_the_render_loop() {
     assert_eq!(p.total, 910, "{p:?}");
     assert_eq!(p.functions.len(), 2, "render_block and its recursion: {p:?}");
     assert!(p.functions[1].ends_with("'2"), "{p:?}");
+    // Its own lines: 50 + 25 + 5 and its recursion's 20.
+    assert_eq!(p.own, 100, "{p:?}");
     // The first event by default; the Dr column, trailing zeros left out (+1 25).
     assert_eq!(callgrind::inclusive(PROFILE, None, &render_block).unwrap().inclusive, 700);
     let dr = callgrind::inclusive(PROFILE, Some("Dr"), &render_block).unwrap();
@@ -199,6 +201,68 @@ fn callgrind_inclusive_count_of_the_render_loop() {
     assert!(callgrind::inclusive(PROFILE, None, &|n: &str| n.contains("render_film")).is_err());
     assert!(callgrind::inclusive(PROFILE, Some("Bc"), &render_block).is_err());
     assert!(callgrind::inclusive("Rendering finished.\n", None, &render_block).is_err());
+}
+
+/// A render's BSDF calls, by hand: the base class's eval_pdf_sample (own
+/// lines 200 over 4 calls) calls roughplastic's sample (4 calls, 400, of
+/// which its eval 100) and eval_pdf (4 calls, 300); lamina's adapter
+/// implements eval_pdf_sample (3 calls, 3000).
+const CALLS_PROFILE: &str = "events: Ir
+fn=(1) mitsuba::SamplingIntegrator<float, mitsuba::Color<float, 3ul> >::render_block(int) const
+0 5
+cfn=(2) mitsuba::BSDF<float, mitsuba::Color<float, 3ul> >::eval_pdf_sample(mitsuba::BSDFContext const&) const
+calls=4 0
+0 900
+cfn=(3) mitsuba::LaminaBSDF<float, mitsuba::Color<float, 3ul> >::eval_pdf_sample(mitsuba::BSDFContext const&) const
+calls=3 0
+0 3000
+
+fn=(2)
+0 200
+cfn=(4) mitsuba::RoughPlastic<float, mitsuba::Color<float, 3ul> >::sample(mitsuba::BSDFContext const&) const
+calls=4 0
+0 400
+cfn=(5) mitsuba::RoughPlastic<float, mitsuba::Color<float, 3ul> >::eval_pdf(mitsuba::BSDFContext const&) const
+calls=4 0
+0 300
+
+fn=(4)
+0 300
+cfn=(6) mitsuba::RoughPlastic<float, mitsuba::Color<float, 3ul> >::eval(mitsuba::BSDFContext const&) const
+calls=4 0
+0 100
+
+fn=(6)
+0 100
+fn=(5)
+0 300
+fn=(3)
+0 3000
+";
+
+/// Instructions per BSDF call and per path vertex from a profile: a method
+/// is told from one whose name it begins (eval from eval_pdf), lamina's
+/// adapter from Mitsuba's base class, and a built-in's vertex is the base
+/// class's own lines per call plus its sample and eval_pdf.
+#[test]
+fn callgrind_bsdf_calls_per_vertex() {
+    let rp = bench::bsdf_calls(CALLS_PROFILE, "RoughPlastic");
+    let get = |class: &str, m: &str| rp.iter().find(|c| c.class == class && c.method == m).cloned();
+    let sample = get("RoughPlastic", "sample").unwrap();
+    assert_eq!((sample.calls, sample.ir, sample.own), (4, 400, 300), "{rp:?}");
+    assert_eq!(get("RoughPlastic", "eval").unwrap().per_call(), 25.0);
+    assert_eq!(get("RoughPlastic", "eval_pdf").unwrap().per_call(), 75.0);
+    assert!(get("RoughPlastic", "pdf").is_none() && get("RoughPlastic", "eval_pdf_sample").is_none(), "{rp:?}");
+    let base = get("BSDF", "eval_pdf_sample").unwrap();
+    assert_eq!((base.calls, base.ir, base.own_per_call()), (4, 900, 50.0), "{rp:?}");
+    let (v, parts) = bench::per_vertex(&rp, "RoughPlastic").unwrap();
+    assert_eq!((v, parts.len()), (50.0 + 100.0 + 75.0, 3), "{parts:?}");
+    let lamina = bench::bsdf_calls(CALLS_PROFILE, "LaminaBSDF");
+    assert_eq!(bench::per_vertex(&lamina, "LaminaBSDF"), Some((1000.0, vec![])), "{lamina:?}");
+    assert!(bench::bsdf_calls(CALLS_PROFILE, "RoughConductor").iter().all(|c| c.class == "BSDF"));
+    assert!(bench::per_vertex(&[], "LaminaBSDF").is_none());
+    assert_eq!(bench::bsdf_class(&bench::PLASTIC_MI), "RoughPlastic");
+    assert_eq!(bench::bsdf_class(&bench::TS), "LaminaBSDF");
 }
 
 /// Where valgrind is missing, the part prints why and how to install it,
