@@ -205,7 +205,7 @@ impl CoatLambert {
 
     /// Stack::eval_pdf_with: wi, wo above the surface, `w` what depends on
     /// wi alone ([`Self::at_wi`]).
-    #[inline]
+    #[inline(always)]
     fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, w: &AtWi, diffuse: Spectrum) -> (Spectrum, f32) {
         let (p, t_wi) = (w.p, w.t_wi);
         let (mut value, spec_pdf) = l.spec_eval_pdf(wi, wo);
