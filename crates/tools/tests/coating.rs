@@ -266,6 +266,10 @@ fn coat_over_lambert_kernel_equals_the_stack() {
         r#""alpha": 0.05, "int_ior": 1.33, "sampling": "global""#,
         r#""alpha": 0.5, "int_ior": 2.0, "sigma_a": [0.4, 0.1, 1.3], "thickness": 0.7, "specular_reflectance": [1, 0.8, 0.6]"#,
         r#""distribution": "ggx", "alpha": 0.01, "int_ior": 1.7, "ext_ior": 1.2, "sigma_a": 2, "sampling": "global""#,
+        // The lossless series and exit weight (the slotted kernel derives
+        // the local sampling weight from them per query).
+        r#""alpha": 0.3, "int_ior": 1.5, "form": "lossless", "sampling": "local""#,
+        r#""alpha": 0.1, "int_ior": 1.6, "form": "corrected", "sigma_a": [0.2, 0.5, 0.9], "sampling": "local""#,
     ];
     let rho = [0.2f32, 0.45, 0.8];
     let slots = [rho[0], rho[1], rho[2], 0.0];

@@ -72,6 +72,10 @@ pub struct CoatLambert {
     /// What the base sends back out of the coat (`Layer::exit_energy`, the
     /// local sampling weight), of the constant reflectance.
     exit: f32,
+    /// What `Layer::exit_energy` multiplies ρ · series by: t̄_τ (physical)
+    /// or 1 − F_int (lossless), a constant of the coat; a varying base's
+    /// weight is then read from its series (`at_varying`).
+    exit_out: Spectrum,
 }
 
 impl CoatLambert {
@@ -105,13 +109,14 @@ impl CoatLambert {
             diffuse: Vec4::ZERO,
             transmit: Transmit::Lossless,
             exit: 0.0,
+            exit_out: Vec4::ZERO,
         };
         // Stack::series for a diffuse base: ρ̄ is the base's albedo estimate.
         let l = k.layer();
         let t = l.tables.unwrap();
-        let series_k = match form {
-            Form::Physical => t.r_bar(sigma_d),
-            _ => t.f_int() * l.mean_round_trip(),
+        let (series_k, exit_out) = match form {
+            Form::Physical => (t.r_bar(sigma_d), t.t_bar(sigma_d)),
+            _ => (t.f_int() * l.mean_round_trip(), Vec4::splat(1.0 - t.f_int())),
         };
         let transmit = match form {
             Form::Physical if sigma_d == Vec4::ZERO => Transmit::Physical(Box::new(k.tables.absorbed.t[0])),
@@ -123,6 +128,7 @@ impl CoatLambert {
             _ => Transmit::Lossless,
         };
         k.series_k = series_k;
+        k.exit_out = exit_out;
         k.transmit = transmit;
         k.exit = k.exit_energy(reflectance);
         (k.series, k.diffuse) = k.base_terms(reflectance);
@@ -153,12 +159,22 @@ impl CoatLambert {
         }
     }
 
+    /// `Layer::exit_energy` of the query's ρ is ρ t̄ · series (its series
+    /// is the base term's, the same expression), so it is read from the
+    /// series and the constant [`Self::exit_out`], in the same operations:
+    /// the same bits, without the coat's tables per query.
     #[inline(never)]
     fn at_varying(&self, p: &SpecParam, q: &Query) -> CoatLambertAt<'_> {
         let reflectance = p.get(q);
+        let (series, diffuse) = self.base_terms(reflectance);
         // Only local sampling reads the weight.
-        let exit = if self.sampling == Sampling::Local { self.exit_energy(reflectance) } else { 0.0 };
-        CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
+        let exit = if self.sampling == Sampling::Local {
+            let e = reflectance * self.exit_out * series;
+            (e.x + e.y + e.z) / 3.0
+        } else {
+            0.0
+        };
+        CoatLambertAt { k: self, diffuse, exit }
     }
 
     /// Whether a query may use the kernel: every lobe and component enabled.
