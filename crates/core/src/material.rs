@@ -658,6 +658,8 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
 /// Whether the random numbers are finite, in one comparison: x − x is 0
 /// for a finite x and NaN for an infinite or NaN one (three `is_finite`
 /// tests compiled to three classifications of the bits).
+// x − x is the point: it is not 0 for infinite and NaN x.
+#[allow(clippy::eq_op)]
 #[inline]
 fn finite_u(u1: f32, u2: Vec2) -> bool {
     (u1 - u1) + (u2.x - u2.x) + (u2.y - u2.y) == 0.0

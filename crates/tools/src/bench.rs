@@ -1665,7 +1665,7 @@ pub fn instruction_calls_table(counts: &[InstructionCount]) -> String {
     let mut s = String::from(
         "instructions per BSDF call in the same renders (inclusive Ir ÷ calls of the sphere's BSDF methods, GGX 0.2): per path vertex, the path tracer's one eval_pdf_sample call, which lamina's adapter implements and a built-in inherits from BSDF (its own lines, the floor's calls included, then the built-in's sample and eval_pdf):\n",
     );
-    let _ = writeln!(s, "{:<16} {:<32} {:>9} {:>10}   {}", "variant", "material", "vertices", "Ir/vertex", "made of");
+    let _ = writeln!(s, "{:<16} {:<32} {:>9} {:>10}   made of", "variant", "material", "vertices", "Ir/vertex");
     let mut seen: Vec<(&str, &str)> = Vec::new();
     for c in counts.iter().filter(|c| c.distribution == "ggx" && c.alpha == 0.2) {
         for (cfg, calls) in [(&c.a, &c.a_calls), (&c.b, &c.b_calls)] {
