@@ -72,6 +72,10 @@ pub struct CoatLambert {
     /// What the base sends back out of the coat (`Layer::exit_energy`, the
     /// local sampling weight), of the constant reflectance.
     exit: f32,
+    /// What `Layer::exit_energy` multiplies ρ · series by: t̄_τ (physical)
+    /// or 1 − F_int (lossless), a constant of the coat; a varying base's
+    /// weight is then read from its series (`at_varying`).
+    exit_out: Spectrum,
 }
 
 impl CoatLambert {
@@ -105,13 +109,14 @@ impl CoatLambert {
             diffuse: Vec4::ZERO,
             transmit: Transmit::Lossless,
             exit: 0.0,
+            exit_out: Vec4::ZERO,
         };
         // Stack::series for a diffuse base: ρ̄ is the base's albedo estimate.
         let l = k.layer();
         let t = l.tables.unwrap();
-        let series_k = match form {
-            Form::Physical => t.r_bar(sigma_d),
-            _ => t.f_int() * l.mean_round_trip(),
+        let (series_k, exit_out) = match form {
+            Form::Physical => (t.r_bar(sigma_d), t.t_bar(sigma_d)),
+            _ => (t.f_int() * l.mean_round_trip(), Vec4::splat(1.0 - t.f_int())),
         };
         let transmit = match form {
             Form::Physical if sigma_d == Vec4::ZERO => Transmit::Physical(Box::new(k.tables.absorbed.t[0])),
@@ -123,6 +128,7 @@ impl CoatLambert {
             _ => Transmit::Lossless,
         };
         k.series_k = series_k;
+        k.exit_out = exit_out;
         k.transmit = transmit;
         k.exit = k.exit_energy(reflectance);
         (k.series, k.diffuse) = k.base_terms(reflectance);
@@ -143,18 +149,32 @@ impl CoatLambert {
         self.layer().exit_energy(reflectance, !matches!(self.transmit, Transmit::Lossless))
     }
 
-    /// The kernel at query `q`: the constants, or those of the query's ρ.
+    /// The kernel at query `q`: the constants, or those of the query's ρ
+    /// (out of line: a constant base's query inlines only the copy).
     #[inline]
     pub fn at(&self, q: &Query) -> CoatLambertAt<'_> {
         match &self.varying {
             None => CoatLambertAt { k: self, diffuse: self.diffuse, exit: self.exit },
-            Some(p) => {
-                let reflectance = p.get(q);
-                // Only local sampling reads the weight.
-                let exit = if self.sampling == Sampling::Local { self.exit_energy(reflectance) } else { 0.0 };
-                CoatLambertAt { k: self, diffuse: self.base_terms(reflectance).1, exit }
-            }
+            Some(p) => self.at_varying(p, q),
         }
+    }
+
+    /// `Layer::exit_energy` of the query's ρ is ρ t̄ · series (its series
+    /// is the base term's, the same expression), so it is read from the
+    /// series and the constant [`Self::exit_out`], in the same operations:
+    /// the same bits, without the coat's tables per query.
+    #[inline(never)]
+    fn at_varying(&self, p: &SpecParam, q: &Query) -> CoatLambertAt<'_> {
+        let reflectance = p.get(q);
+        let (series, diffuse) = self.base_terms(reflectance);
+        // Only local sampling reads the weight.
+        let exit = if self.sampling == Sampling::Local {
+            let e = reflectance * self.exit_out * series;
+            (e.x + e.y + e.z) / 3.0
+        } else {
+            0.0
+        };
+        CoatLambertAt { k: self, diffuse, exit }
     }
 
     /// Whether a query may use the kernel: every lobe and component enabled.
@@ -201,7 +221,7 @@ impl CoatLambert {
 
     /// Stack::eval_pdf_with: wi, wo above the surface, `w` what depends on
     /// wi alone ([`Self::at_wi`]).
-    #[inline]
+    #[inline(always)]
     fn eval_pdf_with(&self, l: &Layer, wi: Vec3, wo: Vec3, w: &AtWi, diffuse: Spectrum) -> (Spectrum, f32) {
         let (p, t_wi) = (w.p, w.t_wi);
         let (mut value, spec_pdf) = l.spec_eval_pdf(wi, wo);
@@ -320,7 +340,7 @@ impl CoatLambertAt<'_> {
     fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, w: &AtWi) -> Option<Sample> {
         let k = self.k;
         let (wo, sampled_type, sampled_component) = if u1 < w.p {
-            let (m, _) = l.interface.sample_visible(wi, u2);
+            let m = l.interface.sample_visible_normal(wi, u2);
             (reflect(wi, m), flags::GLOSSY_REFLECTION, 0)
         } else {
             // The diffuse base's light, proposed outside (see coating.rs).
@@ -330,7 +350,9 @@ impl CoatLambertAt<'_> {
             return None;
         }
         let (value, pdf) = k.eval_pdf_with(l, wi, wo, w, self.diffuse);
-        if !(pdf > 0.0 && pdf.is_finite()) {
+        // Positive and finite in two comparisons (NaN fails both);
+        // `pdf.is_finite()` compiled to a classification of its bits.
+        if !(pdf > 0.0 && pdf < f32::INFINITY) {
             return None;
         }
         Some(Sample { wo, pdf, eta: 1.0, weight: value / pdf, sampled_type, sampled_component })
