@@ -177,19 +177,20 @@ pub fn builtin() -> Vec<StackSpec> {
             coat("ggx", 0.5, 1.5, rough_metal("Cu", b)),
         );
     }
-    let mut beckmann_base = rough_metal("Cu", 0.2);
-    beckmann_base["distribution"] = json!("beckmann");
+    let beckmann_metal = |m: &str, a: f64| {
+        let mut v = rough_metal(m, a);
+        v["distribution"] = json!("beckmann");
+        v
+    };
     add(
         "ggx0.3-copper-beckmann0.2",
         "GGX 0.3 coat, η 1.5, over Beckmann 0.2 copper (Cu)",
-        coat("ggx", 0.3, 1.5, beckmann_base),
+        coat("ggx", 0.3, 1.5, beckmann_metal("Cu", 0.2)),
     );
-    let mut aluminium = rough_metal("Al", 0.2);
-    aluminium["distribution"] = json!("beckmann");
     add(
         "beckmann0.4-eta1.3-aluminium0.2",
         "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",
-        coat("beckmann", 0.4, 1.3, aluminium),
+        coat("beckmann", 0.4, 1.3, beckmann_metal("Al", 0.2)),
     );
     add(
         "beckmann0.4-eta1.3-mirror",
