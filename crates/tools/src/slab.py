@@ -11,7 +11,9 @@
 
 import json
 import math
+import os
 import sys
+import threading
 import time
 
 import mitsuba as mi
@@ -245,5 +247,21 @@ def main():
         json.dump({"stacks": results, "seconds": time.time() - t_start}, f)
 
 
+def exit_with_parent():
+    # A killed `lamina slab` cannot stop this process (it waits on it
+    # without a signal handler); left alone it would render on for minutes.
+    # When the parent is gone this process is re-parented: leave then.
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        say("lamina slab: the parent process is gone; stopping")
+        os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 if __name__ == "__main__":
+    exit_with_parent()
     main()
