@@ -962,7 +962,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let l = &self.layers[0];
         // The correction row is the layer's (built with its tables) unless
         // the coat's roughness is textured.
-        let row = l.tables.and_then(|t| t.glossy()).and_then(|g| g.row);
+        let row = l.tables.and_then(|t| t.glossy()).and_then(|g| g.widening_row());
         Some(Widened::new(lobe, alpha, ggx, l.eta, row))
     }
 

@@ -270,15 +270,18 @@ fn correction_at(g: &[f32; CORR_MU], mu: f32) -> f32 {
     g[j] * (1.0 - t) + g[j + 1] * t
 }
 
+/// The interval of the nodes `xs` that holds x (clamped to them): the index
+/// of its upper node (≥ 1) and the weight of that node.
+fn node(xs: &[f32], x: f32) -> (usize, f32) {
+    let x = x.clamp(xs[0], xs[xs.len() - 1]);
+    let i = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
+    (i, ((x - xs[i - 1]) / (xs[i] - xs[i - 1])).clamp(0.0, 1.0))
+}
+
 /// The correction row of a coat of roughness `alpha` (linear between the
 /// roughness nodes, clamped beyond).
 pub fn correction_row(ggx: bool, alpha: f32, eta: f32) -> [f32; CORR_MU] {
     let table = if ggx { &crate::models::glossy_fit::GGX } else { &crate::models::glossy_fit::BECKMANN };
-    let node = |xs: &[f32], x: f32| {
-        let x = x.clamp(xs[0], xs[xs.len() - 1]);
-        let i = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
-        (i, ((x - xs[i - 1]) / (xs[i] - xs[i - 1])).clamp(0.0, 1.0))
-    };
     let (i, t) = node(&CORR_ALPHA, alpha);
     // A coat of lower index than the medium above (η < 1) takes the row of 1/η.
     let e = if eta.is_finite() && eta > 0.0 { eta.max(1.0 / eta) } else { 1.5 };
@@ -301,11 +304,6 @@ pub const BASE_ALPHA: [f32; 5] = [0.05, 0.1, 0.2, 0.3, 0.5];
 /// that the lobe value over a rough white base equals the walk's.
 pub fn base_row(coat_ggx: bool, base_ggx: bool, coat_alpha: f32, base_alpha: f32) -> [f32; CORR_MU] {
     let table = &crate::models::glossy_fit::BASE[usize::from(!coat_ggx)][usize::from(!base_ggx)];
-    let node = |xs: &[f32], x: f32| {
-        let x = x.clamp(xs[0], xs[xs.len() - 1]);
-        let i = xs.partition_point(|&v| v <= x).clamp(1, xs.len() - 1);
-        (i, ((x - xs[i - 1]) / (xs[i] - xs[i - 1])).clamp(0.0, 1.0))
-    };
     let b = if base_alpha.is_finite() { base_alpha.max(0.0) } else { 0.0 };
     let (i, t) = node(&CORR_ALPHA, coat_alpha);
     let (k, u) = node(&BASE_ALPHA, b);
@@ -360,23 +358,27 @@ pub struct Widened {
 }
 
 impl Widened {
-    /// `row`: the coat's correction row if precomputed (see [`Inner`]).
-    pub fn new(lobe: GlossyLobe, coat_alpha: f32, coat_ggx: bool, eta: f32, row: Option<[f32; CORR_MU]>) -> Self {
+    /// `row`: the coat's correction row if precomputed, and whether the
+    /// base-roughness correction is in it ([`Inner::widening_row`]); what
+    /// is not precomputed is derived here, per query.
+    pub fn new(
+        lobe: GlossyLobe,
+        coat_alpha: f32,
+        coat_ggx: bool,
+        eta: f32,
+        row: Option<([f32; CORR_MU], bool)>,
+    ) -> Self {
         let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
-        Self {
-            lobe,
-            c_alpha: c * coat_alpha,
-            p,
-            q,
-            g: Self::scaled(row.unwrap_or_else(|| {
-                let (g, h) = (
-                    correction_row(coat_ggx, coat_alpha, eta),
-                    base_row(coat_ggx, lobe.ggx, coat_alpha, lobe_alpha(&lobe)),
-                );
-                std::array::from_fn(|j| g[j] * h[j])
-            })),
-            eta,
-        }
+        let with_base = |g: [f32; CORR_MU]| {
+            let h = base_row(coat_ggx, lobe.ggx, coat_alpha, lobe_alpha(&lobe));
+            std::array::from_fn(|j| g[j] * h[j])
+        };
+        let g = match row {
+            Some((row, true)) => row,
+            Some((g, false)) => with_base(g),
+            None => with_base(correction_row(coat_ggx, coat_alpha, eta)),
+        };
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta }
     }
 
     /// The row times [`FIT_SCALE`] (1 outside the fit).
@@ -851,6 +853,15 @@ impl Inner {
         self
     }
     #[inline]
+    /// The widening row of this interface and whether the base-roughness
+    /// correction is folded into it: it is when the base's roughness is a
+    /// constant ([`Inner::with_compensation`] folds it, and only then is
+    /// there a compensation); over a textured one [`Widened::new`] applies
+    /// it per query.
+    pub fn widening_row(&self) -> Option<([f32; CORR_MU], bool)> {
+        self.row.map(|r| (r, self.comp.is_some()))
+    }
+
     pub fn t_in(&self, mu: f32) -> f32 {
         Tables::lookup(&self.t_in, mu)
     }
@@ -869,6 +880,33 @@ mod tests {
     fn dir(deg: f32, phi_deg: f32) -> Vec3 {
         let (t, p) = (deg.to_radians(), phi_deg.to_radians());
         Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+    }
+
+    /// The widening row is the same whichever way it arrives: folded with
+    /// the base-roughness correction when the material is built (a constant
+    /// base roughness), the mirror's row alone from the layer's tables (a
+    /// textured base roughness under a constant coat: h applied per query),
+    /// or nothing precomputed (a textured coat). Before h was applied in the
+    /// second case, a textured base got the mirror's widening alone.
+    #[test]
+    fn widening_row_includes_the_base_correction_on_every_path() {
+        let lobe = GlossyLobe {
+            ggx: true,
+            alpha_u: 0.2,
+            alpha_v: 0.2,
+            fresnel: FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE },
+            specular: Vec4::ONE,
+        };
+        let (alpha, eta) = (0.5, 1.5);
+        let g = correction_row(true, alpha, eta);
+        let h = base_row(true, true, alpha, 0.2);
+        assert!(h.iter().any(|&v| (v - 1.0).abs() > 0.05), "h is not 1 here: {h:?}");
+        let folded: [f32; CORR_MU] = std::array::from_fn(|j| g[j] * h[j]);
+        let a = Widened::new(lobe, alpha, true, eta, Some((folded, true))).g;
+        let b = Widened::new(lobe, alpha, true, eta, Some((g, false))).g;
+        let c = Widened::new(lobe, alpha, true, eta, None).g;
+        assert_eq!(a, b);
+        assert_eq!(a, c);
     }
 
     /// A compensation with a made-up white-base albedo (the factor does
