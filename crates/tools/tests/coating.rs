@@ -251,6 +251,20 @@ fn textured_alpha_matches_constant() {
     }
 }
 
+/// The directions at which the kernels are compared with the general stack:
+/// θ 0–89.9°, four azimuths.
+fn kernel_dirs() -> Vec<Vec3> {
+    [0.0f32, 20.0, 45.0, 70.0, 85.0, 89.9]
+        .iter()
+        .flat_map(|&t| [0.0f32, 60.0, 150.0, 240.0].map(move |p| (t.to_radians(), p.to_radians())))
+        .map(|(t, p)| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()))
+        .collect()
+}
+
+/// Equal to 1e-6 of the larger channel of b (the kernels' tolerance).
+fn close(a: Vec4, b: Vec4) -> bool {
+    (a - b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1e-30)
+}
 /// The specialised kernel of one rough coat over Lambert (constant coat
 /// parameters: `models/coat_lambert.rs`) gives the general stack's values:
 /// the same material without its prebound kernel (so the general stack
@@ -275,12 +289,7 @@ fn coat_over_lambert_kernel_equals_the_stack() {
     let slots = [rho[0], rho[1], rho[2], 0.0];
     let q = Query { wavelengths: Vec4::ZERO, slots: &slots, user: std::ptr::null(), n_channels: 3 };
     let ctx = Context::default();
-    let dirs: Vec<Vec3> = [0.0f32, 20.0, 45.0, 70.0, 85.0, 89.9]
-        .iter()
-        .flat_map(|&t| [0.0f32, 60.0, 150.0, 240.0].map(move |p| (t.to_radians(), p.to_radians())))
-        .map(|(t, p)| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()))
-        .collect();
-    let close = |a: Vec4, b: Vec4| (a - b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1e-30);
+    let dirs = kernel_dirs();
     for coat in coats {
         let base = format!("[{}, {}, {}]", rho[0], rho[1], rho[2]);
         let kernel =
@@ -375,12 +384,7 @@ fn two_coats_over_lambert_kernel_equals_the_stack() {
     let spectral_q =
         Query { wavelengths: Vec4::new(450.0, 520.0, 600.0, 680.0), slots: &[], user: std::ptr::null(), n_channels: 4 };
     let ctx = Context::default();
-    let dirs: Vec<Vec3> = [0.0f32, 20.0, 45.0, 70.0, 85.0, 89.9]
-        .iter()
-        .flat_map(|&t| [0.0f32, 60.0, 150.0, 240.0].map(move |p| (t.to_radians(), p.to_radians())))
-        .map(|(t, p)| Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()))
-        .collect();
-    let close = |a: Vec4, b: Vec4| (a - b).abs().max_element() <= 1e-6 * b.abs().max_element().max(1e-30);
+    let dirs = kernel_dirs();
     // Whether a material's queries run a prebound kernel (it owns its heap
     // bytes; both clones, whose vectors have the same capacities).
     let prebound = |mat: &Material| mat.clone().heap_bytes() > mat.clone().without_prebinding().heap_bytes();

@@ -261,6 +261,37 @@ fn coating(p: &mut Parser, f: &Fields, smooth: bool) -> Result<Model, ParamError
     Ok(Model::Stack(StackDesc { layers, base, sampling, form, reference, diffuse: None }))
 }
 
+/// A rough coat whose roughness, absorption and specular scale are
+/// constants, as the coat-over-Lambert kernels take it; None for a smooth
+/// or index-matched coat or a textured parameter.
+fn constant_rough_coat(l: &LayerDesc) -> Option<Coat> {
+    let (FloatParam::Const(alpha), SpecParam::Const(sigma_a), SpecParam::Const(specular), Some(LayerTables::Fixed(t))) =
+        (l.alpha, &l.sigma_a, &l.specular, &l.tables)
+    else {
+        return None;
+    };
+    if l.smooth {
+        return None;
+    }
+    Some(Coat {
+        interface: interface(false, l.ggx, sane_nonneg(alpha)),
+        eta: l.eta,
+        sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
+        specular: specular.max(Vec4::ZERO),
+        tables: t.clone(),
+    })
+}
+
+/// A Lambert base's reflectance for the kernels: a constant as it is, a
+/// varying one (a slot, a spectral table; read per query by the kernel)
+/// with the kernel's constants taken at ρ = 0.5.
+fn lambert_reflectance(reflectance: &SpecParam) -> (Vec4, Option<SpecParam>) {
+    match reflectance {
+        SpecParam::Const(rho) => (*rho, None),
+        other => (Vec4::splat(0.5), Some(other.clone())),
+    }
+}
+
 impl StackDesc {
     /// The physical form of several coats (or of one coat of η < 1) over a
     /// Lambert base: add the coats' transfer matrices once ([`StackDiffuse`]), where every coat's roughness
@@ -355,28 +386,9 @@ impl StackDesc {
         let ([l], Model::Lambert(LambertDesc { reflectance })) = (layers.as_slice(), &**base) else {
             return None;
         };
-        // A varying reflectance (a slot, a spectral table) is read per query
-        // (`CoatLambert::at`); the constants are then those of ρ = 0.5.
-        let (rho, varying) = match reflectance {
-            SpecParam::Const(rho) => (*rho, None),
-            other => (Vec4::splat(0.5), Some(other.clone())),
-        };
-        let (
-            FloatParam::Const(alpha),
-            SpecParam::Const(sigma_a),
-            SpecParam::Const(specular),
-            Some(LayerTables::Fixed(t)),
-        ) = (l.alpha, &l.sigma_a, &l.specular, &l.tables)
-        else {
-            return None;
-        };
-        if l.smooth {
-            return None;
-        }
-        let alpha = sane_nonneg(alpha);
-        let interface = interface(false, l.ggx, alpha);
-        let sigma_d = sigma_a.max(Vec4::ZERO) * l.thickness;
-        CoatLambert::new(interface, l.eta, sigma_d, specular.max(Vec4::ZERO), t.clone(), rho, varying, *sampling, *form)
+        let (rho, varying) = lambert_reflectance(reflectance);
+        let c = constant_rough_coat(l)?;
+        CoatLambert::new(c.interface, c.eta, c.sigma_d, c.specular, c.tables, rho, varying, *sampling, *form)
     }
 
     /// The kernel for two rough coats of constant parameters over a Lambert
@@ -391,33 +403,8 @@ impl StackDesc {
         let ([a, b], Model::Lambert(LambertDesc { reflectance })) = (layers.as_slice(), &**base) else {
             return None;
         };
-        let coat = |l: &LayerDesc| {
-            let (
-                FloatParam::Const(alpha),
-                SpecParam::Const(sigma_a),
-                SpecParam::Const(specular),
-                Some(LayerTables::Fixed(t)),
-            ) = (l.alpha, &l.sigma_a, &l.specular, &l.tables)
-            else {
-                return None;
-            };
-            if l.smooth {
-                return None;
-            }
-            Some(Coat {
-                interface: interface(false, l.ggx, sane_nonneg(alpha)),
-                eta: l.eta,
-                sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
-                specular: specular.max(Vec4::ZERO),
-                tables: t.clone(),
-            })
-        };
-        // A varying reflectance is read per query (`Coat2Lambert::at`).
-        let (rho, varying) = match reflectance {
-            SpecParam::Const(rho) => (*rho, None),
-            other => (Vec4::splat(0.5), Some(other.clone())),
-        };
-        Coat2Lambert::new([coat(a)?, coat(b)?], added.clone(), rho, varying, *sampling)
+        let (rho, varying) = lambert_reflectance(reflectance);
+        Coat2Lambert::new([constant_rough_coat(a)?, constant_rough_coat(b)?], added.clone(), rho, varying, *sampling)
     }
 
     /// Component flags: one per coating layer (its reflection lobe; 0 for an
