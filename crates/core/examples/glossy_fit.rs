@@ -124,17 +124,24 @@ fn main() {
 }
 
 /// The base-roughness correction h: for each coat (GGX, Beckmann; the
-/// roughness nodes, η 1.5) over a rough white base (GGX, Beckmann; the
-/// base-roughness nodes) and each view node, the multiplier on the
-/// current h that makes the closed form's mean f·cos over a 10° cap at the
-/// mirror direction (the slab's lobe measure) equal the walk's (256 cap
-/// points × 64 walks). It multiplies g (above, the mirror's), so run the
-/// example again after g changed: a converged table reproduces itself to
-/// the walk's noise.
+/// roughness nodes, η 1.5) over a rough grey base (GGX, Beckmann; the
+/// base-roughness nodes; F = 0.8, the range of the slab's metals) and each
+/// view node, the multiplier on the current h that makes the closed form's
+/// mean f·cos over a 10° cap at the mirror direction (the slab's lobe
+/// measure) equal the walk's (256 cap points × 64 walks), searched over
+/// 1/16–4 of the current value. The coat's own reflection is switched off
+/// (it is the same in both and only hides the lobe). Over a white base the
+/// light scattered several times under the coat weighs more: there, GGX
+/// coats over Beckmann 0.2–0.5 bases asked for less than 1/16 of the
+/// widening (the closed form's series and compensation do not put that
+/// light near the lobe), and h fitted there left GGX 0.3 over Beckmann 0.2
+/// copper 18–26 % too dim in the slab's mirror cap. It multiplies g (above,
+/// the mirror's), so run the example again after g changed: a converged
+/// table reproduces itself to the walk's noise.
 fn base_table() -> String {
     let json = |coat: &str, a: f32, base: &str, b: f32, extra: &str| {
         format!(
-            r#"{{"type": "roughcoating", "distribution": "{coat}", "alpha": {a}, "int_ior": 1.5, "ext_ior": 1.0, {extra} "base": {{"type": "torrancesparrow", "distribution": "{base}", "alpha": {b}, "eta": 0, "k": 1}}}}"#
+            r#"{{"type": "roughcoating", "distribution": "{coat}", "alpha": {a}, "int_ior": 1.5, "ext_ior": 1.0, "specular_reflectance": 0, {extra} "base": {{"type": "torrancesparrow", "distribution": "{base}", "alpha": {b}, "eta": 0, "k": 1, "specular_reflectance": 0.8}}}}"#
         )
     };
     let fams = [("ggx", true), ("beckmann", false)];
@@ -175,13 +182,17 @@ fn base_table() -> String {
         let (narrow, wide) = (at(0.5), at(2.0));
         FIT_SCALE.store(1f32.to_bits(), Ordering::Relaxed);
         let current = BASE[c][b][i][k][j];
-        if (narrow - wide).abs() < 0.1 * target || !(wide..=narrow).contains(&target) {
+        if (narrow - wide).abs() < 0.1 * target {
             h[c][b][i][k][j] = f32::NAN;
             eprintln!("base: kept at {c} {b} {i} {k} {j}: narrow {narrow:.4}, wide {wide:.4}, walk {target:.4}");
             continue;
         }
-        let (mut lo, mut hi) = (0.5f32.ln(), 2.0f32.ln());
-        for _ in 0..12 {
+        // The walk may ask for more than halving (a GGX coat over a
+        // Beckmann base: the heavy-tailed kernel hardly lowers a Gaussian
+        // lobe's peak) or doubling: the search spans 1/16–4 of the current
+        // value and ends at its bound when the walk lies beyond.
+        let (mut lo, mut hi) = (0.0625f32.ln(), 4.0f32.ln());
+        for _ in 0..14 {
             let mid = 0.5 * (lo + hi);
             if at(mid.exp()) > target {
                 lo = mid;

@@ -80,6 +80,15 @@ fn stacks() -> Vec<(&'static str, String, String, &'static [f32])> {
             &[0.0, 45.0, 70.0],
         ),
         (
+            // 18–26 % too dim in the slab's mirror cap while the fit of h
+            // stopped at half the widening and was measured over a white
+            // base (glossy_fit.rs: now down to 1/16, over a grey 0.8 base).
+            "GGX 0.3 / 1.5 over Beckmann 0.2 Cu",
+            r#""distribution": "ggx", "alpha": 0.3, "int_ior": 1.5"#.into(),
+            format!(r#"{{"type": "torrancesparrow", "distribution": "beckmann", "alpha": 0.2, {CU}}}"#),
+            &[0.0, 45.0, 70.0],
+        ),
+        (
             "GGX 0.2 / 1.5 over GGX 0.05 Ag",
             r#""distribution": "ggx", "alpha": 0.2, "int_ior": 1.5"#.into(),
             format!(r#"{{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.05, {AG}}}"#),

@@ -87,7 +87,9 @@ fn main() {
             let need = k * (slab - a0) / (a1 - a0);
             let w = albedo(&material(&white(&s.json), 0.0), v);
             if let Some((c, b)) = coat_base {
-                if need.is_finite() {
+                // A row that asks for κ0 < 0 is too bright without any
+                // compensation: not the compensation's to fix, left out.
+                if need.is_finite() && need >= 0.0 {
                     ggx_rows.push((c, b, need));
                 }
             }
@@ -128,7 +130,10 @@ fn ggx_coat_base(json: &str) -> Option<(f32, f32)> {
     let b = &v["base"];
     match b["type"].as_str()? {
         "smoothconductor" => Some((coat, 0.0)),
-        "torrancesparrow" if b["distribution"] == "ggx" => Some((coat, b["alpha"].as_f64()? as f32)),
+        // A Beckmann base under a GGX coat takes the GGX bases' κ0 too.
+        "torrancesparrow" if b["distribution"] == "ggx" || v["distribution"] == "ggx" => {
+            Some((coat, b["alpha"].as_f64()? as f32))
+        }
         _ => None,
     }
 }

@@ -40,8 +40,12 @@
 //! 0–70° against the walk. A second correction h(coat family, base family,
 //! α_c, α_b, cos θ), [`base_row`], multiplies g: fitted so that the mean
 //! f·cos over a 10° cap at the mirror direction (the slab's lobe measure) of
-//! each coat (η 1.5) over a rough white base (α_b 0.05–0.5) equals the
-//! walk's, 1 over a mirror and faded to 1 below α_b 0.05. Where halving or
+//! each coat (η 1.5) over a rough grey base (F = 0.8, α_b 0.05–0.5) equals
+//! the walk's, 1 over a mirror and faded to 1 below α_b 0.05 (a GGX coat
+//! widens a Beckmann base far less than a GGX one: h 0.06–0.5 over α_b
+//! ≥ 0.2, its heavy-tailed spread hardly lowers a Gaussian lobe's peak; the
+//! fit's floor of 1/16 below cos θ 0.6, where even the unwidened lobe is a
+//! few % too dim in the cap). Where halving or
 //! doubling the widening moves that cap by less than 10 % (a coat smooth
 //! beside its base: the cap does not see the widening) a node takes its
 //! nearest fitted neighbour over cos θ, or 1. Stored in `glossy_fit.rs`
@@ -617,17 +621,20 @@ pub static KAPPA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::Atomi
 /// roughness α_c: K0 + K1 α_b α_c − K2 α_b² − K3 α_c, α_b clamped to 0.5
 /// and α_c to 0.6 (the fitted range), fitted to the slab by least squares
 /// (`examples/glossy_kappa.rs`, which prints these four numbers).
-pub const KAPPA_GGX: [f32; 4] = [0.467, 1.979, 1.129, 0.299];
+pub const KAPPA_GGX: [f32; 4] = [0.439, 1.601, 0.837, 0.303];
 
 /// κ0 of a base lobe of roughness `alpha` under a coat of roughness
-/// `coat_alpha`: over a GGX base or a mirror [`KAPPA_GGX`]; over a Beckmann
-/// base KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)).
-pub fn kappa0(ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
+/// `coat_alpha`: over a GGX base or a mirror, and over a Beckmann base under
+/// a GGX coat, [`KAPPA_GGX`]; over a Beckmann base under a Beckmann coat
+/// KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)) (that
+/// rise was measured under Beckmann coats; GGX 0.3 over Beckmann 0.2 copper
+/// asks for 0.33–0.38 at 45 and 70°, where the rise gives 0.47).
+pub fn kappa0(ggx: bool, coat_ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
     let forced = f32::from_bits(KAPPA_FORCED.load(std::sync::atomic::Ordering::Relaxed));
     if forced >= 0.0 {
         return forced;
     }
-    if ggx {
+    if ggx || coat_ggx {
         let (b, c) = (alpha.clamp(0.0, 0.5), coat_alpha.clamp(0.0, 0.6));
         let [k0, k1, k2, k3] = KAPPA_GGX;
         return (k0 + k1 * b * c - k2 * b * b - k3 * c).clamp(0.2, 0.7);
@@ -847,7 +854,8 @@ impl Inner {
             scale: (std::f32::consts::PI * d_avg).recip(),
             // (linear interpolation between entries ≤ 1 stays ≤ 1)
             over: e.iter().any(|&v| v > 1.0),
-            kappa: kappa0(ggx, alpha, coat_alpha) * t_bar / (t_bar + masked).max(1e-3),
+            kappa: kappa0(ggx, matches!(interface, Interface::Ggx(_)), alpha, coat_alpha) * t_bar
+                / (t_bar + masked).max(1e-3),
             beta: beta(coat_alpha, alpha),
         });
         self
