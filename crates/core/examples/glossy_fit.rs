@@ -5,6 +5,8 @@
 //! f·cos over a 5° cap at the mirror direction) equal the random walk's
 //! (576 cap points × 64 walks), by bisection in the logarithm.
 //! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`
+//! (about 4 min on two cores); `-- base` keeps both g tables and fits h
+//! alone (2 min), `-- beckmann` keeps the GGX table of g.
 use glam::Vec3;
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
@@ -30,6 +32,8 @@ fn main() {
     };
     // `base`: keep the compiled g and fit h alone.
     let base_only = std::env::args().nth(1).as_deref() == Some("base");
+    // `beckmann`: keep the compiled GGX g, fit the Beckmann g and h.
+    let beckmann_only = std::env::args().nth(1).as_deref() == Some("beckmann");
     let mut out = String::new();
     for (name, d, ggx) in [("GGX", "ggx", true), ("BECKMANN", "beckmann", false)] {
         let points: Vec<(usize, usize, usize)> = (0..CORR_ETA.len())
@@ -37,7 +41,7 @@ fn main() {
             .collect();
         let walk: Vec<f32> = points
             .par_iter()
-            .filter(|_| !base_only)
+            .filter(|_| !base_only && !(beckmann_only && ggx))
             .map(|&(e, i, j)| {
                 let mu = correction_mu(j);
                 let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
@@ -51,7 +55,7 @@ fn main() {
             .collect();
         let mut g = vec![vec![[0.0f32; CORR_MU]; CORR_ALPHA.len()]; CORR_ETA.len()];
         for (n, &(e, i, j)) in points.iter().enumerate() {
-            if base_only {
+            if base_only || (beckmann_only && ggx) {
                 // Keep the compiled table (fit h alone).
                 let table = if ggx {
                     &lamina_core::models::glossy_fit::GGX
