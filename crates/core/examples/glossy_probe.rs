@@ -81,6 +81,7 @@ fn main() {
     stacks.push(("ggx0.3/1.5 over smooth Au".into(), coat("ggx", 0.3, 1.5, &sc(0))));
     stacks.push(("beck0.1/1.5 over smooth Al".into(), coat("beckmann", 0.1, 1.5, &sc(3))));
     stacks.push(("beck0.5/1.5 over beck0.5 Cu".into(), coat("beckmann", 0.5, 1.5, &ts("beckmann", 0.5, 1))));
+    stacks.push(("beck0.5/1.5 over beck0.7 Cu".into(), coat("beckmann", 0.5, 1.5, &ts("beckmann", 0.7, 1))));
     stacks.push(("ggx0.5/1.5 over smooth Au".into(), coat("ggx", 0.5, 1.5, &sc(0))));
     stacks.push(("beck0.4/1.3 over smooth Al".into(), coat("beckmann", 0.4, 1.3, &sc(3))));
     let views = [0.0f32, 45.0, 70.0, 80.0];

@@ -93,23 +93,24 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-glossy-283fdca.txt): 112 of the 123 glossy rows within the
-//! targets (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper,
-//! silver, aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper,
-//! GGX 0.5 over GGX 0.2 and 0.3 copper, Beckmann 0.5 over Beckmann 0.5
-//! copper, the mirrors, every row; misses: GGX 0.5 over a gold mirror at
-//! 70°, off cap +12.5 % (the lobe too wide there: 40° from the normal on
-//! the mirror side +16 % against the walk, +11 % with the direct lobe
-//! alone, `examples/glossy_plane.rs`); GGX 0.3 over Beckmann 0.2 copper
-//! (mirror caps −18 to −26 %: light scattered more than once under the
-//! interface that the compensation spreads instead of leaving near the
-//! lobe; a nearly smooth coat over that base is already 7–24 % low near the
-//! mirror at 45°); a Beckmann 0.4 / η 1.3 coat at 70° over Beckmann 0.2
-//! aluminium (−13.9 %) and over a smooth conductor (mirror caps −8 to −13 %,
-//! off caps 2–4× the slab's small values: the lobe over a mirror has GGX's
-//! tails; a Beckmann-shaped one, tried, gained up to 1.6 % energy over a
-//! white mirror). Beyond the slab's stacks (walk): Beckmann 0.5 over
-//! Beckmann 0.7 copper at 0° (albedo +7 %).
+//! docs/slab-14a7403.txt): 116 of the 123 glossy rows within the targets
+//! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
+//! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
+//! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper, Beckmann 0.5
+//! over Beckmann 0.5 copper, the mirrors, every row; misses: GGX 0.5 over a
+//! gold mirror at 70°, off cap +12.1 % (the lobe too wide there: 40° from
+//! the normal on the mirror side +16 % against the walk, +11 % with the
+//! direct lobe alone, `examples/glossy_plane.rs`); a Beckmann 0.4 / η 1.3
+//! coat at 70° over Beckmann 0.2 aluminium (−11.8 %: over a dark base the
+//! unwidened lobe is already 27 % below the walk's single scattering in
+//! that cap, and peaks about 10° nearer the normal, `examples/glossy_depth.rs`)
+//! and over a smooth conductor (mirror caps −8 to −13 %, off caps 2–4× the
+//! slab's small values: the lobe over a mirror has GGX's tails; a
+//! Beckmann-shaped one, tried twice, left the off caps 21–33 % low and put
+//! the albedo 7 % high at 45°). Beyond the slab's stacks (walk,
+//! `glossy_probe -- physical 64 beck0.7`): Beckmann 0.5 over Beckmann 0.7
+//! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.7 / +4.7 % at 0 / 45°,
+//! 5° mirror cap +16 / +32 % (the same before the refit of h).
 //! Cost: `lamina bench --parts ladder`, coated conductor: 202 ns per eval,
 //! lossless 136 (1.48×; 1.54× on the parent commit under the same load).
 
