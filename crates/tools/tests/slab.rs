@@ -256,6 +256,21 @@ fn default_form_meets_the_targets_over_moderately_rough_ggx() {
     check_targets(&rows);
 }
 
+/// A GGX coat over a *Beckmann* base (GGX 0.3, η 1.5, over Beckmann 0.2
+/// copper): every target. Before the base-roughness correction was fitted
+/// over a grey base and beyond halving the widening, its mirror caps were
+/// −20 / −26 / −18 % (docs/slab-glossy-283fdca.txt); now −0.8 / −1.4 /
+/// −5.0 %, the albedo at 0° +5.3 ± 0.2 % (inside the 5 % target by its
+/// 2 se; docs/slab-14a7403.txt).
+#[test]
+fn default_form_meets_the_targets_over_a_beckmann_base() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(&["ggx0.3-copper-beckmann0.2"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 9);
+    check_targets(&rows);
+}
+
 fn check_targets(rows: &[Row]) {
     assert!(!rows.is_empty());
     let misses: Vec<_> = rows
