@@ -146,6 +146,37 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
     /// same arithmetic as the two calls, so the same values).
     #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        self.eval_pdf_inline(ctx, wi, wo)
+    }
+
+    #[inline]
+    fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        self.sample_inline(ctx, wi, u1, u2)
+    }
+
+    /// The two calls' bodies in one function (a path vertex): one call
+    /// and its spills instead of two, the context's test read once; the
+    /// same arithmetic, so the same values. Out of line on purpose: inlined
+    /// into the C ABI's function it cost more (884.9 instructions a vertex
+    /// against 846.3 for the two calls, scalar_rgb; docs/bench.md).
+    #[inline(never)]
+    fn eval_pdf_sample(
+        &self,
+        ctx: &Context,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        (self.eval_pdf_inline(ctx, wi, wo), self.sample_inline(ctx, wi, u1, u2))
+    }
+}
+
+impl<D: Distribution> TorranceSparrow<D> {
+    /// The body of `eval_pdf` (always inlined: its callers are the trait's
+    /// `eval_pdf` and the fused `eval_pdf_sample`).
+    #[inline(always)]
+    fn eval_pdf_inline(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         let h = (wi + wo).normalize();
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
             return (Spectrum::ZERO, 0.0);
@@ -160,8 +191,9 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
         (value, pdf)
     }
 
-    #[inline]
-    fn sample(&self, ctx: &Context, wi: Vec3, _u1: f32, u2: Vec2) -> Option<Sample> {
+    /// The body of `sample`, as [`Self::eval_pdf_inline`].
+    #[inline(always)]
+    fn sample_inline(&self, ctx: &Context, wi: Vec3, _u1: f32, u2: Vec2) -> Option<Sample> {
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || wi.z <= 0.0 {
             return None;
         }
