@@ -60,6 +60,22 @@ pub trait Distribution: Copy + Send + Sync {
         Self::g1_from_tan2(xy / (v.z * v.z))
     }
 
+    /// The value of the default [`Self::g1`] for every `m` that `v` sees
+    /// the front of (`v·m v.z > 0`; the same operations as its body after
+    /// the test): it depends on `v` alone, so a caller with several normals
+    /// for one `v` computes it once. Only for the distributions that keep
+    /// the default `g1` (those with a [`Self::family_ggx`]). Written out
+    /// again rather than called from `g1`: called, the coats' lobes (which
+    /// inline `g1`) cost about 100 instructions more a path vertex.
+    #[inline(always)]
+    fn g1_front(&self, v: Vec3) -> f32 {
+        let xy = (self.alpha_u() * v.x).powi(2) + (self.alpha_v() * v.y).powi(2);
+        if xy == 0.0 {
+            return 1.0;
+        }
+        Self::g1_from_tan2(xy / (v.z * v.z))
+    }
+
     /// Separable Smith shadowing-masking.
     #[inline]
     fn g(&self, wi: Vec3, wo: Vec3, m: Vec3) -> f32 {

@@ -105,6 +105,17 @@ impl<D: Distribution> TorranceSparrow<D> {
     }
 }
 
+/// The default `Distribution::g1` of wi at normal `m` given its
+/// `g1_front` value `g`.
+#[inline(always)]
+fn g1_at(wi: Vec3, m: Vec3, g: f32) -> f32 {
+    if wi.dot(m) * wi.z <= 0.0 {
+        0.0
+    } else {
+        g
+    }
+}
+
 /// The V-cavity masking of Torrance–Sparrow as the lecture writes it.
 #[inline]
 pub fn vcavity_g(wi: Vec3, wo: Vec3, h: Vec3) -> f32 {
@@ -146,12 +157,12 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
     /// same arithmetic as the two calls, so the same values).
     #[inline]
     fn eval_pdf(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
-        self.eval_pdf_inline(ctx, wi, wo)
+        self.eval_pdf_inline(ctx, wi, wo, None)
     }
 
     #[inline]
     fn sample(&self, ctx: &Context, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
-        self.sample_inline(ctx, wi, u1, u2)
+        self.sample_inline(ctx, wi, u1, u2, None)
     }
 
     /// The two calls' bodies in one function (a path vertex): one call
@@ -168,20 +179,29 @@ impl<D: Distribution> Bsdf for TorranceSparrow<D> {
         u1: f32,
         u2: Vec2,
     ) -> ((Spectrum, f32), Option<Sample>) {
-        (self.eval_pdf_inline(ctx, wi, wo), self.sample_inline(ctx, wi, u1, u2))
+        // G1 of wi, read at the half vector and at the sampled normal: for
+        // GGX and Beckmann a function of wi alone once the sign test holds
+        // (`Distribution::g1_front`), so computed once; the same operations.
+        let g1_wi = D::family_ggx().is_some().then(|| self.distribution.g1_front(wi));
+        (self.eval_pdf_inline(ctx, wi, wo, g1_wi), self.sample_inline(ctx, wi, u1, u2, g1_wi))
     }
 }
 
 impl<D: Distribution> TorranceSparrow<D> {
     /// The body of `eval_pdf` (always inlined: its callers are the trait's
     /// `eval_pdf` and the fused `eval_pdf_sample`).
+    /// `g1_wi`: [`Distribution::g1_front`] of wi when the caller has it
+    /// (then the default `g1` is the distribution's), else computed here.
     #[inline(always)]
-    fn eval_pdf_inline(&self, ctx: &Context, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+    fn eval_pdf_inline(&self, ctx: &Context, wi: Vec3, wo: Vec3, g1_wi: Option<f32>) -> (Spectrum, f32) {
         let h = (wi + wo).normalize();
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || !Self::front(wi, wo, h) {
             return (Spectrum::ZERO, 0.0);
         }
-        let facet = Facet::at(&self.distribution, wi, h);
+        let facet = match g1_wi {
+            Some(g) => Facet { d: self.distribution.d(h), g1_wi: g1_at(wi, h, g) },
+            None => Facet::at(&self.distribution, wi, h),
+        };
         let pdf = self.pdf_h(&facet, wi, wo, h);
         if facet.d == 0.0 {
             return (Spectrum::ZERO, pdf);
@@ -193,12 +213,20 @@ impl<D: Distribution> TorranceSparrow<D> {
 
     /// The body of `sample`, as [`Self::eval_pdf_inline`].
     #[inline(always)]
-    fn sample_inline(&self, ctx: &Context, wi: Vec3, _u1: f32, u2: Vec2) -> Option<Sample> {
+    fn sample_inline(&self, ctx: &Context, wi: Vec3, _u1: f32, u2: Vec2, g1_wi: Option<f32>) -> Option<Sample> {
         if !ctx.is_enabled(flags::GLOSSY_REFLECTION, 0) || wi.z <= 0.0 {
             return None;
         }
         let (m, pdf_m) = if self.sample_visible {
-            self.distribution.sample_visible(wi, u2)
+            match g1_wi {
+                // `Distribution::sample_visible`'s normal and density
+                // (`pdf_visible`) with G1 of wi given.
+                Some(g) => {
+                    let m = self.distribution.sample_visible_normal(wi, u2);
+                    (m, self.distribution.d(m) * g1_at(wi, m, g) * wi.dot(m).abs() / wi.z)
+                }
+                None => self.distribution.sample_visible(wi, u2),
+            }
         } else {
             self.distribution.sample_all(u2)
         };
@@ -430,6 +458,38 @@ mod tests {
         let h = (wi + wo).normalize();
         let expect = 2.0 * d(30.0).cos() * d(80.0).cos() / d(50.0).cos();
         assert!((vcavity_g(wi, wo, h) - expect.min(1.0)).abs() < 1e-5);
+    }
+
+    /// The fused `eval_pdf_sample` (one function, G1 of wi shared) gives
+    /// the bits of the two calls, for every distribution and form.
+    #[test]
+    fn fused_call_equals_the_two_calls() {
+        fn check<D: Distribution>(d: D) {
+            for masking in [Masking::Smith, Masking::VCavity] {
+                for sample_visible in [true, false] {
+                    let m = TorranceSparrow { sample_visible, ..ts(d, masking) };
+                    let ctx = Context::default();
+                    for i in 0..64 {
+                        let t = i as f32 / 64.0;
+                        let wi = Vec3::new(0.9 * (7.0 * t).sin(), 0.5 * (3.0 * t).cos(), 0.05 + t).normalize();
+                        let wo = Vec3::new(-0.7 * (5.0 * t).cos(), 0.6 * (2.0 * t).sin(), 1.0 - 0.9 * t).normalize();
+                        let u = Vec2::new((0.37 + 0.61 * t) % 1.0, (0.11 + 0.83 * t) % 1.0);
+                        let ((v, p), s) = m.eval_pdf_sample(&ctx, wi, wo, 0.5, u);
+                        let (v2, p2) = m.eval_pdf(&ctx, wi, wo);
+                        let s2 = m.sample(&ctx, wi, 0.5, u);
+                        assert_eq!(
+                            (v.to_array().map(f32::to_bits), p.to_bits()),
+                            (v2.to_array().map(f32::to_bits), p2.to_bits())
+                        );
+                        assert_eq!(s.map(|s| (s.wo, s.pdf, s.weight)), s2.map(|s| (s.wo, s.pdf, s.weight)));
+                    }
+                }
+            }
+        }
+        check(Ggx::new(0.2, 0.2));
+        check(Ggx::new(0.1, 0.4));
+        check(Beckmann::new(0.3, 0.3));
+        check(Gaussian::new(0.25, 0.25));
     }
 
     #[test]
