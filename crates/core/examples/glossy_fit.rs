@@ -39,9 +39,11 @@ fn main() {
         let points: Vec<(usize, usize, usize)> = (0..CORR_ETA.len())
             .flat_map(|e| (0..CORR_ALPHA.len()).flat_map(move |i| (0..CORR_MU).map(move |j| (e, i, j))))
             .collect();
+        // This family's g stays as compiled.
+        let keep = base_only || (beckmann_only && ggx);
         let walk: Vec<f32> = points
             .par_iter()
-            .filter(|_| !base_only && !(beckmann_only && ggx))
+            .filter(|_| !keep)
             .map(|&(e, i, j)| {
                 let mu = correction_mu(j);
                 let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
@@ -55,7 +57,7 @@ fn main() {
             .collect();
         let mut g = vec![vec![[0.0f32; CORR_MU]; CORR_ALPHA.len()]; CORR_ETA.len()];
         for (n, &(e, i, j)) in points.iter().enumerate() {
-            if base_only || (beckmann_only && ggx) {
+            if keep {
                 // Keep the compiled table (fit h alone).
                 let table = if ggx {
                     &lamina_core::models::glossy_fit::GGX
