@@ -14,15 +14,9 @@
 //! met it at half the widening.
 mod common;
 use glam::Vec3;
-use lamina_core::material::{ColorMode, Material};
+use lamina_core::material::Material;
 
-fn m(json: &str) -> Material {
-    Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
-}
-fn dir(deg: f32) -> Vec3 {
-    let t = deg.to_radians();
-    Vec3::new(t.sin(), 0.0, t.cos())
-}
+use common::{dir, m};
 fn main() {
     let walks: u32 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(64);
     let cu = r#""eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]"#;

@@ -12,15 +12,8 @@
 //! come from this command.
 mod common;
 use glam::Vec3;
-use lamina_core::material::{ColorMode, Material};
 
-fn m(json: &str) -> Material {
-    Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
-}
-fn dir(deg: f32) -> Vec3 {
-    let t = deg.to_radians();
-    Vec3::new(t.sin(), 0.0, t.cos())
-}
+use common::{dir, m};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let walks: u32 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(32);

@@ -4,7 +4,7 @@
 mod common;
 use glam::{Vec2, Vec3, Vec4};
 use lamina_core::bsdf::Context;
-use lamina_core::material::{ColorMode, Material, Query};
+use lamina_core::material::{Material, Query};
 use rayon::prelude::*;
 
 pub const METALS: [(&str, [f32; 3], [f32; 3]); 4] = [
@@ -14,13 +14,7 @@ pub const METALS: [(&str, [f32; 3], [f32; 3]); 4] = [
     ("Al", [1.657, 0.880, 0.521], [9.224, 6.270, 4.837]),
 ];
 
-fn m(json: &str) -> Material {
-    Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
-}
-fn dir(deg: f32) -> Vec3 {
-    let t = deg.to_radians();
-    Vec3::new(t.sin(), 0.0, t.cos())
-}
+use common::{dir, m};
 fn albedo(mat: &Material, wi: Vec3, n: usize, seed: u64) -> Vec4 {
     let k = (n as f32).sqrt() as usize;
     let ctx = Context::default();

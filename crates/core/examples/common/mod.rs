@@ -1,8 +1,8 @@
-//! What the glossy examples (glossy_azimuth, glossy_plane, glossy_probe)
-//! share; each includes it with `mod common;`.
+//! What the glossy examples (glossy_azimuth, glossy_depth, glossy_grid,
+//! glossy_plane, glossy_probe) share; each includes it with `mod common;`.
 use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
-use lamina_core::material::{Material, Query};
+use lamina_core::material::{ColorMode, Material, Query};
 use lamina_core::testkit;
 use rayon::prelude::*;
 
@@ -13,4 +13,17 @@ pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
     let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
     let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
     rows.iter().fold(Vec4::ZERO, |a, b| a + *b) / (k * k) as f32
+}
+
+/// The material of `json` in RGB (panics with the JSON on bad input).
+#[allow(dead_code)] // not every example builds its materials from JSON here
+pub fn m(json: &str) -> Material {
+    Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
+}
+
+/// The direction at `deg` from the normal in the x–z plane.
+#[allow(dead_code)]
+pub fn dir(deg: f32) -> Vec3 {
+    let t = deg.to_radians();
+    Vec3::new(t.sin(), 0.0, t.cos())
 }
