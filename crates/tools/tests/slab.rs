@@ -175,9 +175,7 @@ fn walk_agrees_with_the_slab() {
 /// (se ≈ 0.2 % in albedo, 1 % to 1.5 % in lobe values at this spp).
 #[test]
 fn default_form_meets_the_targets_over_bright_lambert() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(8192, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["ggx0.5-lambert0.9"]), &o).unwrap();
-    show(&rows);
+    let rows = every_measure("ggx0.5-lambert0.9", 8192);
     check_targets(&rows);
 }
 
@@ -187,10 +185,7 @@ fn default_form_meets_the_targets_over_bright_lambert() {
 /// them, the ninth is bounded where it stands.
 #[test]
 fn default_form_meets_the_targets_over_a_smooth_conductor() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(8192, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["ggx0.5-mirror"]), &o).unwrap();
-    show(&rows);
-    assert_eq!(rows.len(), 9);
+    let rows = every_measure("ggx0.5-mirror", 8192);
     // One row misses, and is held to where it stands instead: the off-mirror
     // cap at 70° (+12.5 ± 0.4 % against the 10 % target at 4096 spp, +12.9 %
     // before κ0 depended on the coat's roughness; the lobe's tail towards the
@@ -215,10 +210,7 @@ fn default_form_meets_the_targets_over_a_smooth_conductor() {
 /// (now +2.0, −3.2 and −1.3 %).
 #[test]
 fn default_form_meets_the_targets_over_a_rough_conductor() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["rough-over-rough"]), &o).unwrap();
-    show(&rows);
-    assert_eq!(rows.len(), 9);
+    let rows = every_measure("rough-over-rough", 4096);
     check_targets(&rows);
 }
 
@@ -249,10 +241,7 @@ fn default_form_meets_the_albedo_target_over_rough_ggx() {
 /// slab puts them at −3.9 / −5.9 / −6.3 % (docs/slab-glossy-283fdca.txt).
 #[test]
 fn default_form_meets_the_targets_over_moderately_rough_ggx() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["ggx0.5-copper0.2"]), &o).unwrap();
-    show(&rows);
-    assert_eq!(rows.len(), 9);
+    let rows = every_measure("ggx0.5-copper0.2", 4096);
     check_targets(&rows);
 }
 
@@ -264,11 +253,18 @@ fn default_form_meets_the_targets_over_moderately_rough_ggx() {
 /// 2 se; docs/slab-14a7403.txt).
 #[test]
 fn default_form_meets_the_targets_over_a_beckmann_base() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["ggx0.3-copper-beckmann0.2"]), &o).unwrap();
+    let rows = every_measure("ggx0.3-copper-beckmann0.2", 4096);
+    check_targets(&rows);
+}
+
+/// The default form's rows of built-in stack `id` against the slab: every
+/// measure at 0, 45 and 70° (9 rows), printed.
+fn every_measure(id: &str, spp: u32) -> Vec<Row> {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(spp, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(&[id]), &o).unwrap();
     show(&rows);
     assert_eq!(rows.len(), 9);
-    check_targets(&rows);
+    rows
 }
 
 fn check_targets(rows: &[Row]) {
