@@ -63,8 +63,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| !id.contains(o.as_str())) {
             continue;
         }
-        let walk =
-            m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": 256, "#), 1));
+        let walk = common::walk(json, walks, 256);
         for view in [45.0f32, 70.0] {
             let wi = Vec3::new(view.to_radians().sin(), 0.0, view.to_radians().cos());
             // Zeniths of the caps, negative on the mirror side: mirror, off, behind.

@@ -41,9 +41,7 @@ fn main() {
                 .store((-1f32).to_bits(), std::sync::atomic::Ordering::Relaxed);
             d
         });
-        let walk = |d: u32| {
-            m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": {d}, "#), 1))
-        };
+        let walk = |d: u32| common::walk(json, walks, d);
         let depths = [1u32, 2, 3, 5];
         let full = walk(256);
         let cut: Vec<Material> = depths.iter().map(|&d| walk(d)).collect();

@@ -58,8 +58,7 @@ fn main() {
             if let Some(b) = bare {
                 return m(b);
             }
-            m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": 256, "#), 1))
-                .with_walk_seed(seed)
+            common::walk(json, walks, 256).with_walk_seed(seed)
         };
         let (w1, w2) = (walk(1), walk(2));
         let mut line = String::new();

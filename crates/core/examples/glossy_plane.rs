@@ -23,7 +23,7 @@ fn main() {
     }
     let m = |j: &str| Material::from_json(j, ColorMode::Rgb).unwrap();
     let closed = m(json);
-    let walk = m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": 256, "#), 1));
+    let walk = common::walk(json, walks, 256);
     let wi = Vec3::new(view.to_radians().sin(), 0.0, view.to_radians().cos());
     for d in (-8..=8).map(|k| 10.0 * k as f32) {
         let t = d.to_radians();

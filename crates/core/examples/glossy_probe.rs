@@ -87,10 +87,7 @@ fn main() {
             }
         }
         let closed = m(&json.replacen('{', &format!(r#"{{"form": "{form}", "#), 1));
-        let walk = |seed: u64| {
-            m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": 256, "#), 1))
-                .with_walk_seed(seed)
-        };
+        let walk = |seed: u64| common::walk(json, walks, 256).with_walk_seed(seed);
         let (w1, w2) = (walk(1), walk(2));
         let mut line_a = String::new();
         let mut line_c = String::new();

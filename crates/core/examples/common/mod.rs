@@ -27,3 +27,10 @@ pub fn dir(deg: f32) -> Vec3 {
     let t = deg.to_radians();
     Vec3::new(t.sin(), 0.0, t.cos())
 }
+
+/// The random walk (`mode = "reference"`) of the stack `json`: `walks`
+/// walks per evaluation, at most `max_depth` vertices.
+#[allow(dead_code)]
+pub fn walk(json: &str, walks: u32, max_depth: u32) -> Material {
+    m(&json.replacen('{', &format!(r#"{{"mode": "reference", "nsamples": {walks}, "max_depth": {max_depth}, "#), 1))
+}
