@@ -71,20 +71,12 @@ fn main() {
             let mu = correction_mu(j);
             let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
             let closed = Material::from_json(&json(d, CORR_ALPHA[i], CORR_ETA[e], ""), ColorMode::Rgb).unwrap();
-            let (mut lo, mut hi) = (0.25f32.ln(), 4.0f32.ln());
-            for _ in 0..16 {
-                let mid = 0.5 * (lo + hi);
-                FIT_SCALE.store(mid.exp().to_bits(), Ordering::Relaxed);
-                // Wider (larger scale) is dimmer at the mirror.
-                if cap(&closed, wi, 5.0, 24) > target {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
+            let m = scale_for(0.25, 4.0, 16, target, |scale| {
+                FIT_SCALE.store(scale.to_bits(), Ordering::Relaxed);
+                cap(&closed, wi, 5.0, 24)
+            });
             FIT_SCALE.store(1f32.to_bits(), Ordering::Relaxed);
             let current = correction_row(ggx, CORR_ALPHA[i], CORR_ETA[e])[j];
-            let m = 0.5 * (lo + hi);
             // At a bound the cap does not see the width (a lobe narrower than
             // the cap): no information; filled from the row's neighbours below.
             g[e][i][j] = if (m - 0.25f32.ln()).abs() < 0.01 || (m - 4f32.ln()).abs() < 0.01 {
@@ -127,6 +119,23 @@ fn main() {
     print!(
         "//! The widening correction of the physical glossy coat form\n//! (`glossy_coat.rs`), fitted to the random walk: g[IOR node][roughness node][cos node]\n//! multiplies the first-order widening so that the lobe value (mean f·cos\n//! over a 5° cap at the mirror direction) of a coat of that roughness and IOR\n//! over a white mirror equals the walk's (576 cap points × 64 walks). Regenerate with\n//! `cargo run --release --example glossy_fit > crates/core/src/models/glossy_fit.rs`.\n\n{out}"
     );
+}
+
+/// The logarithm of the widening scale in [lo, hi] at which `cap_at(scale)`
+/// equals `target`, by `steps` bisections in the logarithm (a wider lobe,
+/// a larger scale, is dimmer at the mirror); at a bound when the target lies
+/// beyond it.
+fn scale_for(lo: f32, hi: f32, steps: usize, target: f32, cap_at: impl Fn(f32) -> f32) -> f32 {
+    let (mut lo, mut hi) = (lo.ln(), hi.ln());
+    for _ in 0..steps {
+        let mid = 0.5 * (lo + hi);
+        if cap_at(mid.exp()) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The base-roughness correction h: for each coat (GGX, Beckmann; the
@@ -197,17 +206,9 @@ fn base_table() -> String {
         // Beckmann base: the heavy-tailed kernel hardly lowers a Gaussian
         // lobe's peak) or doubling: the search spans 1/16–4 of the current
         // value and ends at its bound when the walk lies beyond.
-        let (mut lo, mut hi) = (0.0625f32.ln(), 4.0f32.ln());
-        for _ in 0..14 {
-            let mid = 0.5 * (lo + hi);
-            if at(mid.exp()) > target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
+        let m = scale_for(0.0625, 4.0, 14, target, at);
         FIT_SCALE.store(1f32.to_bits(), Ordering::Relaxed);
-        h[c][b][i][k][j] = current * (0.5 * (lo + hi)).exp();
+        h[c][b][i][k][j] = current * m.exp();
         eprintln!(
             "base {} over {} alpha {} over {} cos {:.2}: walk {target:.4}, h {:.3}",
             fams[c].0,
