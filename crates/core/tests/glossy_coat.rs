@@ -241,3 +241,42 @@ fn rough_coat_over_smooth_conductor_is_glossy() {
     let lossless = m(&json.replacen('{', r#"{"form": "lossless", "#, 1));
     assert!(lossless.flags() & flags::DELTA_REFLECTION != 0);
 }
+
+/// A mirror under a Beckmann coat has a nearly Gaussian lobe
+/// (`glossy_coat::mirror_mix`), and sampling the mixture stays exact. At
+/// normal view, Beckmann 0.4 / η 1.3 over smooth aluminium, the 10° cap 30°
+/// off the mirror direction against the walk (256 walks): +329 % with the
+/// GGX shape alone (the slab: +289 %), now +13 % (the slab: +11.7 ± 1.7 %;
+/// with 64 walks +21 %, so the walk's noise here is several %); the mirror
+/// cap −13.6 % then, now +0.4 %. Bounds: 25 % and 8 %, the issue's 10 %
+/// plus room for that noise.
+#[test]
+fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
+    let coat = r#""type": "roughcoating", "distribution": "beckmann", "alpha": 0.4, "int_ior": 1.3, "ext_ior": 1.0"#;
+    let base = format!(r#"{{"type": "smoothconductor", {AL}}}"#);
+    let closed = m(&format!("{{{coat}, \"base\": {base}}}"));
+    let walk = m(&format!(r#"{{{coat}, "mode": "reference", "nsamples": 256, "max_depth": 256, "base": {base}}}"#));
+    let wi = dir(0.0);
+    let at = |mat: &Material, c: Vec3| {
+        sum(testkit::cap_mean(|w| mat.eval(&Context::default(), &Query::RGB, wi, w), c, 10.0, 16))
+    };
+    let off = dir(30.0);
+    let mirror = Vec3::Z;
+    let e_off = at(&closed, off) / at(&walk, off) - 1.0;
+    let e_mirror = at(&closed, mirror) / at(&walk, mirror) - 1.0;
+    eprintln!("mirror cap {:+.1} %, off cap {:+.1} %", 100.0 * e_mirror, 100.0 * e_off);
+    assert!(e_off.abs() < 0.25, "off cap {:+.1} % against the walk", 100.0 * e_off);
+    assert!(e_mirror.abs() < 0.08, "mirror cap {:+.1} % against the walk", 100.0 * e_mirror);
+    // The sampler's density is the mixture's, to the pdf's precision.
+    let ctx = Context::default();
+    for v in [0.0f32, 45.0, 70.0] {
+        let wi = dir(v);
+        for k in 0..500 {
+            let u1 = (k as f32 + 0.5) / 500.0;
+            if let Some(s) = closed.sample(&ctx, &Query::RGB, wi, u1, r2(k, 0.3)) {
+                let pdf = closed.pdf(&ctx, &Query::RGB, wi, s.wo);
+                assert!((pdf - s.pdf).abs() <= 1e-3 * s.pdf, "at {v}°: pdf {pdf} vs sample {}", s.pdf);
+            }
+        }
+    }
+}

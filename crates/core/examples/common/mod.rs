@@ -18,6 +18,11 @@ pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
 /// The material of `json` in RGB (panics with the JSON on bad input).
 #[allow(dead_code)] // not every example builds its materials from JSON here
 pub fn m(json: &str) -> Material {
+    // GLOSSY_MIX=w: the Beckmann share of a mirror's lobe under a Beckmann
+    // coat (`glossy_coat::MIX_FORCED`), for every example.
+    if let Some(w) = std::env::var("GLOSSY_MIX").ok().and_then(|s| s.parse::<f32>().ok()) {
+        lamina_core::models::glossy_coat::MIX_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
     Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
 }
 

@@ -962,8 +962,11 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let l = &self.layers[0];
         // The correction row is the layer's (built with its tables) unless
         // the coat's roughness is textured.
-        let row = l.tables.and_then(|t| t.glossy()).and_then(|g| g.widening_row());
-        Some(Widened::new(lobe, alpha, ggx, l.eta, row))
+        let inner = l.tables.and_then(|t| t.glossy());
+        let row = inner.and_then(|g| g.widening_row());
+        let mut w = Widened::new(lobe, alpha, ggx, l.eta, row);
+        w.mix = inner.map_or(0.0, |g| g.mix);
+        Some(w)
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`):
@@ -1370,7 +1373,12 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             }
             if f_below != Vec4::ZERO {
                 let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
-                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard);
+                let energy = if w.mix == 0.0 {
+                    1.0
+                } else {
+                    l.tables.and_then(|t| t.glossy()).map_or(1.0, |g| g.energy(wi.z, wo.z))
+                };
+                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard * energy);
             }
             if let (Some(c), true) = (comp, on) {
                 // The trapped light's colour: the base's Fresnel at the

@@ -360,7 +360,18 @@ pub struct Widened {
     /// The fitted correction of the widening over cos θ for this coat.
     pub g: [f32; CORR_MU],
     pub eta: f32,
+    /// The weight of a Beckmann-shaped lobe beside the lobe's own (GGX)
+    /// shape: non-zero only for a mirror under a Beckmann coat (set from
+    /// [`Inner::mix`] by the stack).
+    pub mix: f32,
 }
+
+/// The GGX share of a mirror's lobe under a Beckmann coat per unit
+/// α_c (η − 1): 1 − MIX_TAIL α_c (η − 1) is the Beckmann shape's weight
+/// (see [`mirror_mix`]).
+pub const MIX_TAIL: f32 = 1.2;
+/// Overrides [`mirror_mix`] when not negative (for the examples).
+pub static MIX_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
 impl Widened {
     /// `row`: the coat's correction row if precomputed, and whether the
@@ -383,7 +394,7 @@ impl Widened {
             Some((g, false)) => with_base(g),
             None => with_base(correction_row(coat_ggx, coat_alpha, eta)),
         };
-        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta }
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta, mix: 0.0 }
     }
 
     /// The row times [`FIT_SCALE`] (1 outside the fit).
@@ -453,11 +464,11 @@ impl Widened {
             // The density of the sampler below, written as it computes it
             // (visible normals from wi, reflected), so that sample and pdf
             // agree to the bit.
-            if self.lobe.ggx {
-                Ggx::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
-            } else {
-                BeckmannExact::new(su, sv).pdf_visible(wi_in, h) / (4.0 * wo_in.dot(h))
-            }
+            let b =
+                if self.lobe.ggx && self.mix == 0.0 { 0.0 } else { BeckmannExact::new(su, sv).pdf_visible(wi_in, h) };
+            let d = if self.lobe.ggx { Ggx::new(su, sv).pdf_visible(wi_in, h) } else { b };
+            let d = if self.mix == 0.0 { d } else { d + (b - d) * self.mix };
+            d / (4.0 * wo_in.dot(h))
         } else {
             0.0
         };
@@ -465,34 +476,41 @@ impl Widened {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
         let (au, av) = self.alphas(ei, eo, 1.0 - 0.5 * (mu_i + mu_o));
-        let dg = if self.lobe.ggx {
-            let d = Ggx::new(au, av);
-            let f = Facet::at(&d, wi_in, h);
-            f.reflection(f.smith(&d, wo_in, h), wi_in)
-        } else {
-            let d = BeckmannExact::new(au, av);
-            let f = Facet::at(&d, wi_in, h);
-            f.reflection(f.smith(&d, wo_in, h), wi_in)
-        };
-        if dg == 0.0 {
-            return (Vec4::ZERO, pdf, Vec4::ZERO);
-        }
-        // Renormalise to the base's own albedo at each end (geometric mean:
-        // reciprocal).
-        let table = albedo_table(self.lobe.ggx);
         let a0 = if self.lobe.alpha_u == self.lobe.alpha_v {
             self.lobe.alpha_u
         } else {
             (self.lobe.alpha_u * self.lobe.alpha_v).sqrt()
         };
         let aw = if au == av { au } else { (au * av).sqrt() };
-        let n = ((table.at2(wi_in.z, wo_in.z, a0)) / table.at2(wi_in.z, wo_in.z, aw).max(1e-6)).sqrt();
+        // D G of one shape, renormalised to the base's own albedo at each
+        // end (geometric mean: reciprocal).
+        let shape = |ggx: bool| {
+            let dg = if ggx {
+                let d = Ggx::new(au, av);
+                let f = Facet::at(&d, wi_in, h);
+                f.reflection(f.smith(&d, wo_in, h), wi_in)
+            } else {
+                let d = BeckmannExact::new(au, av);
+                let f = Facet::at(&d, wi_in, h);
+                f.reflection(f.smith(&d, wo_in, h), wi_in)
+            };
+            if dg == 0.0 {
+                return 0.0;
+            }
+            let table = albedo_table(ggx);
+            dg * ((table.at2(wi_in.z, wo_in.z, a0)) / table.at2(wi_in.z, wo_in.z, aw).max(1e-6)).sqrt()
+        };
+        let own = shape(self.lobe.ggx);
+        let dgn = if self.mix == 0.0 { own } else { own + (shape(false) - own) * self.mix };
+        if dgn == 0.0 {
+            return (Vec4::ZERO, pdf, Vec4::ZERO);
+        }
         let f = match self.lobe.fresnel {
             FresnelTerm::Conductor { eta, k } => fresnel::conductor(wi_in.dot(h), eta, k),
             FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(wi_in.dot(h), eta).0),
         };
         let fs = f * self.lobe.specular;
-        (fs * (dg * n), pdf, fs)
+        (fs * dgn, pdf, fs)
     }
 
     /// A direction inside drawn from the sampling density at wi_in (μi the
@@ -501,7 +519,15 @@ impl Widened {
     pub fn sample(&self, wi_in: Vec3, mu_i: f32, u: Vec2) -> Option<Vec3> {
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
         let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
-        let (m, _) = if self.lobe.ggx {
+        // The mixture: u.x picks the shape and is reused, rescaled.
+        let (beckmann, u) = if self.mix == 0.0 {
+            (!self.lobe.ggx, u)
+        } else if u.x < self.mix {
+            (true, Vec2::new(u.x / self.mix, u.y))
+        } else {
+            (false, Vec2::new(((u.x - self.mix) / (1.0 - self.mix)).min(1.0 - f32::EPSILON), u.y))
+        };
+        let (m, _) = if !beckmann {
             Ggx::new(su, sv).sample_visible(wi_in, u)
         } else {
             BeckmannExact::new(su, sv).sample_visible(wi_in, u)
@@ -509,6 +535,31 @@ impl Widened {
         let w = crate::frame::reflect(wi_in, m);
         (w.z > 0.0 && w.is_finite()).then_some(w)
     }
+}
+
+/// The weight of the Beckmann shape in the lobe of a mirror (or a base
+/// smoother than this) under a Beckmann coat of roughness `coat_alpha` and
+/// relative IOR `eta`: 1 − MIX_TAIL α_c (η − 1), clamped to [0, 1]; 0 under
+/// a GGX or smooth coat and over a rough base (their own shape).
+///
+/// Why: under a Beckmann coat a mirror's lobe is the coat's Gaussian slopes
+/// refracted in and out, nearly Gaussian; its tails grow with the
+/// refraction's non-linearity, which grows with the slopes and the index.
+/// With the GGX shape alone the lobe of Beckmann 0.4 / η 1.3 over a mirror
+/// was 11–13 % too dim in the slab's mirror cap and 2–4× too bright 30°
+/// off it; the Beckmann shape alone left the off caps 20–50 % too dim at
+/// α_c 0.1–0.4 and 33 % too bright at 0.6 (`glossy_grid` over
+/// `ggx:0`, docs/layered.md).
+pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) -> f32 {
+    if coat_ggx || coat_alpha <= 0.0 || base_alpha != 0.0 {
+        return 0.0;
+    }
+    let forced = f32::from_bits(MIX_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+    if forced >= 0.0 {
+        return forced.min(1.0);
+    }
+    let e = if eta.is_finite() && eta > 0.0 { eta.max(1.0 / eta) } else { 1.5 };
+    1.0 - (MIX_TAIL * coat_alpha * (e - 1.0)).clamp(0.0, 1.0)
 }
 
 /// The interface seen from inside: directional transmittance and
@@ -524,6 +575,16 @@ pub struct Inner {
     pub comp: Option<Compensation>,
     /// The widening correction of this interface (None for a smooth one).
     pub row: Option<[f32; CORR_MU]>,
+    /// The Beckmann shape's weight in the base's lobe ([`mirror_mix`]; 0
+    /// but for a mirror under a Beckmann coat).
+    pub mix: f32,
+    /// Where `mix` > 0: over cos θ outside (the compensation's entries),
+    /// the ratio of the direct lobe's albedo with the base's own shape to
+    /// that with the mixture, over a white base; the mixed lobe is
+    /// multiplied by sqrt(r(μi) r(μo)) (reciprocal), so that the shape
+    /// changes where the light goes, not how much of it the direct lobe
+    /// carries (the albedo the slab measured with the GGX shape).
+    pub energy: Option<[f32; COMP_RES]>,
 }
 
 /// Entries of the compensation's albedo table over cos θ outside.
@@ -755,7 +816,7 @@ impl Inner {
             Interface::Beckmann(d) => Some(correction_row(false, d.alpha_u(), eta)),
             Interface::Ggx(d) => Some(correction_row(true, d.alpha_u(), eta)),
         };
-        Self { t_in, r_in, comp: None, row }
+        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None }
     }
 
     /// Add the compensation for a base lobe of constant roughness `alpha`
@@ -774,14 +835,12 @@ impl Inner {
                 *g *= h;
             }
         }
-        let mut t = tables.clone();
-        t.glossy = Some(std::sync::Arc::new(self.clone()));
-        let layer =
-            [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: Some(TableRef::fixed(&t)) }];
         let white = FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE };
         fn albedo<B: Bsdf + crate::models::coating::AlbedoEstimate>(s: &Stack<B>, mu: f32) -> f32 {
+            albedo_n::<B, 4096>(s, mu)
+        }
+        fn albedo_n<B: Bsdf + crate::models::coating::AlbedoEstimate, const N: usize>(s: &Stack<B>, mu: f32) -> f32 {
             let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-            const N: usize = 4096;
             const G: f64 = 1.220_744_084_605_759_5; // the R3 sequence (Roberts 2018)
             let (a1, a2, a3) = (1.0 / G, 1.0 / (G * G), 1.0 / (G * G * G));
             let mut acc = 0.0f64;
@@ -819,6 +878,55 @@ impl Inner {
                 mu,
             )
         }
+        // A mirror under a Beckmann coat: the mixed shape, and the ratio
+        // that keeps the direct lobe's albedo that of the base's own shape
+        // (the direct lobe alone: no compensation yet, no coat reflection).
+        let mix = mirror_mix(matches!(interface, Interface::Ggx(_)), interface_alpha(interface), eta, alpha);
+        if mix > 0.0 && ggx {
+            let direct = |inner: &Inner| {
+                let mut t = tables.clone();
+                t.glossy = Some(std::sync::Arc::new(inner.clone()));
+                let layer = [Layer {
+                    interface,
+                    eta,
+                    sigma_d: Vec4::ZERO,
+                    specular: Vec4::ZERO,
+                    tables: Some(TableRef::fixed(&t)),
+                }];
+                let base = TorranceSparrow {
+                    distribution: Ggx::new(0.0, 0.0),
+                    fresnel: white,
+                    masking: Masking::Smith,
+                    sample_visible: true,
+                    specular: Vec4::ONE,
+                };
+                let stack = Stack {
+                    layers: &layer,
+                    base: &base,
+                    sampling: Sampling::Global,
+                    form: Form::Physical,
+                    diffuse: crate::models::coating::Diffuse::Closed,
+                    albedos: &[],
+                };
+                let e: [f32; COMP_RES] =
+                    std::array::from_fn(|i| albedo_n::<_, 512>(&stack, (i as f32 / (COMP_RES - 1) as f32).max(0.02)));
+                e
+            };
+            let own = direct(&self);
+            self.mix = mix;
+            let mixed = direct(&self);
+            self.energy = Some(std::array::from_fn(|i| {
+                if mixed[i] > 1e-4 && own[i] > 0.0 {
+                    (own[i] / mixed[i]).clamp(0.25, 4.0)
+                } else {
+                    1.0
+                }
+            }));
+        }
+        let mut t = tables.clone();
+        t.glossy = Some(std::sync::Arc::new(self.clone()));
+        let layer =
+            [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: Some(TableRef::fixed(&t)) }];
         let mut e = [0.0f32; COMP_RES];
         for (i, v) in e.iter_mut().enumerate() {
             let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
@@ -873,6 +981,14 @@ impl Inner {
 
     pub fn t_in(&self, mu: f32) -> f32 {
         Tables::lookup(&self.t_in, mu)
+    }
+    /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it).
+    #[inline]
+    pub fn energy(&self, mu_i: f32, mu_o: f32) -> f32 {
+        match &self.energy {
+            None => 1.0,
+            Some(r) => (Compensation::lerp(r, mu_i) * Compensation::lerp(r, mu_o)).sqrt(),
+        }
     }
     #[inline]
     pub fn r_in(&self, mu: f32) -> f32 {
