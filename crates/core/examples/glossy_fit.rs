@@ -25,6 +25,9 @@ fn cap(mat: &Material, wi: Vec3, deg: f32, k: usize) -> f32 {
 }
 
 fn main() {
+    if let Some(w) = std::env::var("GLOSSY_SHIFT").ok().and_then(|s| s.parse::<f32>().ok()) {
+        lamina_core::models::glossy_coat::SHIFT_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
     let json = |d: &str, a: f32, eta: f32, extra: &str| {
         format!(
             r#"{{"type": "roughcoating", "distribution": "{d}", "alpha": {a}, "int_ior": {eta}, "ext_ior": 1.0, {extra} "base": {{"type": "smoothconductor", "eta": 0, "k": 1}}}}"#

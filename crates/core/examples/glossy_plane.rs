@@ -21,7 +21,7 @@ fn main() {
     if let Some(k) = std::env::var("KAPPA0").ok().and_then(|s| s.parse::<f32>().ok()) {
         lamina_core::models::glossy_coat::KAPPA_FORCED.store(k.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }
-    let m = |j: &str| Material::from_json(j, ColorMode::Rgb).unwrap();
+    let m = common::m;
     let closed = m(json);
     let walk = common::walk(json, walks, 256);
     let wi = Vec3::new(view.to_radians().sin(), 0.0, view.to_radians().cos());

@@ -20,6 +20,9 @@ pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
 pub fn m(json: &str) -> Material {
     // GLOSSY_MIX=w: the Beckmann share of a mirror's lobe under a Beckmann
     // coat (`glossy_coat::MIX_FORCED`), for every example.
+    if let Some(w) = std::env::var("GLOSSY_SHIFT").ok().and_then(|s| s.parse::<f32>().ok()) {
+        lamina_core::models::glossy_coat::SHIFT_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
     if let Some(w) = std::env::var("GLOSSY_MIX").ok().and_then(|s| s.parse::<f32>().ok()) {
         lamina_core::models::glossy_coat::MIX_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }

@@ -1365,7 +1365,11 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         let jacobian = if l.matched() { 1.0 } else { wo.z / (l.eta * l.eta * wo_in.z) };
         if let Some(w) = self.widened() {
             let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
-            let (f_below, p_below, fresnel) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below);
+            let g_in = l.tables.and_then(|t| t.glossy());
+            let (wi_e, wo_e) = g_in.map_or((wi_in, wo_in), |g| (g.shifted(wi_in, wi.z), g.shifted(wo_in, wo.z)));
+            let (f_below, _, fresnel) = w.eval_pdf(wi_e, wo_e, wi.z, wo.z, on, false);
+            let (_, p_below, _) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, false, pdf_below);
+            let f_below = f_below * (wo_in.z / wo_e.z);
             let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
             let q = comp.map_or(0.0, |c| c.probability(wi.z));
             if pdf_below {
@@ -1373,11 +1377,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             }
             if f_below != Vec4::ZERO {
                 let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
-                let energy = if w.mix == 0.0 {
-                    1.0
-                } else {
-                    l.tables.and_then(|t| t.glossy()).map_or(1.0, |g| g.energy(wi.z, wo.z))
-                };
+                let energy = g_in.map_or(1.0, |g| g.energy(wi.z, wo.z));
                 value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard * energy);
             }
             if let (Some(c), true) = (comp, on) {

@@ -585,7 +585,20 @@ pub struct Inner {
     /// changes where the light goes, not how much of it the direct lobe
     /// carries (the albedo the slab measured with the GGX shape).
     pub energy: Option<[f32; COMP_RES]>,
+    /// Under a Beckmann coat: over cos θ outside (the tables' entries), the
+    /// sine and cosine of Δ(μ), the angle by which the mean direction of
+    /// the light the rough interface transmits lies further from the
+    /// normal than Snell's (times [`SHIFT_BECKMANN`]); see
+    /// [`Inner::shifted`].
+    pub shift: Option<([f32; TABLE_RES], [f32; TABLE_RES])>,
 }
+
+/// The share of the interface's mean refraction shift by which a Beckmann
+/// coat's lobe is evaluated ([`Inner::shifted`]).
+pub const SHIFT_BECKMANN: f32 = 1.0;
+/// Overrides [`SHIFT_BECKMANN`] when not negative (for the examples; 0:
+/// Snell's directions).
+pub static SHIFT_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
 /// Entries of the compensation's albedo table over cos θ outside.
 const COMP_RES: usize = 32;
@@ -816,7 +829,40 @@ impl Inner {
             Interface::Beckmann(d) => Some(correction_row(false, d.alpha_u(), eta)),
             Interface::Ggx(d) => Some(correction_row(true, d.alpha_u(), eta)),
         };
-        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None }
+        let forced = f32::from_bits(SHIFT_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+        let c = if forced >= 0.0 { forced } else { SHIFT_BECKMANN };
+        // The mean transmitted direction (weights (1 − F) G1 of the visible
+        // normals, 1024 R2 points per entry), its angle from the normal
+        // against Snell's.
+        let shift = (c != 0.0 && matches!(interface, Interface::Beckmann(_))).then(|| {
+            let (mut sin, mut cos) = ([0.0f32; TABLE_RES], [1.0f32; TABLE_RES]);
+            for i in 0..TABLE_RES {
+                let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-3);
+                let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+                let (mut x, mut z) = (0.0f64, 0.0f64);
+                const G: f64 = 1.324_717_957_244_746;
+                for k in 0..1024 {
+                    let u = Vec2::new(fract(0.5 + k as f64 / G) as f32, fract(0.5 + k as f64 / (G * G)) as f32);
+                    let m = interface.sample_visible_normal(wi, u);
+                    let cm = wi.dot(m);
+                    if cm <= 0.0 {
+                        continue;
+                    }
+                    if let Some(wt) = crate::frame::refract(wi, m, eta) {
+                        if wt.z < 0.0 {
+                            let w = (1.0 - fresnel::dielectric(cm, eta).0) * interface.g1(wt, m);
+                            x += (w * wt.x) as f64;
+                            z += (w * wt.z) as f64;
+                        }
+                    }
+                }
+                let snell = ((1.0 - mu * mu).max(0.0).sqrt() / eta).min(1.0).asin();
+                let d = if z != 0.0 { c * (x.abs().atan2(z.abs()) as f32 - snell) } else { 0.0 };
+                (sin[i], cos[i]) = d.sin_cos();
+            }
+            (sin, cos)
+        });
+        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift }
     }
 
     /// Add the compensation for a base lobe of constant roughness `alpha`
@@ -878,12 +924,30 @@ impl Inner {
                 mu,
             )
         }
-        // A mirror under a Beckmann coat: the mixed shape, and the ratio
-        // that keeps the direct lobe's albedo that of the base's own shape
-        // (the direct lobe alone: no compensation yet, no coat reflection).
+        // A mirror under a Beckmann coat takes the mixed shape; a Beckmann
+        // coat's lobe is evaluated at the shifted inside directions. Both
+        // keep the direct lobe's albedo that of the plain form (the base's
+        // own shape at Snell's directions) by the ratio table `energy` (the
+        // direct lobe alone: no compensation yet, no coat reflection).
         let mix = mirror_mix(matches!(interface, Interface::Ggx(_)), interface_alpha(interface), eta, alpha);
-        if mix > 0.0 && ggx {
-            let direct = |inner: &Inner| {
+        if (mix > 0.0 && ggx) || self.shift.is_some() {
+            fn direct_over<D: crate::microfacet::Distribution>(layer: &[Layer], d: D, white: FresnelTerm, mu: f32) -> f32
+            where
+                TorranceSparrow<D>: Bsdf + crate::models::coating::AlbedoEstimate,
+            {
+                let base =
+                    TorranceSparrow { distribution: d, fresnel: white, masking: Masking::Smith, sample_visible: true, specular: Vec4::ONE };
+                let stack = Stack {
+                    layers: layer,
+                    base: &base,
+                    sampling: Sampling::Global,
+                    form: Form::Physical,
+                    diffuse: crate::models::coating::Diffuse::Closed,
+                    albedos: &[],
+                };
+                albedo_n::<_, 512>(&stack, mu)
+            }
+            let direct = |inner: &Inner| -> [f32; COMP_RES] {
                 let mut t = tables.clone();
                 t.glossy = Some(std::sync::Arc::new(inner.clone()));
                 let layer = [Layer {
@@ -893,27 +957,17 @@ impl Inner {
                     specular: Vec4::ZERO,
                     tables: Some(TableRef::fixed(&t)),
                 }];
-                let base = TorranceSparrow {
-                    distribution: Ggx::new(0.0, 0.0),
-                    fresnel: white,
-                    masking: Masking::Smith,
-                    sample_visible: true,
-                    specular: Vec4::ONE,
-                };
-                let stack = Stack {
-                    layers: &layer,
-                    base: &base,
-                    sampling: Sampling::Global,
-                    form: Form::Physical,
-                    diffuse: crate::models::coating::Diffuse::Closed,
-                    albedos: &[],
-                };
-                let e: [f32; COMP_RES] =
-                    std::array::from_fn(|i| albedo_n::<_, 512>(&stack, (i as f32 / (COMP_RES - 1) as f32).max(0.02)));
-                e
+                std::array::from_fn(|i| {
+                    let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
+                    if ggx {
+                        direct_over(&layer, Ggx::new(alpha, alpha), white, mu)
+                    } else {
+                        direct_over(&layer, BeckmannExact::new(alpha, alpha), white, mu)
+                    }
+                })
             };
-            let own = direct(&self);
-            self.mix = mix;
+            let own = direct(&Inner { shift: None, ..self.clone() });
+            self.mix = if ggx { mix } else { 0.0 };
             let mixed = direct(&self);
             self.energy = Some(std::array::from_fn(|i| {
                 if mixed[i] > 1e-4 && own[i] > 0.0 {
@@ -981,6 +1035,38 @@ impl Inner {
 
     pub fn t_in(&self, mu: f32) -> f32 {
         Tables::lookup(&self.t_in, mu)
+    }
+    /// The inside direction `w_in` (Snell's, of a direction of cosine `mu`
+    /// outside) turned away from the normal by Δ(μ) in its own azimuth, at
+    /// most to 89.4°: where a Beckmann coat's widened lobe is evaluated.
+    ///
+    /// Why: a rough interface transmits grazing light well off Snell's
+    /// direction (facets that face the light are the visible ones, and
+    /// they refract it further from the normal): at 70° the mean direction
+    /// under Beckmann 0.4 / η 1.3 is about 52° inside against Snell's
+    /// 46.3°. Evaluated at Snell's directions, the lobe over a mirror at 70°
+    /// was twice the walk's 30° towards the normal; over Beckmann 0.2
+    /// aluminium 12 % too dim in the mirror cap. The lobe is then
+    /// `f_in(shifted wi, shifted wo) cos θo / η²` (symmetric: reciprocal),
+    /// its energy kept that of the unshifted form by [`Inner::energy`].
+    /// Not for GGX coats: the same shift put GGX 0.5 over GGX 0.05–0.2
+    /// bases 7–45 % too dim in the mirror cap (docs/layered.md).
+    #[inline]
+    pub fn shifted(&self, w_in: Vec3, mu: f32) -> Vec3 {
+        let Some((sin, cos)) = &self.shift else { return w_in };
+        let (sd, cd) = (Tables::lookup(sin, mu), Tables::lookup(cos, mu));
+        let r = (w_in.x * w_in.x + w_in.y * w_in.y).sqrt();
+        // sin and cos of θ + Δ.
+        let (mut rs, mut z) = (r * cd + w_in.z * sd, w_in.z * cd - r * sd);
+        const Z_MIN: f32 = 0.01;
+        if z < Z_MIN {
+            (rs, z) = ((1.0 - Z_MIN * Z_MIN).sqrt(), Z_MIN);
+        }
+        if r > 1e-6 {
+            Vec3::new(w_in.x * (rs / r), w_in.y * (rs / r), z)
+        } else {
+            Vec3::new(rs, 0.0, z)
+        }
     }
     /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it).
     #[inline]
