@@ -246,10 +246,11 @@ fn rough_coat_over_smooth_conductor_is_glossy() {
 /// (`glossy_coat::mirror_mix`), and sampling the mixture stays exact. At
 /// normal view, Beckmann 0.4 / η 1.3 over smooth aluminium, the 10° cap 30°
 /// off the mirror direction against the walk (256 walks): +329 % with the
-/// GGX shape alone (the slab: +289 %), now +13 % (the slab: +11.7 ± 1.7 %;
-/// with 64 walks +21 %, so the walk's noise here is several %); the mirror
-/// cap −13.6 % then, now +0.4 %. Bounds: 25 % and 8 %, the issue's 10 %
-/// plus room for that noise.
+/// GGX shape at Snell's directions (the slab: +289 %), now +17 % (the
+/// slab: +15.3 ± 1.8 %; with the mixture alone +13 % here, and with 64
+/// walks instead of 256 +21 %: the walk's noise here is several %); the
+/// mirror cap −13.6 % then, now −0.5 %. Bounds: 25 % and 8 %, the issue's
+/// 10 % plus room for that noise.
 #[test]
 fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
     let coat = r#""type": "roughcoating", "distribution": "beckmann", "alpha": 0.4, "int_ior": 1.3, "ext_ior": 1.0"#;

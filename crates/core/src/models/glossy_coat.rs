@@ -59,6 +59,25 @@
 //! `cargo run --release --example glossy_probe` compares twelve stacks with
 //! the walk.
 //!
+//! Under a Beckmann coat two more terms, each measured against the walk and
+//! the slab:
+//! - the lobe is evaluated at the inside directions turned away from the
+//!   normal by the interface's mean refraction shift Δ(μ) ([`Inner::shifted`]:
+//!   the visible facets of a rough interface face grazing light and bend it
+//!   further than Snell's law; 52° against 46.3° at 70° for Beckmann 0.4 /
+//!   η 1.3), as f_in(wi_s, wo_s) cos θo / η² (reciprocal);
+//! - a mirror's lobe is a mixture of the Beckmann shape, weight
+//!   1 − 1.2 α_c (η − 1), and the GGX shape ([`mirror_mix`]): the coat's
+//!   Gaussian slopes refracted in and out, with tails that grow with the
+//!   refraction's non-linearity;
+//! - both keep the direct lobe's albedo that of the plain form (the base's
+//!   own shape at Snell's directions, which the slab's albedo rows
+//!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
+//!   direct lobe over a white base each way, 512 points per entry), applied
+//!   as sqrt(r(μi) r(μo)).
+//! Neither is applied under GGX coats: the shift, tried there, put GGX 0.5
+//! over GGX 0.05–0.2 bases 7–45 % too dim in the mirror cap.
+//!
 //! Energy:
 //! - the widened lobe is renormalised to the base's own directional albedo,
 //!   N = sqrt(A(μi', α_b)/A(μi', α_w) · A(μo', α_b)/A(μo', α_w)), A the
@@ -931,12 +950,22 @@ impl Inner {
         // direct lobe alone: no compensation yet, no coat reflection).
         let mix = mirror_mix(matches!(interface, Interface::Ggx(_)), interface_alpha(interface), eta, alpha);
         if (mix > 0.0 && ggx) || self.shift.is_some() {
-            fn direct_over<D: crate::microfacet::Distribution>(layer: &[Layer], d: D, white: FresnelTerm, mu: f32) -> f32
+            fn direct_over<D: crate::microfacet::Distribution>(
+                layer: &[Layer],
+                d: D,
+                white: FresnelTerm,
+                mu: f32,
+            ) -> f32
             where
                 TorranceSparrow<D>: Bsdf + crate::models::coating::AlbedoEstimate,
             {
-                let base =
-                    TorranceSparrow { distribution: d, fresnel: white, masking: Masking::Smith, sample_visible: true, specular: Vec4::ONE };
+                let base = TorranceSparrow {
+                    distribution: d,
+                    fresnel: white,
+                    masking: Masking::Smith,
+                    sample_visible: true,
+                    specular: Vec4::ONE,
+                };
                 let stack = Stack {
                     layers: layer,
                     base: &base,
@@ -968,14 +997,20 @@ impl Inner {
             };
             let own = direct(&Inner { shift: None, ..self.clone() });
             self.mix = if ggx { mix } else { 0.0 };
-            let mixed = direct(&self);
-            self.energy = Some(std::array::from_fn(|i| {
-                if mixed[i] > 1e-4 && own[i] > 0.0 {
-                    (own[i] / mixed[i]).clamp(0.25, 4.0)
-                } else {
-                    1.0
+            // The ratio, then once more with it applied: the geometric mean
+            // sqrt(r(μi) r(μo)) spreads each entry's correction over the
+            // lobe's other angles, so one pass leaves a few % (5 % at 70°
+            // over a mirror under Beckmann 0.4 / η 1.3).
+            let mut r = [1.0f32; COMP_RES];
+            for _ in 0..2 {
+                let mixed = direct(&Inner { energy: Some(r), ..self.clone() });
+                for (r, (o, m)) in r.iter_mut().zip(own.iter().zip(mixed)) {
+                    if m > 1e-4 && *o > 0.0 {
+                        *r = (*r * o / m).clamp(0.25, 4.0);
+                    }
                 }
-            }));
+            }
+            self.energy = Some(r);
         }
         let mut t = tables.clone();
         t.glossy = Some(std::sync::Arc::new(self.clone()));
