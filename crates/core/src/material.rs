@@ -15,17 +15,21 @@
 pub(crate) mod registry;
 
 use crate::bsdf::{flags, Bsdf, Context, Sample};
+use crate::gaussian::Gaussian;
 use crate::ior;
+use crate::microfacet::{Beckmann, Ggx};
 use crate::models::coat2_lambert::Coat2Lambert;
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{Diffuse, Form, Layer, Sampling, Stack, StackDiffuse, MAX_LAYERS};
 use crate::models::external::External;
 use crate::models::random_walk::RandomWalk;
 use crate::models::stack::{Reference, StackDesc};
+use crate::models::torrance_sparrow::{MicrofacetKind, TorranceSparrowDesc};
 pub use crate::models::MODELS;
 use crate::models::{bind_leaf, bind_owned, components_of, heap_bytes_of, type_name_of, Leaf, Model};
 use crate::spectrum::{Spectrum, MAX_CHANNELS};
 use glam::{Vec2, Vec3, Vec4};
+use registry::LeafModel;
 use serde_json::{Map, Value};
 use std::fmt;
 
@@ -332,6 +336,29 @@ macro_rules! with_prebound {
     };
 }
 
+/// Evaluate `$e` with `$b` the `torrancesparrow` of description `$d` bound
+/// to query `$q`, its distribution matched once: [`TorranceSparrowDesc::bind_as`],
+/// the values of [`bind_leaf`] without building a `Leaf` and matching it
+/// again.
+macro_rules! with_varying_ts {
+    ($d:expr, $q:expr, $b:ident => $e:expr) => {
+        match $d.distribution {
+            MicrofacetKind::Ggx => {
+                let $b = &$d.bind_as::<Ggx>($q);
+                $e
+            }
+            MicrofacetKind::Beckmann => {
+                let $b = &$d.bind_as::<Beckmann>($q);
+                $e
+            }
+            MicrofacetKind::Gaussian => {
+                let $b = &$d.bind_as::<Gaussian>($q);
+                $e
+            }
+        }
+    };
+}
+
 /// Evaluate `$e` with `$b` bound to the material's model for query `$q`
 /// without a prebound model on the hot path: the two-coat kernel (itself
 /// out of line, [`Coat2Lambert::with_at`]) for the queries it handles, a
@@ -355,7 +382,10 @@ macro_rules! with_general {
 /// mode, no slots, not an external BSDF), or the specialised kernel of one
 /// rough coat of constant parameters over Lambert ([`CoatLambert`]) or of
 /// two in the physical form ([`Coat2Lambert`]; in both the base's
-/// reflectance may be a slot or a spectral table).
+/// reflectance may be a slot or a spectral table). A `torrancesparrow`
+/// whose values vary (slots, or any spectral material, whose spectra depend
+/// on the query's wavelengths) keeps its description, bound per query
+/// with its distribution known (no `Leaf` built and matched again).
 // The leaf stays inline: queries read it without following a pointer.
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
@@ -364,6 +394,7 @@ enum Prebound {
     Leaf(Leaf<'static>),
     CoatLambert(Box<CoatLambert>),
     Coat2Lambert(Box<Coat2Lambert>),
+    TorranceSparrow(TorranceSparrowDesc),
 }
 
 impl Prebound {
@@ -374,6 +405,7 @@ impl Prebound {
                 Some(k) => Self::CoatLambert(Box::new(k)),
                 None => s.coat2_lambert().map_or(Self::None, |k| Self::Coat2Lambert(Box::new(k))),
             },
+            Model::TorranceSparrow(d) if slot_count > 0 || color != ColorMode::Rgb => Self::TorranceSparrow(d.clone()),
             _ if slot_count > 0 => Self::None,
             // Tabulated spectra depend on the query's wavelengths.
             _ if color != ColorMode::Rgb => Self::None,
@@ -387,6 +419,7 @@ impl Prebound {
         match self {
             Prebound::CoatLambert(k) => std::mem::size_of::<CoatLambert>() + k.heap_bytes(),
             Prebound::Coat2Lambert(k) => std::mem::size_of::<Coat2Lambert>() + k.heap_bytes(),
+            Prebound::TorranceSparrow(d) => d.heap_bytes(),
             _ => 0,
         }
     }
@@ -401,7 +434,8 @@ impl PartialEq for Prebound {
 }
 
 // SAFETY: a Prebound never holds `Leaf::External` (the only variant with a
-// raw pointer, see `Prebound::of`); every other value is plain data.
+// raw pointer, see `Prebound::of`); every other value is plain data (a
+// torrancesparrow description owns its values).
 unsafe impl Send for Prebound {}
 unsafe impl Sync for Prebound {}
 
@@ -565,8 +599,9 @@ impl Material {
         if !(unit(wi) && unit(wo)) {
             return (Spectrum::ZERO, 0.0);
         }
-        clean_eval_pdf(with_prebound!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo),
-            else self.general_eval_pdf(ctx, q, wi, wo)))
+        clean_eval_pdf(
+            with_prebound!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo), else self.general_eval_pdf(ctx, q, wi, wo)),
+        )
     }
 
     /// `eval_pdf(wi, wo)` and `sample(wi, u1, u2)` of one query (a
@@ -597,27 +632,93 @@ impl Material {
         if !unit(wi) || !finite_u(u1, u2) {
             return None;
         }
-        clean_sample(with_prebound!(self, q, ctx, m => m.sample(ctx, wi, u1, u2),
-            else self.general_sample(ctx, q, wi, u1, u2)))
+        clean_sample(
+            with_prebound!(self, q, ctx, m => m.sample(ctx, wi, u1, u2), else self.general_sample(ctx, q, wi, u1, u2)),
+        )
     }
 
-    // The general path of each query (no prebound model for it), out of
-    // line: the prebound path above inlines into its caller (the C ABI)
-    // without the stack's binding, its stack arrays and their code.
+    // A varying torrancesparrow's queries, each a small function without
+    // the stack's binding (bound in the general path's functions, beside
+    // it: 36 instructions a vertex more; docs/bench.md).
+
+    #[inline(never)]
+    fn varying_eval(&self, d: &TorranceSparrowDesc, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
+        with_varying_ts!(d, q, m => m.eval(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn varying_pdf(&self, d: &TorranceSparrowDesc, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
+        with_varying_ts!(d, q, m => m.pdf(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn varying_eval_pdf(
+        &self,
+        d: &TorranceSparrowDesc,
+        ctx: &Context,
+        q: &Query,
+        wi: Vec3,
+        wo: Vec3,
+    ) -> (Spectrum, f32) {
+        with_varying_ts!(d, q, m => m.eval_pdf(ctx, wi, wo))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn varying_eval_pdf_sample(
+        &self,
+        d: &TorranceSparrowDesc,
+        ctx: &Context,
+        q: &Query,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        with_varying_ts!(d, q, m => fused!(m, ctx, wi, wo, u1, u2))
+    }
+
+    #[inline(never)]
+    fn varying_sample(
+        &self,
+        d: &TorranceSparrowDesc,
+        ctx: &Context,
+        q: &Query,
+        wi: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> Option<Sample> {
+        with_varying_ts!(d, q, m => m.sample(ctx, wi, u1, u2))
+    }
+
+    // The general path of each query (no prebound model for it): a varying
+    // torrancesparrow (`varying_*`) or the general binding (`bound_*`),
+    // each out of line. The test is here, not among the prebound path's
+    // arms: there, inlined into the C ABI, it cost the coat over Lambert
+    // 25 instructions a vertex (docs/bench.md).
 
     #[inline(never)]
     fn general_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
-        with_general!(self, q, ctx, m => m.eval(ctx, wi, wo))
+        match &self.prebound {
+            Prebound::TorranceSparrow(d) => self.varying_eval(d, ctx, q, wi, wo),
+            _ => self.bound_eval(ctx, q, wi, wo),
+        }
     }
 
     #[inline(never)]
     fn general_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
-        with_general!(self, q, ctx, m => m.pdf(ctx, wi, wo))
+        match &self.prebound {
+            Prebound::TorranceSparrow(d) => self.varying_pdf(d, ctx, q, wi, wo),
+            _ => self.bound_pdf(ctx, q, wi, wo),
+        }
     }
 
     #[inline(never)]
     fn general_eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
-        with_general!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo))
+        match &self.prebound {
+            Prebound::TorranceSparrow(d) => self.varying_eval_pdf(d, ctx, q, wi, wo),
+            _ => self.bound_eval_pdf(ctx, q, wi, wo),
+        }
     }
 
     #[inline(never)]
@@ -630,11 +731,54 @@ impl Material {
         u1: f32,
         u2: Vec2,
     ) -> ((Spectrum, f32), Option<Sample>) {
-        with_general!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2))
+        match &self.prebound {
+            Prebound::TorranceSparrow(d) => self.varying_eval_pdf_sample(d, ctx, q, wi, wo, u1, u2),
+            _ => self.bound_eval_pdf_sample(ctx, q, wi, wo, u1, u2),
+        }
     }
 
     #[inline(never)]
     fn general_sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
+        match &self.prebound {
+            Prebound::TorranceSparrow(d) => self.varying_sample(d, ctx, q, wi, u1, u2),
+            _ => self.bound_sample(ctx, q, wi, u1, u2),
+        }
+    }
+
+    // The general path of each query (no prebound model for it) past a
+    // varying torrancesparrow, out of line: the prebound path above inlines into its caller (the C ABI)
+    // without the stack's binding, its stack arrays and their code.
+
+    #[inline(never)]
+    fn bound_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
+        with_general!(self, q, ctx, m => m.eval(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn bound_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
+        with_general!(self, q, ctx, m => m.pdf(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn bound_eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
+        with_general!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo))
+    }
+
+    #[inline(never)]
+    fn bound_eval_pdf_sample(
+        &self,
+        ctx: &Context,
+        q: &Query,
+        wi: Vec3,
+        wo: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> ((Spectrum, f32), Option<Sample>) {
+        with_general!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2))
+    }
+
+    #[inline(never)]
+    fn bound_sample(&self, ctx: &Context, q: &Query, wi: Vec3, u1: f32, u2: Vec2) -> Option<Sample> {
         with_general!(self, q, ctx, m => m.sample(ctx, wi, u1, u2))
     }
 }

@@ -279,12 +279,11 @@ impl<D: Distribution> crate::models::coating::AlbedoEstimate for TorranceSparrow
 
 // The material description (see docs/architecture.md, "Adding a model").
 
-use crate::gaussian::Gaussian;
 use crate::material::registry::{Declared, LeafModel};
 use crate::material::{
     err, field, sane_nonneg, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam,
 };
-use crate::microfacet::{Beckmann, Ggx};
+use crate::microfacet::Ggx;
 use crate::models::{Leaf, Model};
 use glam::Vec4;
 
@@ -371,9 +370,15 @@ impl Declared for TorranceSparrowDesc {
     }
 }
 
-impl LeafModel for TorranceSparrowDesc {
-    #[inline]
-    fn bind(&self, q: &Query) -> Leaf<'static> {
+impl TorranceSparrowDesc {
+    /// The model at the values of query `q` with distribution `D` (the
+    /// caller has matched `self.distribution`): [`LeafModel::bind`]'s
+    /// values, which it builds through this, so the same bits. Inlined
+    /// into a material's prebound path for a slotted or spectral model,
+    /// which dispatches on the distribution once per query instead of
+    /// binding a [`Leaf`] and matching it again.
+    #[inline(always)]
+    pub(crate) fn bind_as<D: Distribution>(&self, q: &Query) -> TorranceSparrow<D> {
         let au = sane_nonneg(self.alpha_u.get(q));
         let av = sane_nonneg(self.alpha_v.get(q));
         let fresnel = match &self.fresnel {
@@ -382,22 +387,23 @@ impl LeafModel for TorranceSparrowDesc {
             }
             FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
         };
-        let specular = self.specular.get(q);
-        macro_rules! ts {
-            ($d:ty) => {
-                TorranceSparrow {
-                    distribution: <$d>::new(au, av),
-                    fresnel,
-                    masking: self.masking,
-                    sample_visible: self.sample_visible,
-                    specular,
-                }
-            };
+        TorranceSparrow {
+            distribution: D::new(au, av),
+            fresnel,
+            masking: self.masking,
+            sample_visible: self.sample_visible,
+            specular: self.specular.get(q),
         }
+    }
+}
+
+impl LeafModel for TorranceSparrowDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
         match self.distribution {
-            MicrofacetKind::Beckmann => Leaf::TsBeckmann(ts!(Beckmann)),
-            MicrofacetKind::Ggx => Leaf::TsGgx(ts!(Ggx)),
-            MicrofacetKind::Gaussian => Leaf::TsGaussian(ts!(Gaussian)),
+            MicrofacetKind::Beckmann => Leaf::TsBeckmann(self.bind_as(q)),
+            MicrofacetKind::Ggx => Leaf::TsGgx(self.bind_as(q)),
+            MicrofacetKind::Gaussian => Leaf::TsGaussian(self.bind_as(q)),
         }
     }
     fn components(&self) -> Vec<u32> {
@@ -415,6 +421,7 @@ impl LeafModel for TorranceSparrowDesc {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gaussian::Gaussian;
     use crate::microfacet::{Beckmann, Ggx};
     use std::f32::consts::PI;
 
