@@ -387,8 +387,11 @@ macro_rules! with_general {
 /// on the query's wavelengths) keeps its description, bound per query
 /// with its distribution known (no `Leaf` built and matched again).
 // The leaf stays inline: queries read it without following a pointer.
+// The tag is a byte of its own: folded into the leaf's (a 16-byte niche),
+// every query decoded it in a 128-bit comparison (docs/bench.md).
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
+#[repr(u8)]
 enum Prebound {
     None,
     Leaf(Leaf<'static>),
