@@ -350,9 +350,11 @@ impl CoatLambertAt<'_> {
             return None;
         }
         let (value, pdf) = k.eval_pdf_with(l, wi, wo, w, self.diffuse);
-        // Positive and finite in two comparisons (NaN fails both);
-        // `pdf.is_finite()` compiled to a classification of its bits.
-        if !(pdf > 0.0 && pdf < f32::INFINITY) {
+        // Positive and finite, tested as a vector lane (NaN fails both
+        // comparisons): `pdf.is_finite()`, and the two scalar comparisons
+        // too, compiled to a classification of its bits.
+        let pv = Vec4::splat(pdf);
+        if !(pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY))).all() {
             return None;
         }
         Some(Sample { wo, pdf, eta: 1.0, weight: value / pdf, sampled_type, sampled_component })
