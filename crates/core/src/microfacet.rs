@@ -176,7 +176,10 @@ impl Distribution for Beckmann {
     fn d(&self, m: Vec3) -> f32 {
         let c2 = m.z * m.z;
         let r = (-((m.x / self.au).powi(2) + (m.y / self.av).powi(2)) / c2).exp() / (PI * self.au * self.av * c2 * c2);
-        if r * m.z > 1e-20 && r.is_finite() {
+        // r ≥ 0 or NaN, and NaN fails the first test: finite is below
+        // infinity, one comparison (`is_finite` compiled to a
+        // classification of the bits).
+        if r * m.z > 1e-20 && r < f32::INFINITY {
             r
         } else {
             0.0
@@ -294,7 +297,10 @@ impl Distribution for Ggx {
     fn d(&self, m: Vec3) -> f32 {
         let t = (m.x / self.au).powi(2) + (m.y / self.av).powi(2) + m.z * m.z;
         let r = 1.0 / (PI * self.au * self.av * t * t);
-        if r * m.z > 1e-20 && r.is_finite() {
+        // r ≥ 0 or NaN, and NaN fails the first test: finite is below
+        // infinity, one comparison (`is_finite` compiled to a
+        // classification of the bits).
+        if r * m.z > 1e-20 && r < f32::INFINITY {
             r
         } else {
             0.0
