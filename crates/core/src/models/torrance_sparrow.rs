@@ -24,7 +24,7 @@ use crate::fresnel;
 use crate::lobe::Facet;
 use crate::microfacet::Distribution;
 use crate::spectrum::Spectrum;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 /// The Fresnel factor of a microfacet.
 #[derive(Clone, Copy, Debug)]
@@ -114,6 +114,14 @@ fn g1_at(wi: Vec3, m: Vec3, g: f32) -> f32 {
     } else {
         g
     }
+}
+
+/// Whether every lane is finite, as one vector comparison: the scalar
+/// `is_finite` tests (of the sampled direction and its pdf) compiled to
+/// classifications of their bits.
+#[inline(always)]
+fn finite_lanes(v: Vec4) -> bool {
+    v.abs().cmplt(Vec4::splat(f32::INFINITY)).all()
 }
 
 /// The V-cavity masking of Torrance–Sparrow as the lecture writes it.
@@ -231,7 +239,7 @@ impl<D: Distribution> TorranceSparrow<D> {
             self.distribution.sample_all(u2)
         };
         let wo = reflect(wi, m);
-        if pdf_m == 0.0 || wo.z <= 0.0 || !wo.is_finite() {
+        if pdf_m == 0.0 || wo.z <= 0.0 || !finite_lanes(wo.extend(0.0)) {
             return None;
         }
         let dot_om = wo.dot(m);
@@ -243,7 +251,7 @@ impl<D: Distribution> TorranceSparrow<D> {
             (Masking::VCavity, _) => self.dg(wi, wo, m) / pdf,
         };
         let weight = self.fresnel.eval(wi.dot(m)) * self.specular * g_weight;
-        (pdf > 0.0 && pdf.is_finite()).then_some(Sample {
+        (pdf > 0.0 && finite_lanes(Vec4::splat(pdf))).then_some(Sample {
             wo,
             pdf,
             eta: 1.0,
@@ -285,7 +293,6 @@ use crate::material::{
 };
 use crate::microfacet::Ggx;
 use crate::models::{Leaf, Model};
-use glam::Vec4;
 
 /// The microfacet distribution of `torrancesparrow`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
