@@ -832,13 +832,14 @@ fn finite_or_zero(s: Spectrum) -> Spectrum {
     Vec4::select(s.is_finite_mask(), s, Vec4::ZERO)
 }
 
+/// `v` where it is positive and finite, else 0: tested as a vector lane
+/// (`v.is_finite() && v > 0.0`, and two scalar comparisons too, compiled to
+/// a classification of its bits, about 13 instructions per value bound).
 #[inline]
 pub(crate) fn sane_nonneg(v: f32) -> f32 {
-    if v.is_finite() && v > 0.0 {
-        v
-    } else {
-        0.0
-    }
+    let pv = Vec4::splat(v);
+    let ok = pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY));
+    Vec4::select(ok, pv, Vec4::ZERO).x
 }
 
 /// The parser's state: the colour mode, the slots seen so far, the host's
