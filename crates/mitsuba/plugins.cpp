@@ -1128,18 +1128,22 @@ private:
         return c;
     }
 
-    /// The slot values of a query: each texture at `si`, four floats per slot.
+    /// The slot values of a query: each texture at `si`, four floats per
+    /// slot (the channels a texture does not fill 0). The list's bounds
+    /// are read once: indexed, the loop reloaded them after every texture's
+    /// virtual call (docs/bench.md).
     MI_NOINLINE void eval_slots(const SurfaceInteraction3f &si, float *slots) const {
-        for (size_t k = 0; k < m_slots.size(); ++k) {
-            float *s = slots + 4 * k;
-            s[0] = s[1] = s[2] = s[3] = 0.f;
-            if (m_slots[k].second) {
-                s[0] = m_slots[k].first->eval_1(si);
+        constexpr size_t N = dr::size_v<UnpolarizedSpectrum> < 4 ? dr::size_v<UnpolarizedSpectrum> : 4;
+        for (const auto &[texture, scalar] : m_slots) {
+            if (scalar) {
+                slots[0] = texture->eval_1(si);
+                slots[1] = slots[2] = slots[3] = 0.f;
             } else {
-                UnpolarizedSpectrum v = m_slots[k].first->eval(si);
-                for (size_t j = 0; j < dr::size_v<UnpolarizedSpectrum> && j < 4; ++j)
-                    s[j] = v[j];
+                UnpolarizedSpectrum v = texture->eval(si);
+                for (size_t j = 0; j < 4; ++j)
+                    slots[j] = j < N ? v[j] : 0.f;
             }
+            slots += 4;
         }
     }
 
