@@ -774,7 +774,7 @@ impl Layer<'_> {
     }
 
     /// The interface's reflection lobe ([`Facet`]): value and pdf in one pass.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn spec_eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
         if self.matched() || matches!(self.interface, Interface::Smooth) {
             return (Vec4::ZERO, 0.0);
