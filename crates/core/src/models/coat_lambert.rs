@@ -336,7 +336,7 @@ impl CoatLambertAt<'_> {
     const FLAGS: u32 = (Lambert::FLAGS | flags::GLOSSY_REFLECTION | flags::FRONT_SIDE) & !flags::BACK_SIDE;
 
     /// `sample` given what depends on wi alone.
-    #[inline]
+    #[inline(always)]
     fn sample_with(&self, l: &Layer, wi: Vec3, u1: f32, u2: Vec2, w: &AtWi) -> Option<Sample> {
         let k = self.k;
         let (wo, sampled_type, sampled_component) = if u1 < w.p {
