@@ -642,7 +642,7 @@ impl Material {
 
     // A varying torrancesparrow's queries, each a small function without
     // the stack's binding (bound in the general path's functions, beside
-    // it: 36 instructions a vertex more; docs/bench.md).
+    // it: 21 instructions a vertex more; docs/bench.md).
 
     #[inline(never)]
     fn varying_eval(&self, d: &TorranceSparrowDesc, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
@@ -749,8 +749,9 @@ impl Material {
     }
 
     // The general path of each query (no prebound model for it) past a
-    // varying torrancesparrow, out of line: the prebound path above inlines into its caller (the C ABI)
-    // without the stack's binding, its stack arrays and their code.
+    // varying torrancesparrow, out of line: the prebound path above
+    // inlines into its caller (the C ABI) without the stack's binding, its
+    // stack arrays and their code.
 
     #[inline(never)]
     fn bound_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
