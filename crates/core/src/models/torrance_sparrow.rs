@@ -24,7 +24,7 @@ use crate::fresnel;
 use crate::lobe::Facet;
 use crate::microfacet::Distribution;
 use crate::spectrum::Spectrum;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 /// The Fresnel factor of a microfacet.
 #[derive(Clone, Copy, Debug)]
@@ -114,6 +114,14 @@ fn g1_at(wi: Vec3, m: Vec3, g: f32) -> f32 {
     } else {
         g
     }
+}
+
+/// Whether every lane is finite, as one vector comparison: the scalar
+/// `is_finite` tests (of the sampled direction and its pdf) compiled to
+/// classifications of their bits.
+#[inline(always)]
+fn finite_lanes(v: Vec4) -> bool {
+    v.abs().cmplt(Vec4::splat(f32::INFINITY)).all()
 }
 
 /// The V-cavity masking of Torrance–Sparrow as the lecture writes it.
@@ -231,7 +239,7 @@ impl<D: Distribution> TorranceSparrow<D> {
             self.distribution.sample_all(u2)
         };
         let wo = reflect(wi, m);
-        if pdf_m == 0.0 || wo.z <= 0.0 || !wo.is_finite() {
+        if pdf_m == 0.0 || wo.z <= 0.0 || !finite_lanes(wo.extend(0.0)) {
             return None;
         }
         let dot_om = wo.dot(m);
@@ -243,7 +251,7 @@ impl<D: Distribution> TorranceSparrow<D> {
             (Masking::VCavity, _) => self.dg(wi, wo, m) / pdf,
         };
         let weight = self.fresnel.eval(wi.dot(m)) * self.specular * g_weight;
-        (pdf > 0.0 && pdf.is_finite()).then_some(Sample {
+        (pdf > 0.0 && finite_lanes(Vec4::splat(pdf))).then_some(Sample {
             wo,
             pdf,
             eta: 1.0,
@@ -279,14 +287,12 @@ impl<D: Distribution> crate::models::coating::AlbedoEstimate for TorranceSparrow
 
 // The material description (see docs/architecture.md, "Adding a model").
 
-use crate::gaussian::Gaussian;
 use crate::material::registry::{Declared, LeafModel};
 use crate::material::{
     err, field, sane_nonneg, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query, SpecParam,
 };
-use crate::microfacet::{Beckmann, Ggx};
+use crate::microfacet::Ggx;
 use crate::models::{Leaf, Model};
-use glam::Vec4;
 
 /// The microfacet distribution of `torrancesparrow`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -371,9 +377,15 @@ impl Declared for TorranceSparrowDesc {
     }
 }
 
-impl LeafModel for TorranceSparrowDesc {
-    #[inline]
-    fn bind(&self, q: &Query) -> Leaf<'static> {
+impl TorranceSparrowDesc {
+    /// The model at the values of query `q` with distribution `D` (the
+    /// caller has matched `self.distribution`): [`LeafModel::bind`]'s
+    /// values, which it builds through this, so the same bits. Inlined
+    /// into a material's prebound path for a slotted or spectral model,
+    /// which dispatches on the distribution once per query instead of
+    /// binding a [`Leaf`] and matching it again.
+    #[inline(always)]
+    pub(crate) fn bind_as<D: Distribution>(&self, q: &Query) -> TorranceSparrow<D> {
         let au = sane_nonneg(self.alpha_u.get(q));
         let av = sane_nonneg(self.alpha_v.get(q));
         let fresnel = match &self.fresnel {
@@ -382,22 +394,23 @@ impl LeafModel for TorranceSparrowDesc {
             }
             FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
         };
-        let specular = self.specular.get(q);
-        macro_rules! ts {
-            ($d:ty) => {
-                TorranceSparrow {
-                    distribution: <$d>::new(au, av),
-                    fresnel,
-                    masking: self.masking,
-                    sample_visible: self.sample_visible,
-                    specular,
-                }
-            };
+        TorranceSparrow {
+            distribution: D::new(au, av),
+            fresnel,
+            masking: self.masking,
+            sample_visible: self.sample_visible,
+            specular: self.specular.get(q),
         }
+    }
+}
+
+impl LeafModel for TorranceSparrowDesc {
+    #[inline]
+    fn bind(&self, q: &Query) -> Leaf<'static> {
         match self.distribution {
-            MicrofacetKind::Beckmann => Leaf::TsBeckmann(ts!(Beckmann)),
-            MicrofacetKind::Ggx => Leaf::TsGgx(ts!(Ggx)),
-            MicrofacetKind::Gaussian => Leaf::TsGaussian(ts!(Gaussian)),
+            MicrofacetKind::Beckmann => Leaf::TsBeckmann(self.bind_as(q)),
+            MicrofacetKind::Ggx => Leaf::TsGgx(self.bind_as(q)),
+            MicrofacetKind::Gaussian => Leaf::TsGaussian(self.bind_as(q)),
         }
     }
     fn components(&self) -> Vec<u32> {
@@ -415,6 +428,7 @@ impl LeafModel for TorranceSparrowDesc {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gaussian::Gaussian;
     use crate::microfacet::{Beckmann, Ggx};
     use std::f32::consts::PI;
 
