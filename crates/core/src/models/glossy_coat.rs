@@ -112,24 +112,21 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-14a7403.txt): 116 of the 123 glossy rows within the targets
+//! docs/slab-f5fd546.txt): 120 of the 123 glossy rows within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
 //! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper, Beckmann 0.5
-//! over Beckmann 0.5 copper, the mirrors, every row; misses: GGX 0.5 over a
-//! gold mirror at 70°, off cap +12.1 % (the lobe too wide there: 40° from
-//! the normal on the mirror side +16 % against the walk, +11 % with the
-//! direct lobe alone, `examples/glossy_plane.rs`); a Beckmann 0.4 / η 1.3
-//! coat at 70° over Beckmann 0.2 aluminium (−11.8 %: over a dark base the
-//! unwidened lobe is already 27 % below the walk's single scattering in
-//! that cap, and peaks about 10° nearer the normal, `examples/glossy_depth.rs`)
-//! and over a smooth conductor (mirror caps −8 to −13 %, off caps 2–4× the
-//! slab's small values: the lobe over a mirror has GGX's tails; a
-//! Beckmann-shaped one, tried twice, left the off caps 21–33 % low and put
-//! the albedo 7 % high at 45°). Beyond the slab's stacks (walk,
+//! over Beckmann 0.5 copper, Beckmann 0.4 / η 1.3 over Beckmann 0.2
+//! aluminium, every row; misses: GGX 0.5 over a gold mirror at 70°, off cap
+//! +12.1 % (the lobe too wide there: 40° from the normal on the mirror side
+//! +16 % against the walk, +11 % with the direct lobe alone,
+//! `examples/glossy_plane.rs`); Beckmann 0.4 / η 1.3 over an aluminium
+//! mirror, off caps +15.3 % at 0° (0.5 % of the mirror cap) and +45.4 % at
+//! 70° (before the mixture and the shift: mirror caps −8 to −13 %, off caps
+//! 2–4× the slab's). Beyond the slab's stacks (walk,
 //! `glossy_probe -- physical 64 beck0.7`): Beckmann 0.5 over Beckmann 0.7
-//! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.7 / +4.7 % at 0 / 45°,
-//! 5° mirror cap +16 / +32 % (the same before the refit of h).
+//! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.5 / +4.7 % at 0 / 45°,
+//! 5° mirror cap +13.8 / +32.1 % (+8.7 / +4.7 and +16 / +32 before).
 //! Cost: `lamina bench --parts ladder`, coated conductor: 202 ns per eval,
 //! lossless 136 (1.48×; 1.54× on the parent commit under the same load).
 
