@@ -898,9 +898,6 @@ impl Inner {
             }
         }
         let white = FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE };
-        fn albedo<B: Bsdf + crate::models::coating::AlbedoEstimate>(s: &Stack<B>, mu: f32) -> f32 {
-            albedo_n::<B, 4096>(s, mu)
-        }
         fn albedo_n<B: Bsdf + crate::models::coating::AlbedoEstimate, const N: usize>(s: &Stack<B>, mu: f32) -> f32 {
             let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
             const G: f64 = 1.220_744_084_605_759_5; // the R3 sequence (Roberts 2018)
@@ -915,8 +912,14 @@ impl Inner {
             }
             (acc / N as f64) as f32
         }
-        /// E(μ) of the stack over a white base of distribution `d`.
-        fn over_white<D: crate::microfacet::Distribution>(layer: &[Layer], d: D, white: FresnelTerm, mu: f32) -> f32
+        /// E(μ) of the stack over a white base of distribution `d`, from
+        /// `N` points.
+        fn over_white<D: crate::microfacet::Distribution, const N: usize>(
+            layer: &[Layer],
+            d: D,
+            white: FresnelTerm,
+            mu: f32,
+        ) -> f32
         where
             TorranceSparrow<D>: Bsdf + crate::models::coating::AlbedoEstimate,
         {
@@ -928,7 +931,7 @@ impl Inner {
                 specular: Vec4::ONE,
             };
             let diffuse = crate::models::coating::Diffuse::Closed;
-            albedo(
+            albedo_n::<_, N>(
                 &Stack {
                     layers: layer,
                     base: &base,
@@ -947,32 +950,6 @@ impl Inner {
         // direct lobe alone: no compensation yet, no coat reflection).
         let mix = mirror_mix(matches!(interface, Interface::Ggx(_)), interface_alpha(interface), eta, alpha);
         if (mix > 0.0 && ggx) || self.shift.is_some() {
-            fn direct_over<D: crate::microfacet::Distribution>(
-                layer: &[Layer],
-                d: D,
-                white: FresnelTerm,
-                mu: f32,
-            ) -> f32
-            where
-                TorranceSparrow<D>: Bsdf + crate::models::coating::AlbedoEstimate,
-            {
-                let base = TorranceSparrow {
-                    distribution: d,
-                    fresnel: white,
-                    masking: Masking::Smith,
-                    sample_visible: true,
-                    specular: Vec4::ONE,
-                };
-                let stack = Stack {
-                    layers: layer,
-                    base: &base,
-                    sampling: Sampling::Global,
-                    form: Form::Physical,
-                    diffuse: crate::models::coating::Diffuse::Closed,
-                    albedos: &[],
-                };
-                albedo_n::<_, 512>(&stack, mu)
-            }
             let direct = |inner: &Inner| -> [f32; COMP_RES] {
                 let mut t = tables.clone();
                 t.glossy = Some(std::sync::Arc::new(inner.clone()));
@@ -986,9 +963,9 @@ impl Inner {
                 std::array::from_fn(|i| {
                     let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
                     if ggx {
-                        direct_over(&layer, Ggx::new(alpha, alpha), white, mu)
+                        over_white::<_, 512>(&layer, Ggx::new(alpha, alpha), white, mu)
                     } else {
-                        direct_over(&layer, BeckmannExact::new(alpha, alpha), white, mu)
+                        over_white::<_, 512>(&layer, BeckmannExact::new(alpha, alpha), white, mu)
                     }
                 })
             };
@@ -1017,9 +994,9 @@ impl Inner {
         for (i, v) in e.iter_mut().enumerate() {
             let mu = (i as f32 / (COMP_RES - 1) as f32).max(0.02);
             *v = if ggx {
-                over_white(&layer, Ggx::new(alpha, alpha), white, mu)
+                over_white::<_, 4096>(&layer, Ggx::new(alpha, alpha), white, mu)
             } else {
-                over_white(&layer, BeckmannExact::new(alpha, alpha), white, mu)
+                over_white::<_, 4096>(&layer, BeckmannExact::new(alpha, alpha), white, mu)
             }
             .clamp(0.0, 2.0);
         }
