@@ -1366,10 +1366,19 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
         if let Some(w) = self.widened() {
             let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
             let g_in = l.tables.and_then(|t| t.glossy());
-            let (wi_e, wo_e) = g_in.map_or((wi_in, wo_in), |g| (g.shifted(wi_in, wi.z), g.shifted(wo_in, wo.z)));
-            let (f_below, _, fresnel) = w.eval_pdf(wi_e, wo_e, wi.z, wo.z, on, false);
-            let (_, p_below, _) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, false, pdf_below);
-            let f_below = f_below * (wo_in.z / wo_e.z);
+            let (f_below, p_below, fresnel) = match g_in.filter(|g| g.shift.is_some()) {
+                // Snell's directions (GGX coats): one call for both.
+                None => w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below),
+                // A Beckmann coat: the lobe at the shifted directions, as
+                // f_in cos θo / η² (the Jacobian below divides by cos θo'),
+                // the density the sampler's, at Snell's.
+                Some(g) => {
+                    let (wi_s, wo_s) = (g.shifted(wi_in, wi.z), g.shifted(wo_in, wo.z));
+                    let (f, _, fresnel) = w.eval_pdf(wi_s, wo_s, wi.z, wo.z, on, false);
+                    let (_, p, _) = w.eval_pdf(wi_in, wo_in, wi.z, wo.z, false, pdf_below);
+                    (f * (wo_in.z / wo_s.z), p, fresnel)
+                }
+            };
             let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
             let q = comp.map_or(0.0, |c| c.probability(wi.z));
             if pdf_below {
