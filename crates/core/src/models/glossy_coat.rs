@@ -563,9 +563,10 @@ impl Widened {
 /// refraction's non-linearity, which grows with the slopes and the index.
 /// With the GGX shape alone the lobe of Beckmann 0.4 / η 1.3 over a mirror
 /// was 11–13 % too dim in the slab's mirror cap and 2–4× too bright 30°
-/// off it; the Beckmann shape alone left the off caps 20–50 % too dim at
-/// α_c 0.1–0.4 and 33 % too bright at 0.6 (`glossy_grid` over
-/// `ggx:0`, docs/layered.md).
+/// off it; with the Beckmann shape alone its off caps were 53 / 30 % too
+/// dim at 0 / 45° (`glossy_depth`), and a constant weight of 0.85 left
+/// Beckmann 0.6 / η 1.5 33 % too bright there at 45° (`glossy_grid` over
+/// `ggx:0`; docs/layered.md).
 pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) -> f32 {
     if coat_ggx || coat_alpha <= 0.0 || base_alpha != 0.0 {
         return 0.0;
@@ -594,12 +595,13 @@ pub struct Inner {
     /// The Beckmann shape's weight in the base's lobe ([`mirror_mix`]; 0
     /// but for a mirror under a Beckmann coat).
     pub mix: f32,
-    /// Where `mix` > 0: over cos θ outside (the compensation's entries),
-    /// the ratio of the direct lobe's albedo with the base's own shape to
-    /// that with the mixture, over a white base; the mixed lobe is
-    /// multiplied by sqrt(r(μi) r(μo)) (reciprocal), so that the shape
-    /// changes where the light goes, not how much of it the direct lobe
-    /// carries (the albedo the slab measured with the GGX shape).
+    /// Where `mix` > 0 or `shift` is set: over cos θ outside (the
+    /// compensation's entries), the ratio of the direct lobe's albedo in the
+    /// plain form (the base's own shape at Snell's directions) to that with
+    /// the mixture and the shift, over a white base (iterated once); the
+    /// lobe is multiplied by sqrt(r(μi) r(μo)) (reciprocal), so that they
+    /// change where the light goes, not how much of it the direct lobe
+    /// carries (the albedo the slab measured in the plain form).
     pub energy: Option<[f32; COMP_RES]>,
     /// Under a Beckmann coat: over cos θ outside (the tables' entries), the
     /// sine and cosine of Δ(μ), the angle by which the mean direction of
