@@ -790,11 +790,7 @@ impl Material {
 /// Non-finite values become zero, non-finite or negative pdfs zero.
 #[inline]
 fn clean_eval_pdf((v, p): (Spectrum, f32)) -> (Spectrum, f32) {
-    // The pdf tested as a vector lane: the scalar test (`p.is_finite() &&
-    // p > 0.0`, or two comparisons) compiles to a classification of its bits.
-    let pv = Vec4::splat(p);
-    let ok = pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY));
-    (finite_or_zero(v), Vec4::select(ok, pv, Vec4::ZERO).x)
+    (finite_or_zero(v), sane_nonneg(p))
 }
 
 /// A sample with a non-finite weight channel zeroed; none without a
@@ -805,8 +801,7 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
     s.weight = finite_or_zero(s.weight);
     // The direction and the pdf tested in one vector comparison: finite,
     // and the pdf positive (NaN fails every comparison).
-    let v = s.wo.extend(s.pdf);
-    let ok = v.abs().cmplt(Vec4::splat(f32::INFINITY)).all() && s.pdf > 0.0;
+    let ok = finite_lanes(s.wo.extend(s.pdf)) && s.pdf > 0.0;
     ok.then_some(s)
 }
 
@@ -839,8 +834,22 @@ fn finite_or_zero(s: Spectrum) -> Spectrum {
 #[inline]
 pub(crate) fn sane_nonneg(v: f32) -> f32 {
     let pv = Vec4::splat(v);
-    let ok = pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY));
-    Vec4::select(ok, pv, Vec4::ZERO).x
+    Vec4::select(positive_finite_lanes(pv), pv, Vec4::ZERO).x
+}
+
+/// The lanes of `v` that are positive and finite (NaN fails both
+/// comparisons): the vector form of `x > 0.0 && x.is_finite()`, whose
+/// scalar forms compile to a classification of the bits.
+#[inline(always)]
+pub(crate) fn positive_finite_lanes(v: Vec4) -> glam::BVec4A {
+    v.cmpgt(Vec4::ZERO) & v.cmplt(Vec4::splat(f32::INFINITY))
+}
+
+/// Whether every lane of `v` is finite, as one vector comparison (the
+/// scalar `is_finite` tests compile to classifications of their bits).
+#[inline(always)]
+pub(crate) fn finite_lanes(v: Vec4) -> bool {
+    v.abs().cmplt(Vec4::splat(f32::INFINITY)).all()
 }
 
 /// The parser's state: the colour mode, the slots seen so far, the host's

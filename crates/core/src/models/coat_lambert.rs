@@ -353,8 +353,7 @@ impl CoatLambertAt<'_> {
         // Positive and finite, tested as a vector lane (NaN fails both
         // comparisons): `pdf.is_finite()`, and the two scalar comparisons
         // too, compiled to a classification of its bits.
-        let pv = Vec4::splat(pdf);
-        if !(pv.cmpgt(Vec4::ZERO) & pv.cmplt(Vec4::splat(f32::INFINITY))).all() {
+        if !crate::material::positive_finite_lanes(Vec4::splat(pdf)).all() {
             return None;
         }
         Some(Sample { wo, pdf, eta: 1.0, weight: value / pdf, sampled_type, sampled_component })

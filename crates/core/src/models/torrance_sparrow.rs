@@ -24,6 +24,7 @@ use crate::fresnel;
 use crate::lobe::Facet;
 use crate::microfacet::Distribution;
 use crate::spectrum::Spectrum;
+use crate::material::finite_lanes;
 use glam::{Vec2, Vec3, Vec4};
 
 /// The Fresnel factor of a microfacet.
@@ -114,14 +115,6 @@ fn g1_at(wi: Vec3, m: Vec3, g: f32) -> f32 {
     } else {
         g
     }
-}
-
-/// Whether every lane is finite, as one vector comparison: the scalar
-/// `is_finite` tests (of the sampled direction and its pdf) compiled to
-/// classifications of their bits.
-#[inline(always)]
-fn finite_lanes(v: Vec4) -> bool {
-    v.abs().cmplt(Vec4::splat(f32::INFINITY)).all()
 }
 
 /// The V-cavity masking of Torrance–Sparrow as the lecture writes it.
