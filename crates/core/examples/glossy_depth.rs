@@ -5,8 +5,10 @@
 //! `cargo run --release --example glossy_depth -p lamina-core -- [walks]`
 //! (3 s). `DEPTH_STACKS='json;json'` replaces the stacks (GGX 0.3 over
 //! Beckmann and over GGX 0.2 copper), `DEPTH_SCALE=x` multiplies the
-//! widening (`glossy_coat::FIT_SCALE`), `GLOSSY_MIX=w` (every example) forces the Beckmann share of a
-//! mirror's lobe under a Beckmann coat, `DEPTH_KAPPA=k` adds the closed form
+//! widening (`glossy_coat::FIT_SCALE`), `GLOSSY_MIX=w` and `GLOSSY_SHIFT=c`
+//! (every example, `common::m`) force the Beckmann share of a mirror's
+//! lobe and the refraction shift under a Beckmann coat, `DEPTH_KAPPA=k`
+//! adds the closed form
 //! with κ0 forced to k (0: without its compensation).
 //!
 //! It showed that the slab's 18–26 % miss of GGX 0.3 over Beckmann 0.2

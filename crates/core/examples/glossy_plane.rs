@@ -4,7 +4,7 @@
 //! `cargo run --release --example glossy_plane -- '<json>' <view deg> [walks]`
 mod common;
 use glam::Vec3;
-use lamina_core::material::{ColorMode, Material};
+use lamina_core::material::Material;
 
 /// Mean f·cos (over the three channels) over a cap of half-angle `deg` around `c`.
 fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> f32 {

@@ -152,11 +152,19 @@ pub fn scatter(interface: Interface, eta: f32, wi: Vec3, u: Vec2) -> Option<(f32
     let fr = fresnel::dielectric(c, eta).0;
     let wr = reflect(wi, m);
     let (rw, rz) = if wr.z > 0.0 { (fr * interface.g1(wr, m), wr.z) } else { (0.0, 1.0) };
-    let (tw, tz) = match crate::frame::refract(wi, m, eta) {
-        Some(wt) if wt.z < 0.0 => ((1.0 - fr) * interface.g1(wt, m), -wt.z),
-        _ => (0.0, 1.0),
-    };
+    let (tw, tz) = transmitted(interface, eta, wi, m, fr).map_or((0.0, 1.0), |(w, wt)| (w, -wt.z));
     Some((rw, rz, tw, tz))
+}
+
+/// The light refracted through normal `m` from `wi` (Fresnel reflectance
+/// `fr` at it): weight (1 − F) · G1(wt) and the direction wt; None where it
+/// does not leave on the other side.
+#[inline]
+pub fn transmitted(interface: Interface, eta: f32, wi: Vec3, m: Vec3, fr: f32) -> Option<(f32, Vec3)> {
+    match crate::frame::refract(wi, m, eta) {
+        Some(wt) if wt.z < 0.0 => Some(((1.0 - fr) * interface.g1(wt, m), wt)),
+        _ => None,
+    }
 }
 
 /// Fresnel reflectance at a microfacet, `c` = cosine on a's side.

@@ -18,8 +18,10 @@ pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
 /// The material of `json` in RGB (panics with the JSON on bad input).
 #[allow(dead_code)] // not every example builds its materials from JSON here
 pub fn m(json: &str) -> Material {
-    // GLOSSY_MIX=w: the Beckmann share of a mirror's lobe under a Beckmann
-    // coat (`glossy_coat::MIX_FORCED`), for every example.
+    // For every example: GLOSSY_SHIFT=c, the share of the refraction shift
+    // under a Beckmann coat (`glossy_coat::SHIFT_FORCED`; 0: Snell's
+    // directions); GLOSSY_MIX=w, the Beckmann share of a mirror's lobe
+    // under a Beckmann coat (`glossy_coat::MIX_FORCED`).
     if let Some(w) = std::env::var("GLOSSY_SHIFT").ok().and_then(|s| s.parse::<f32>().ok()) {
         lamina_core::models::glossy_coat::SHIFT_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }

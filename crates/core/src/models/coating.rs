@@ -498,7 +498,7 @@ impl Tables {
 
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
-        self.absorbed.heap_bytes() + self.glossy.as_ref().map_or(0, |_| std::mem::size_of::<Inner>())
+        self.absorbed.heap_bytes() + self.glossy.as_ref().map_or(0, |g| g.bytes())
     }
 
     #[inline]
@@ -1379,7 +1379,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                     (f * (wo_in.z / wo_s.z), p, fresnel)
                 }
             };
-            let comp = l.tables.and_then(|t| t.glossy()).and_then(|g| g.comp.as_ref());
+            let comp = g_in.and_then(|g| g.comp.as_ref());
             let q = comp.map_or(0.0, |c| c.probability(wi.z));
             if pdf_below {
                 pdf += (1.0 - p) * ((1.0 - q) * p_below * jacobian + q * warp::cosine_hemisphere_pdf(wo));

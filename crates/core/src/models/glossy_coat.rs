@@ -608,8 +608,12 @@ pub struct Inner {
     /// the light the rough interface transmits lies further from the
     /// normal than Snell's (times [`SHIFT_BECKMANN`]); see
     /// [`Inner::shifted`].
-    pub shift: Option<([f32; TABLE_RES], [f32; TABLE_RES])>,
+    /// (Boxed: only Beckmann coats carry it.)
+    pub shift: Option<Box<Shift>>,
 }
+
+/// sin Δ and cos Δ over cos θ outside ([`Inner::shift`]).
+pub type Shift = ([f32; TABLE_RES], [f32; TABLE_RES]);
 
 /// The share of the interface's mean refraction shift by which a Beckmann
 /// coat's lobe is evaluated ([`Inner::shifted`]).
@@ -866,19 +870,18 @@ impl Inner {
                     if cm <= 0.0 {
                         continue;
                     }
-                    if let Some(wt) = crate::frame::refract(wi, m, eta) {
-                        if wt.z < 0.0 {
-                            let w = (1.0 - fresnel::dielectric(cm, eta).0) * interface.g1(wt, m);
-                            x += (w * wt.x) as f64;
-                            z += (w * wt.z) as f64;
-                        }
+                    if let Some((w, wt)) =
+                        crate::lobe::transmitted(interface, eta, wi, m, fresnel::dielectric(cm, eta).0)
+                    {
+                        x += (w * wt.x) as f64;
+                        z += (w * wt.z) as f64;
                     }
                 }
                 let snell = ((1.0 - mu * mu).max(0.0).sqrt() / eta).min(1.0).asin();
                 let d = if z != 0.0 { c * (x.abs().atan2(z.abs()) as f32 - snell) } else { 0.0 };
                 (sin[i], cos[i]) = d.sin_cos();
             }
-            (sin, cos)
+            Box::new((sin, cos))
         });
         Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift }
     }
@@ -1064,7 +1067,8 @@ impl Inner {
     /// bases 7–45 % too dim in the mirror cap (docs/layered.md).
     #[inline]
     pub fn shifted(&self, w_in: Vec3, mu: f32) -> Vec3 {
-        let Some((sin, cos)) = &self.shift else { return w_in };
+        let Some(shift) = &self.shift else { return w_in };
+        let (sin, cos) = &**shift;
         let (sd, cd) = (Tables::lookup(sin, mu), Tables::lookup(cos, mu));
         let r = (w_in.x * w_in.x + w_in.y * w_in.y).sqrt();
         // sin and cos of θ + Δ.
@@ -1079,6 +1083,11 @@ impl Inner {
             Vec3::new(rs, 0.0, z)
         }
     }
+    /// Bytes of these tables, the boxed shift included.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of::<Inner>() + self.shift.as_ref().map_or(0, |_| std::mem::size_of::<Shift>())
+    }
+
     /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it).
     #[inline]
     pub fn energy(&self, mu_i: f32, mu_o: f32) -> f32 {

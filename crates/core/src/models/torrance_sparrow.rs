@@ -22,9 +22,9 @@ use crate::bsdf::{flags, Bsdf, Context, Sample};
 use crate::frame::reflect;
 use crate::fresnel;
 use crate::lobe::Facet;
+use crate::material::finite_lanes;
 use crate::microfacet::Distribution;
 use crate::spectrum::Spectrum;
-use crate::material::finite_lanes;
 use glam::{Vec2, Vec3, Vec4};
 
 /// The Fresnel factor of a microfacet.
