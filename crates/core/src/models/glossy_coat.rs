@@ -568,7 +568,8 @@ impl Widened {
 /// Beckmann 0.6 / η 1.5 33 % too bright there at 45° (`glossy_grid` over
 /// `ggx:0`; docs/layered.md).
 pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) -> f32 {
-    if coat_ggx || coat_alpha <= 0.0 || base_alpha != 0.0 {
+    // (`!(α > 0)`: a NaN roughness takes the base's own shape, not a NaN weight.)
+    if coat_ggx || !(coat_alpha > 0.0) || base_alpha != 0.0 {
         return 0.0;
     }
     let forced = f32::from_bits(MIX_FORCED.load(std::sync::atomic::Ordering::Relaxed));
@@ -1140,7 +1141,22 @@ mod tests {
         assert_eq!(a, c);
     }
 
-    /// A compensation with a made-up white-base albedo (the factor does
+    /// The mixture's weight is in [0, 1] for any input, NaN and infinite
+    /// ones included, and 0 where it does not apply.
+    #[test]
+    fn mirror_mix_is_a_weight_for_any_input() {
+        for a in [f32::NAN, -1.0, 0.0, 1e-6, 0.4, 5.0, f32::INFINITY] {
+            for eta in [f32::NAN, -1.0, 0.0, 0.5, 1.3, 40.0, f32::INFINITY] {
+                let w = mirror_mix(false, a, eta, 0.0);
+                assert!((0.0..=1.0).contains(&w), "α {a} η {eta}: {w}");
+                assert_eq!(mirror_mix(true, a, eta, 0.0), 0.0);
+                assert_eq!(mirror_mix(false, a, eta, 0.1), 0.0);
+            }
+        }
+        assert_eq!(mirror_mix(false, f32::NAN, 1.3, 0.0), 0.0);
+        assert!((mirror_mix(false, 0.4, 1.3, 0.0) - (1.0 - 1.2 * 0.4 * 0.3)).abs() < 1e-6);
+    }
+
     /// not depend on it).
     fn comp(beta: f32) -> Compensation {
         let e = std::array::from_fn(|i| 0.6 + 0.3 * i as f32 / (COMP_RES - 1) as f32);
