@@ -23,7 +23,9 @@ fn main() {
     }
     let m = common::m;
     let closed = m(json);
-    let walk = common::walk(json, walks, 256);
+    // PLANE_DEPTH=d: the walk cut after d vertices (glossy_depth.rs).
+    let depth = std::env::var("PLANE_DEPTH").ok().and_then(|s| s.parse().ok()).unwrap_or(256);
+    let walk = common::walk(json, walks, depth);
     let wi = Vec3::new(view.to_radians().sin(), 0.0, view.to_radians().cos());
     for d in (-8..=8).map(|k| 10.0 * k as f32) {
         let t = d.to_radians();

@@ -181,23 +181,15 @@ fn default_form_meets_the_targets_over_bright_lambert() {
 
 /// Item 4 of the issue: the default closed form against the slab at a rough
 /// coat (GGX 0.5) over a smooth conductor (gold). Glossy targets: albedo
-/// within 5 %, lobe values within 10 %, beyond 2 se; 8 of its 9 rows meet
-/// them, the ninth is bounded where it stands.
+/// within 5 %, lobe values within 10 %, beyond 2 se (se ≈ 0.2 % in albedo,
+/// 0.2–0.5 % in the caps). Before a GGX coat's lobe over a mirror was
+/// evaluated at a share of the interface's refraction shift
+/// (`glossy_coat::shift_share`) the off cap at 70° missed, +12.1 ± 0.4 %
+/// (docs/slab-f5fd546.txt), and the mirror cap there was −7.8 %.
 #[test]
 fn default_form_meets_the_targets_over_a_smooth_conductor() {
     let rows = every_measure("ggx0.5-mirror", 8192);
-    // One row misses, and is held to where it stands instead: the off-mirror
-    // cap at 70° (+12.5 ± 0.4 % against the 10 % target at 4096 spp, +12.9 %
-    // before κ0 depended on the coat's roughness; the lobe's tail towards the
-    // normal is too heavy there, `lamina slab --stacks ggx0.5-mirror`). A
-    // bound of 13.5 % (+12.3 ± 0.3 % at this spp: 4 se above it) catches it
-    // growing worse; it does not tell +12.5 % from the old +12.9 %.
-    let known = |r: &Row| r.view == 70.0 && r.measure == "lobe-off";
-    let (miss, rest): (Vec<Row>, Vec<Row>) = rows.into_iter().partition(known);
-    check_targets(&rest);
-    assert_eq!(miss.len(), 1);
-    let d = miss[0].diff("physical").unwrap();
-    assert!(d.rel.abs() < 0.135, "70° off cap: {:+.2} % (known +12.5 %, bound 13.5 %)", 100.0 * d.rel);
+    check_targets(&rows);
 }
 
 /// The default closed form against the slab at a rough coat over a rough

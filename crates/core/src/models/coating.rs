@@ -1367,9 +1367,11 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             let on = eval_below && inner.is_enabled(flags::GLOSSY_REFLECTION, 0);
             let g_in = l.tables.and_then(|t| t.glossy());
             let (f_below, p_below, fresnel) = match g_in.filter(|g| g.shift.is_some()) {
-                // Snell's directions (GGX coats): one call for both.
+                // Snell's directions (GGX coats over rough bases): one call
+                // for both.
                 None => w.eval_pdf(wi_in, wo_in, wi.z, wo.z, on, pdf_below),
-                // A Beckmann coat: the lobe at the shifted directions, as
+                // A Beckmann coat (or a GGX one over a nearly smooth
+                // base): the lobe at the shifted directions, as
                 // f_in cos θo / η² (the Jacobian below divides by cos θo'),
                 // the density the sampler's, at Snell's.
                 Some(g) => {

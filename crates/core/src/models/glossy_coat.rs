@@ -75,8 +75,12 @@
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
 //!   direct lobe over a white base each way, 512 points per entry), applied
 //!   as sqrt(r(μi) r(μo)).
-//! Neither is applied under GGX coats: the shift, tried there, put GGX 0.5
-//! over GGX 0.05–0.2 bases 7–45 % too dim in the mirror cap.
+//! Under GGX coats the mixture is not applied, and the shift only over a
+//! mirror or a nearly smooth base, at 0.12 of its size ([`shift_share`]):
+//! whole, it put GGX 0.5 over GGX 0.05–0.2 bases 7–45 % too dim in the
+//! mirror cap; at 0.12, faded out at α_b 0.1, GGX 0.5 over a mirror at 70°
+//! went from −8.5 / +12.0 % (mirror / off cap, against the walk) to
+//! −0.1 / +8.3 %, and in the slab from −7.8 / +12.1 % to +0.8 / +8.3 %.
 //!
 //! Energy:
 //! - the widened lobe is renormalised to the base's own directional albedo,
@@ -604,12 +608,12 @@ pub struct Inner {
     /// change where the light goes, not how much of it the direct lobe
     /// carries (the albedo the slab measured in the plain form).
     pub energy: Option<[f32; COMP_RES]>,
-    /// Under a Beckmann coat: over cos θ outside (the tables' entries), the
+    /// Under a Beckmann coat, and under a GGX coat over a mirror or a
+    /// nearly smooth base: over cos θ outside (the tables' entries), the
     /// sine and cosine of Δ(μ), the angle by which the mean direction of
     /// the light the rough interface transmits lies further from the
-    /// normal than Snell's (times [`SHIFT_BECKMANN`]); see
-    /// [`Inner::shifted`].
-    /// (Boxed: only Beckmann coats carry it.)
+    /// normal than Snell's (times [`shift_share`]); see [`Inner::shifted`].
+    /// (Boxed: only those layers carry it.)
     pub shift: Option<Box<Shift>>,
 }
 
@@ -619,8 +623,16 @@ pub type Shift = ([f32; TABLE_RES], [f32; TABLE_RES]);
 /// The share of the interface's mean refraction shift by which a Beckmann
 /// coat's lobe is evaluated ([`Inner::shifted`]).
 pub const SHIFT_BECKMANN: f32 = 1.0;
-/// Overrides [`SHIFT_BECKMANN`] when not negative (for the examples; 0:
-/// Snell's directions).
+/// The share under a GGX coat over a mirror ([`shift_share`]; fitted to the
+/// walk with `glossy_grid` and `GLOSSY_SHIFT`): a GGX interface's mean
+/// shift is set by its heavy tails, not by the peak of the light it
+/// transmits, and the whole of it put GGX 0.3–0.5 coats over mirrors 16–38 %
+/// too bright in the mirror cap at 70°.
+pub const SHIFT_GGX: f32 = 0.12;
+/// The base roughness at which a GGX coat's shift has faded to 0.
+pub const SHIFT_GGX_FADE: f32 = 0.1;
+/// Overrides [`SHIFT_BECKMANN`] and [`SHIFT_GGX`] when not negative (for
+/// the examples; 0: Snell's directions).
 pub static SHIFT_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
 /// Entries of the compensation's albedo table over cos θ outside.
@@ -834,6 +846,59 @@ impl Compensation {
     }
 }
 
+/// The share of the interface's mean refraction shift by which the lobe is
+/// evaluated ([`Inner::shifted`]): [`SHIFT_BECKMANN`] under a Beckmann
+/// coat; under a GGX coat [`SHIFT_GGX`] over a mirror, faded linearly to 0
+/// at a base roughness of [`SHIFT_GGX_FADE`] (`base_alpha`). A share forced
+/// by [`SHIFT_FORCED`] (for the examples) takes the place of either
+/// constant, GGX's still faded.
+pub fn shift_share(coat_ggx: bool, base_alpha: f32) -> f32 {
+    let forced = f32::from_bits(SHIFT_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+    if !coat_ggx {
+        return if forced >= 0.0 { forced } else { SHIFT_BECKMANN };
+    }
+    let c = if forced >= 0.0 { forced } else { SHIFT_GGX };
+    // (`!(α ≥ 0)`: a NaN roughness takes no shift.)
+    if !(base_alpha >= 0.0) {
+        return 0.0;
+    }
+    c * (1.0 - base_alpha / SHIFT_GGX_FADE).max(0.0)
+}
+
+/// sin Δ and cos Δ of the interface's mean refraction shift over cos θ
+/// outside, times the share `c` ([`Inner::shift`]); None for a share of 0
+/// or a smooth interface. The mean transmitted direction (weights
+/// (1 − F) G1 of the visible normals, 1024 R2 points per entry), its angle
+/// from the normal against Snell's.
+fn shift_table(interface: Interface, eta: f32, c: f32) -> Option<Box<Shift>> {
+    if !(c > 0.0) || matches!(interface, Interface::Smooth) {
+        return None;
+    }
+    let (mut sin, mut cos) = ([0.0f32; TABLE_RES], [1.0f32; TABLE_RES]);
+    for i in 0..TABLE_RES {
+        let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-3);
+        let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+        let (mut x, mut z) = (0.0f64, 0.0f64);
+        const G: f64 = 1.324_717_957_244_746;
+        for k in 0..1024 {
+            let u = Vec2::new(fract(0.5 + k as f64 / G) as f32, fract(0.5 + k as f64 / (G * G)) as f32);
+            let m = interface.sample_visible_normal(wi, u);
+            let cm = wi.dot(m);
+            if cm <= 0.0 {
+                continue;
+            }
+            if let Some((w, wt)) = crate::lobe::transmitted(interface, eta, wi, m, fresnel::dielectric(cm, eta).0) {
+                x += (w * wt.x) as f64;
+                z += (w * wt.z) as f64;
+            }
+        }
+        let snell = ((1.0 - mu * mu).max(0.0).sqrt() / eta).min(1.0).asin();
+        let d = if z != 0.0 { c * (x.abs().atan2(z.abs()) as f32 - snell) } else { 0.0 };
+        (sin[i], cos[i]) = d.sin_cos();
+    }
+    Some(Box::new((sin, cos)))
+}
+
 impl Inner {
     pub fn new(interface: Interface, eta: f32) -> Self {
         let (mut t_in, mut r_in) = ([0.0; TABLE_RES], [0.0; TABLE_RES]);
@@ -852,38 +917,12 @@ impl Inner {
             Interface::Beckmann(d) => Some(correction_row(false, d.alpha_u(), eta)),
             Interface::Ggx(d) => Some(correction_row(true, d.alpha_u(), eta)),
         };
-        let forced = f32::from_bits(SHIFT_FORCED.load(std::sync::atomic::Ordering::Relaxed));
-        let c = if forced >= 0.0 { forced } else { SHIFT_BECKMANN };
-        // The mean transmitted direction (weights (1 − F) G1 of the visible
-        // normals, 1024 R2 points per entry), its angle from the normal
-        // against Snell's.
-        let shift = (c != 0.0 && matches!(interface, Interface::Beckmann(_))).then(|| {
-            let (mut sin, mut cos) = ([0.0f32; TABLE_RES], [1.0f32; TABLE_RES]);
-            for i in 0..TABLE_RES {
-                let mu = (i as f32 / (TABLE_RES - 1) as f32).max(1e-3);
-                let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-                let (mut x, mut z) = (0.0f64, 0.0f64);
-                const G: f64 = 1.324_717_957_244_746;
-                for k in 0..1024 {
-                    let u = Vec2::new(fract(0.5 + k as f64 / G) as f32, fract(0.5 + k as f64 / (G * G)) as f32);
-                    let m = interface.sample_visible_normal(wi, u);
-                    let cm = wi.dot(m);
-                    if cm <= 0.0 {
-                        continue;
-                    }
-                    if let Some((w, wt)) =
-                        crate::lobe::transmitted(interface, eta, wi, m, fresnel::dielectric(cm, eta).0)
-                    {
-                        x += (w * wt.x) as f64;
-                        z += (w * wt.z) as f64;
-                    }
-                }
-                let snell = ((1.0 - mu * mu).max(0.0).sqrt() / eta).min(1.0).asin();
-                let d = if z != 0.0 { c * (x.abs().atan2(z.abs()) as f32 - snell) } else { 0.0 };
-                (sin[i], cos[i]) = d.sin_cos();
-            }
-            Box::new((sin, cos))
-        });
+        // A Beckmann coat's shift; a GGX coat's depends on the base
+        // (`with_compensation`).
+        let shift = match interface {
+            Interface::Beckmann(_) => shift_table(interface, eta, shift_share(false, 0.0)),
+            _ => None,
+        };
         Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift }
     }
 
@@ -950,11 +989,16 @@ impl Inner {
             )
         }
         // A mirror under a Beckmann coat takes the mixed shape; a Beckmann
-        // coat's lobe is evaluated at the shifted inside directions. Both
+        // coat's lobe, and a GGX coat's over a nearly smooth base, is
+        // evaluated at the shifted inside directions. Both
         // keep the direct lobe's albedo that of the plain form (the base's
         // own shape at Snell's directions) by the ratio table `energy` (the
         // direct lobe alone: no compensation yet, no coat reflection).
         let mix = mirror_mix(matches!(interface, Interface::Ggx(_)), interface_alpha(interface), eta, alpha);
+        // A GGX coat's shift, which depends on the base's roughness.
+        if matches!(interface, Interface::Ggx(_)) {
+            self.shift = shift_table(interface, eta, shift_share(true, alpha));
+        }
         if (mix > 0.0 && ggx) || self.shift.is_some() {
             let direct = |inner: &Inner| -> [f32; COMP_RES] {
                 let mut t = tables.clone();
@@ -1053,7 +1097,8 @@ impl Inner {
     }
     /// The inside direction `w_in` (Snell's, of a direction of cosine `mu`
     /// outside) turned away from the normal by Δ(μ) in its own azimuth, at
-    /// most to 89.4°: where a Beckmann coat's widened lobe is evaluated.
+    /// most to 89.4°: where a Beckmann coat's widened lobe (and a GGX
+    /// coat's over a nearly smooth base) is evaluated.
     ///
     /// Why: a rough interface transmits grazing light well off Snell's
     /// direction (facets that face the light are the visible ones, and
@@ -1064,7 +1109,8 @@ impl Inner {
     /// aluminium 12 % too dim in the mirror cap. The lobe is then
     /// `f_in(shifted wi, shifted wo) cos θo / η²` (symmetric: reciprocal),
     /// its energy kept that of the unshifted form by [`Inner::energy`].
-    /// Not for GGX coats: the same shift put GGX 0.5 over GGX 0.05–0.2
+    /// Under GGX coats only a share of it, over nearly smooth bases
+    /// ([`shift_share`]): the whole shift put GGX 0.5 over GGX 0.05–0.2
     /// bases 7–45 % too dim in the mirror cap (docs/layered.md).
     #[inline]
     pub fn shifted(&self, w_in: Vec3, mu: f32) -> Vec3 {
@@ -1139,6 +1185,21 @@ mod tests {
         let c = Widened::new(lobe, alpha, true, eta, None).g;
         assert_eq!(a, b);
         assert_eq!(a, c);
+    }
+
+    /// A GGX coat's share of the shift is SHIFT_GGX over a mirror, fades
+    /// linearly to 0 at SHIFT_GGX_FADE, and is 0 beyond and for a NaN
+    /// roughness; a Beckmann coat's is SHIFT_BECKMANN over any base.
+    #[test]
+    fn shift_share_fades_with_the_base_roughness() {
+        assert_eq!(shift_share(true, 0.0), SHIFT_GGX);
+        assert!((shift_share(true, 0.5 * SHIFT_GGX_FADE) - 0.5 * SHIFT_GGX).abs() < 1e-6);
+        for a in [SHIFT_GGX_FADE, 0.3, f32::INFINITY, f32::NAN, -1.0] {
+            assert_eq!(shift_share(true, a), 0.0, "α_b {a}");
+        }
+        for a in [0.0, 0.05, 0.5] {
+            assert_eq!(shift_share(false, a), SHIFT_BECKMANN);
+        }
     }
 
     /// The mixture's weight is in [0, 1] for any input, NaN and infinite
