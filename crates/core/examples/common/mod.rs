@@ -19,7 +19,8 @@ pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
 #[allow(dead_code)] // not every example builds its materials from JSON here
 pub fn m(json: &str) -> Material {
     // For every example: GLOSSY_SHIFT=c, the share of the refraction shift
-    // under a Beckmann coat (`glossy_coat::SHIFT_FORCED`; 0: Snell's
+    // under a Beckmann coat, and under a GGX coat over a mirror (faded out
+    // over the base's roughness; `glossy_coat::SHIFT_FORCED`; 0: Snell's
     // directions); GLOSSY_MIX=w, the Beckmann share of a mirror's lobe
     // under a Beckmann coat (`glossy_coat::MIX_FORCED`).
     if let Some(w) = std::env::var("GLOSSY_SHIFT").ok().and_then(|s| s.parse::<f32>().ok()) {
