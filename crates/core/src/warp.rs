@@ -2,7 +2,7 @@
 
 use crate::frame::basis;
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, TAU};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, TAU};
 
 /// Shirley–Chiu concentric map of [0,1]^2 onto the unit disk.
 #[inline]
@@ -97,6 +97,7 @@ pub fn cosine_power_pdf(cos: f32, n: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f32::consts::FRAC_PI_2;
 
     fn ulps(a: f32, b: f32) -> u32 {
         // Distance in representable floats (same sign here, or both near 0).

@@ -75,6 +75,7 @@
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
 //!   direct lobe over a white base each way, 512 points per entry), applied
 //!   as sqrt(r(μi) r(μo)).
+//!
 //! Under GGX coats the mixture is not applied, and the shift only over a
 //! mirror or a nearly smooth base, at 0.12 of its size ([`shift_share`]):
 //! whole, it put GGX 0.5 over GGX 0.05–0.2 bases 7–45 % too dim in the
@@ -116,17 +117,19 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-f5fd546.txt): 120 of the 123 glossy rows within the targets
+//! docs/slab-1276c39.txt): 121 of the 123 glossy rows within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
-//! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper, Beckmann 0.5
-//! over Beckmann 0.5 copper, Beckmann 0.4 / η 1.3 over Beckmann 0.2
-//! aluminium, every row; misses: GGX 0.5 over a gold mirror at 70°, off cap
-//! +12.1 % (the lobe too wide there: 40° from the normal on the mirror side
-//! +16 % against the walk, +11 % with the direct lobe alone,
-//! `examples/glossy_plane.rs`); Beckmann 0.4 / η 1.3 over an aluminium
-//! mirror, off caps +15.3 % at 0° (0.5 % of the mirror cap) and +45.4 % at
-//! 70° (before the mixture and the shift: mirror caps −8 to −13 %, off caps
+//! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper and over a gold
+//! mirror (its 70° off cap +12.1 % before the GGX coat's share of the
+//! shift, now +8.3 %), Beckmann 0.5 over Beckmann 0.5 copper, Beckmann
+//! 0.4 / η 1.3 over Beckmann 0.2 aluminium, every row; misses: Beckmann
+//! 0.4 / η 1.3 over an aluminium mirror, off caps +15.3 % at 0° (0.5 % of
+//! the mirror cap) and +45.4 % at 70° (the walk's light there is 31 %
+//! multiply scattered, trapped by total internal reflection, and leaves
+//! near the mirror direction; the direct lobe carries it instead and is
+//! 2.4× the walk's single scattering 30° off; docs/layered.md; before the
+//! mixture and the shift: mirror caps −8 to −13 %, off caps
 //! 2–4× the slab's). Beyond the slab's stacks (walk,
 //! `glossy_probe -- physical 64 beck0.7`): Beckmann 0.5 over Beckmann 0.7
 //! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.5 / +4.7 % at 0 / 45°,
@@ -572,8 +575,8 @@ impl Widened {
 /// Beckmann 0.6 / η 1.5 33 % too bright there at 45° (`glossy_grid` over
 /// `ggx:0`; docs/layered.md).
 pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) -> f32 {
-    // (`!(α > 0)`: a NaN roughness takes the base's own shape, not a NaN weight.)
-    if coat_ggx || !(coat_alpha > 0.0) || base_alpha != 0.0 {
+    // (A NaN roughness takes the base's own shape, not a NaN weight.)
+    if coat_ggx || coat_alpha.is_nan() || coat_alpha <= 0.0 || base_alpha != 0.0 {
         return 0.0;
     }
     let forced = f32::from_bits(MIX_FORCED.load(std::sync::atomic::Ordering::Relaxed));
@@ -858,8 +861,8 @@ pub fn shift_share(coat_ggx: bool, base_alpha: f32) -> f32 {
         return if forced >= 0.0 { forced } else { SHIFT_BECKMANN };
     }
     let c = if forced >= 0.0 { forced } else { SHIFT_GGX };
-    // (`!(α ≥ 0)`: a NaN roughness takes no shift.)
-    if !(base_alpha >= 0.0) {
+    // (A NaN roughness takes no shift.)
+    if base_alpha.is_nan() || base_alpha < 0.0 {
         return 0.0;
     }
     c * (1.0 - base_alpha / SHIFT_GGX_FADE).max(0.0)
@@ -871,7 +874,7 @@ pub fn shift_share(coat_ggx: bool, base_alpha: f32) -> f32 {
 /// (1 − F) G1 of the visible normals, 1024 R2 points per entry), its angle
 /// from the normal against Snell's.
 fn shift_table(interface: Interface, eta: f32, c: f32) -> Option<Box<Shift>> {
-    if !(c > 0.0) || matches!(interface, Interface::Smooth) {
+    if c.is_nan() || c <= 0.0 || matches!(interface, Interface::Smooth) {
         return None;
     }
     let (mut sin, mut cos) = ([0.0f32; TABLE_RES], [1.0f32; TABLE_RES]);
