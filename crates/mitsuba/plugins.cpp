@@ -1121,8 +1121,16 @@ private:
             for (int i = 0; i < 4; ++i)
                 c.wavelengths[i] = 0.f;
         }
-        if (!m_slots.empty())
-            eval_slots(si, slots);
+        if (!m_slots.empty()) {
+            // Inlined in the spectral variants (14 instructions a path
+            // vertex of the coat over a spectral Lambert base), out of line
+            // in RGB, where inlined it cost the queries without slots 6
+            // (register allocation; docs/bench.md).
+            if constexpr (is_spectral_v<Spectrum>)
+                slot_values(si, slots);
+            else
+                eval_slots(si, slots);
+        }
         c.slots = slots;
         c.user = &si;
         return c;
@@ -1132,7 +1140,10 @@ private:
     /// slot (the channels a texture does not fill 0). The list's bounds
     /// are read once: indexed, the loop reloaded them after every texture's
     /// virtual call (docs/bench.md).
-    MI_NOINLINE void eval_slots(const SurfaceInteraction3f &si, float *slots) const {
+    MI_NOINLINE void eval_slots(const SurfaceInteraction3f &si, float *slots) const { slot_values(si, slots); }
+
+    /// [`eval_slots`]'s loop, inlined where it is called.
+    MI_INLINE void slot_values(const SurfaceInteraction3f &si, float *slots) const {
         constexpr size_t N = dr::size_v<UnpolarizedSpectrum> < 4 ? dr::size_v<UnpolarizedSpectrum> : 4;
         for (const auto &[texture, scalar] : m_slots) {
             if (scalar) {

@@ -100,7 +100,12 @@ impl Query<'static> {
 }
 
 /// A spectrally varying parameter.
+///
+/// (`repr(u8)`: a tag byte of its own. In the Vecs' niche every query
+/// decoded the variant in nine instructions; the coat over a spectral
+/// Lambert base reads it at every path vertex.)
 #[derive(Clone, Debug, PartialEq)]
+#[repr(u8)]
 pub(crate) enum SpecParam {
     Const(Spectrum),
     Slot(usize),
