@@ -1582,6 +1582,29 @@ pub struct InstructionCount {
     /// The sphere's BSDF calls in the same renders ([`bsdf_calls`]), A and B.
     pub a_calls: Vec<CallCost>,
     pub b_calls: Vec<CallCost>,
+    /// Samples the render under valgrind logged as invalid (NaN or
+    /// negative: Mitsuba's `Invalid sample value` warnings), A and B. Where
+    /// either is non-zero the count includes Mitsuba's logging of them and
+    /// the pair is not comparable ([`invalid_samples`]).
+    pub a_invalid: usize,
+    pub b_invalid: usize,
+}
+
+/// The `Invalid sample value` warnings in a render's log. Under valgrind on
+/// an AMD EPYC, Mitsuba's own roughplastic with Beckmann in scalar_rgb
+/// logged one for most samples (render_block 372 M instructions against
+/// about 164 M, 215 M of them in `ImageBlock::put`'s logging) where the
+/// same render natively logs none: valgrind's emulation of its table
+/// construction's vector maths, not the material.
+pub fn invalid_samples(log: &str) -> usize {
+    log.matches("Invalid sample value").count()
+}
+
+impl InstructionCount {
+    /// Whether both renders were clean (no invalid samples logged).
+    pub fn comparable(&self) -> bool {
+        self.a_invalid == 0 && self.b_invalid == 0
+    }
 }
 
 /// One BSDF method's calls in a render's profile.
@@ -1745,8 +1768,9 @@ pub fn count_config(
 /// distributions and alphas (each configuration rendered once;
 /// roughplastic's count is shared by the coat's three configurations).
 pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCount>, String> {
-    let mut cache: HashMap<String, (u64, Vec<CallCost>)> = HashMap::new();
-    let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<(u64, Vec<CallCost>), String> {
+    type Counted = (u64, Vec<CallCost>, usize);
+    let mut cache: HashMap<String, Counted> = HashMap::new();
+    let mut count = |c: &Config, variant: &str, dist: &str, alpha: f32| -> Result<Counted, String> {
         let key = format!("{}|{variant}|{dist}|{alpha}", c.label);
         if let Some(hit) = cache.get(&key) {
             return Ok(hit.clone());
@@ -1758,16 +1782,17 @@ pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCou
                 c.label, run.profile.inclusive, run.profile.calls, run.profile.total, run.seconds
             );
         }
-        cache.insert(key, (run.profile.inclusive, calls.clone()));
-        Ok((run.profile.inclusive, calls))
+        let invalid = invalid_samples(&run.log);
+        cache.insert(key, (run.profile.inclusive, calls.clone(), invalid));
+        Ok((run.profile.inclusive, calls, invalid))
     };
     let mut out = Vec::new();
     for (a, b, variants) in INSTRUCTION_PAIRS {
         for &variant in variants.iter().filter(|v| o.variants.contains(v)) {
             for &distribution in &o.distributions {
                 for &alpha in &o.alphas {
-                    let (a_ir, a_calls) = count(a, variant, distribution, alpha)?;
-                    let (b_ir, b_calls) = count(b, variant, distribution, alpha)?;
+                    let (a_ir, a_calls, a_invalid) = count(a, variant, distribution, alpha)?;
+                    let (b_ir, b_calls, b_invalid) = count(b, variant, distribution, alpha)?;
                     out.push(InstructionCount {
                         a: *a,
                         b: *b,
@@ -1778,6 +1803,8 @@ pub fn mitsuba_instructions(o: &InstructionOptions) -> Result<Vec<InstructionCou
                         b_ir,
                         a_calls,
                         b_calls,
+                        a_invalid,
+                        b_invalid,
                     });
                 }
             }
@@ -1797,9 +1824,15 @@ pub fn instructions_table(counts: &[InstructionCount], o: &InstructionOptions, v
         "variant", "A (lamina)", "B (Mitsuba)", "distrib.", "alpha", "A Ir [M]", "B Ir [M]", "A/B"
     );
     for c in counts {
+        let mut note = String::new();
+        for (side, n) in [("A", c.a_invalid), ("B", c.b_invalid)] {
+            if n > 0 {
+                note += &format!("  {side}: {n} invalid samples logged under valgrind, not comparable");
+            }
+        }
         let _ = writeln!(
             s,
-            "{:<16} {:<32} {:<15} {:<9} {:>5} {:>12.3} {:>12.3} {:>7.4}",
+            "{:<16} {:<32} {:<15} {:<9} {:>5} {:>12.3} {:>12.3} {:>7.4}{note}",
             c.variant,
             c.a.label,
             c.b.label,
@@ -1809,6 +1842,9 @@ pub fn instructions_table(counts: &[InstructionCount], o: &InstructionOptions, v
             c.b_ir as f64 * 1e-6,
             c.ratio()
         );
+    }
+    if counts.iter().any(|c| !c.comparable()) {
+        s += "(a render that logs invalid samples under valgrind, NaN or negative, pays for Mitsuba's logging of each inside render_block: where the same render natively logs none it is valgrind's emulation, not the material; lamina bench --parts mitsuba times the native renders)\n";
     }
     s
 }
@@ -1860,6 +1896,10 @@ pub fn speed_goals(timings: Option<&[PairTiming]>, counts: Option<&[InstructionC
         if let Some(c) = count {
             figures.push(format!("instructions {:.4} (GGX 0.2)", c.ratio()));
         }
+        // A pair that logged invalid samples under valgrind is judged by
+        // the CPU time, as where valgrind is missing.
+        let counted = count.is_some();
+        let count = count.filter(|c| c.comparable());
         let verdict = match (count, timing) {
             (Some(c), _) => {
                 if c.ratio() <= 1.0 {
@@ -1875,6 +1915,7 @@ pub fn speed_goals(timings: Option<&[PairTiming]>, counts: Option<&[InstructionC
                     "slower: not met"
                 }
             }
+            (None, None) if counted => "invalid samples under valgrind: no verdict",
             (None, None) => continue,
         };
         let _ = writeln!(s, "  {:<16} {} / {}: {} ({verdict})", v, a.label, b.label, figures.join(", "));

@@ -331,3 +331,39 @@ fn layer_count_stacks_and_verdicts() {
     assert!(t.contains("two coats / one: eval 2.40 (not met), sample 2.50 (not met)"), "{t}");
     assert!(t.contains("eval +83.3 ns per coat from 2 to 5 coats, +130.0 from 5 to 8 (1.56×, not met)"), "{t}");
 }
+
+/// A render that logged invalid samples under valgrind is marked in the
+/// instruction table and gets no instruction verdict (its count includes
+/// Mitsuba's logging): Mitsuba's roughplastic with Beckmann in scalar_rgb
+/// did so under valgrind on an AMD EPYC (372 M instructions against about
+/// 164 M) and not natively.
+#[test]
+fn invalid_samples_under_valgrind_make_a_pair_not_comparable() {
+    let log = "INFO  Starting render job\nWARN  [ImageBlock] Invalid sample value: [nan, nan, nan, 1]\n\
+               WARN  [ImageBlock] Invalid sample value: [nan, nan, nan, 1]\nINFO  Rendering finished.\n";
+    assert_eq!(bench::invalid_samples(log), 2);
+    assert_eq!(bench::invalid_samples("INFO  Rendering finished.\n"), 0);
+    let (a, b, _) = bench::INSTRUCTION_PAIRS[0];
+    let pair = |b_invalid| bench::InstructionCount {
+        a,
+        b,
+        variant: "scalar_rgb",
+        distribution: "ggx",
+        alpha: 0.2,
+        a_ir: 160_000_000,
+        b_ir: 372_000_000,
+        a_calls: vec![],
+        b_calls: vec![],
+        a_invalid: 0,
+        b_invalid,
+    };
+    let o = InstructionOptions::default();
+    let bad = [pair(2304)];
+    let table = bench::instructions_table(&bad, &o, "valgrind-test");
+    assert!(table.contains("B: 2304 invalid samples logged under valgrind, not comparable"), "{table}");
+    let goals = bench::speed_goals(None, Some(&bad));
+    assert!(goals.contains("no verdict") && !goals.contains(": met"), "{goals}");
+    let clean = [pair(0)];
+    assert!(!bench::instructions_table(&clean, &o, "valgrind-test").contains("not comparable"));
+    assert!(bench::speed_goals(None, Some(&clean)).contains("(no more instructions: met)"));
+}
