@@ -1450,6 +1450,59 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
     s
 }
 
+/// Error × cost with the cost counted in instructions, where the same run
+/// counted them: per α and view, the coat's MSE ÷ roughplastic's (the
+/// efficiency renders) times the render_block instruction ratio of the same
+/// pair at the same GGX α in scalar_rgb ([`InstructionCount`], counted from
+/// the bench's camera only). The CPU seconds of [`efficiency_table`] swing
+/// by ±15 % from run to run on a shared machine (two runs of the same main
+/// put the coat's α 0.05 figure at 1.124 and 1.293); the instruction ratio
+/// repeats to about 1e-6. Pairs without a comparable count are left out.
+pub fn efficiency_by_instructions(es: &[Efficiency], counts: &[InstructionCount]) -> String {
+    let mut s = String::from(
+        "error × instructions, scalar_rgb (MSE ÷ roughplastic's from the table above, at equal samples; × the render_block instruction ratio of the pair at the same GGX α); target: the coat (local) ≤ 1.0:\n",
+    );
+    let _ = writeln!(
+        s,
+        "{:<30} {:>5} {:<8} {:>12} {:>14} {:>10}",
+        "mode", "alpha", "view", "MSE ratio", "instr. ratio", "product"
+    );
+    let mut verdicts = Vec::new();
+    for e in es.iter().filter(|e| e.config.label != PLASTIC_MI.label) {
+        let Some(p) = es.iter().find(|p| p.config.label == PLASTIC_MI.label && p.alpha == e.alpha && p.view == e.view)
+        else {
+            continue;
+        };
+        let Some(c) = counts.iter().find(|c| {
+            c.variant == "scalar_rgb"
+                && c.a.label == e.config.label
+                && c.b.label == PLASTIC_MI.label
+                && c.distribution == "ggx"
+                && c.alpha == e.alpha
+                && c.comparable()
+        }) else {
+            continue;
+        };
+        let (m, i) = (e.mse / p.mse, c.ratio());
+        let _ =
+            writeln!(s, "{:<30} {:>5} {:<8} {:>12.3} {:>14.4} {:>10.3}", e.config.label, e.alpha, e.view, m, i, m * i);
+        if e.config.label == COAT_LOCAL.label {
+            verdicts.push(format!(
+                "α {} {}: {:.3} ({})",
+                e.alpha,
+                e.view,
+                m * i,
+                if m * i <= 1.0 { "met" } else { "not met" }
+            ));
+        }
+    }
+    if verdicts.is_empty() {
+        return String::new();
+    }
+    let _ = writeln!(s, "  MSE × instructions of the coat (local) ÷ roughplastic's: {}", verdicts.join(", "));
+    s
+}
+
 // ---------------------------------------------------------------------------
 // Instruction counts inside Mitsuba (valgrind's callgrind).
 
@@ -2148,6 +2201,7 @@ pub fn run(
         say(&layer_table(&layer_costs(o)));
     }
     let mut timings = None;
+    let mut efficiencies = None;
     if parts.mitsuba {
         let m = mitsuba;
         say("\n");
@@ -2159,6 +2213,7 @@ pub fn run(
         say("\n");
         say(&efficiency_table(&e, m));
         timings = Some(t);
+        efficiencies = Some(e);
     }
     if parts.llvm {
         say("\n");
@@ -2170,6 +2225,13 @@ pub fn run(
         say("\n");
         say(&text);
         counts = c;
+    }
+    if let (Some(e), Some(c)) = (&efficiencies, &counts) {
+        let t = efficiency_by_instructions(e, c);
+        if !t.is_empty() {
+            say("\n");
+            say(&t);
+        }
     }
     if timings.is_some() || counts.is_some() {
         say(&speed_goals(timings.as_deref(), counts.as_deref()));

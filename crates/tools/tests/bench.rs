@@ -367,3 +367,39 @@ fn invalid_samples_under_valgrind_make_a_pair_not_comparable() {
     assert!(!bench::instructions_table(&clean, &o, "valgrind-test").contains("not comparable"));
     assert!(bench::speed_goals(None, Some(&clean)).contains("(no more instructions: met)"));
 }
+
+/// Error × instructions: the coat's MSE ÷ roughplastic's at each α and view
+/// times the instruction ratio of the pair at the same GGX α (scalar_rgb);
+/// rows without a comparable count are left out, and no count at all gives
+/// no table.
+#[test]
+fn error_times_instructions_multiplies_the_two_ratios() {
+    let (local, plastic, _) = bench::INSTRUCTION_PAIRS[0];
+    let eff = |config, alpha, view, mse| bench::Efficiency { config, alpha, view, mse, seconds: 1.0, ref_mean: 0.3 };
+    let es = [
+        eff(local, 0.2, "normal", 1.2e-3),
+        eff(plastic, 0.2, "normal", 1.0e-3),
+        eff(local, 0.5, "normal", 0.9e-3),
+        eff(plastic, 0.5, "normal", 1.0e-3),
+    ];
+    let count = |alpha, a_ir, b_invalid| bench::InstructionCount {
+        a: local,
+        b: plastic,
+        variant: "scalar_rgb",
+        distribution: "ggx",
+        alpha,
+        a_ir,
+        b_ir: 100_000_000,
+        a_calls: vec![],
+        b_calls: vec![],
+        a_invalid: 0,
+        b_invalid,
+    };
+    let t = bench::efficiency_by_instructions(&es, &[count(0.2, 99_000_000, 0), count(0.5, 101_000_000, 7)]);
+    // 1.2 × 0.99 = 1.188 at α 0.2; α 0.5's count logged invalid samples.
+    assert!(t.contains("α 0.2 normal: 1.188 (not met)"), "{t}");
+    assert!(!t.contains("α 0.5"), "{t}");
+    let t = bench::efficiency_by_instructions(&es, &[count(0.5, 101_000_000, 0)]);
+    assert!(t.contains("α 0.5 normal: 0.909 (met)"), "{t}");
+    assert!(bench::efficiency_by_instructions(&es, &[]).is_empty());
+}
