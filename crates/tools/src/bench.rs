@@ -1325,8 +1325,11 @@ pub struct Efficiency {
     pub alpha: f32,
     /// The camera ([`CAMERAS`]).
     pub view: &'static str,
-    /// Mean squared error against the reference, over pixels and channels.
+    /// Mean squared error against the reference, over pixels and channels
+    /// (the mean over the seeds' renders).
     pub mse: f64,
+    /// Its standard error over the seeds (0 for one seed).
+    pub mse_se: f64,
     /// Median render time, seconds.
     pub seconds: f64,
     /// Mean of the reference image.
@@ -1336,6 +1339,14 @@ pub struct Efficiency {
 impl Efficiency {
     pub fn mse_time(&self) -> f64 {
         self.mse * self.seconds
+    }
+
+    /// This MSE ÷ `other`'s and the ratio's standard error (first order,
+    /// the two independent).
+    pub fn mse_ratio(&self, other: &Efficiency) -> (f64, f64) {
+        let r = self.mse / other.mse;
+        let rel = ((self.mse_se / self.mse).powi(2) + (other.mse_se / other.mse).powi(2)).sqrt();
+        (r, r * rel)
     }
 }
 
@@ -1392,11 +1403,15 @@ pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<
                     let (img, _) = render_config_with(&c, &extra, v, o.mse_res, o.mse_spp, 1 + k as u32, &o.dir)?;
                     errs.push(mse(&img, r));
                 }
+                let n = errs.len() as f64;
+                let mean = errs.iter().sum::<f64>() / n;
+                let var = errs.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n - 1.0).max(1.0);
                 out.push(Efficiency {
                     config: c,
                     alpha,
                     view,
-                    mse: errs.iter().sum::<f64>() / errs.len() as f64,
+                    mse: mean,
+                    mse_se: if n > 1.0 { (var / n).sqrt() } else { 0.0 },
                     seconds: cpu_per_sample(&c).map_or(f64::NAN, |t| t * samples),
                     ref_mean: r.mean(),
                 });
@@ -1413,8 +1428,8 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<30} {:>5} {:<8} {:>11} {:>9} {:>12} {:>14} {:>10}",
-        "mode", "alpha", "view", "MSE", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
+        "{:<30} {:>5} {:<8} {:>20} {:>9} {:>12} {:>14} {:>10}",
+        "mode", "alpha", "view", "MSE ± se", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
     );
     let plastic = |e: &Efficiency| {
         es.iter()
@@ -1426,11 +1441,11 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
         let ratio = plastic(e).map_or(f64::NAN, |p| e.mse_time() / p);
         let _ = writeln!(
             s,
-            "{:<30} {:>5} {:<8} {:>11.3e} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
+            "{:<30} {:>5} {:<8} {:>20} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
             e.config.label,
             e.alpha,
             e.view,
-            e.mse,
+            format!("{:.3e} ± {:.1e}", e.mse, e.mse_se),
             e.seconds,
             e.mse_time(),
             ratio,
@@ -1464,8 +1479,8 @@ pub fn efficiency_by_instructions(es: &[Efficiency], counts: &[InstructionCount]
     );
     let _ = writeln!(
         s,
-        "{:<30} {:>5} {:<8} {:>12} {:>14} {:>10}",
-        "mode", "alpha", "view", "MSE ratio", "instr. ratio", "product"
+        "{:<30} {:>5} {:<8} {:>15} {:>14} {:>16}",
+        "mode", "alpha", "view", "MSE ratio ± se", "instr. ratio", "product ± se"
     );
     let mut verdicts = Vec::new();
     for e in es.iter().filter(|e| e.config.label != PLASTIC_MI.label) {
@@ -1483,17 +1498,27 @@ pub fn efficiency_by_instructions(es: &[Efficiency], counts: &[InstructionCount]
         }) else {
             continue;
         };
-        let (m, i) = (e.mse / p.mse, c.ratio());
-        let _ =
-            writeln!(s, "{:<30} {:>5} {:<8} {:>12.3} {:>14.4} {:>10.3}", e.config.label, e.alpha, e.view, m, i, m * i);
+        let ((m, se), i) = (e.mse_ratio(p), c.ratio());
+        let _ = writeln!(
+            s,
+            "{:<30} {:>5} {:<8} {:>15} {:>14.4} {:>16}",
+            e.config.label,
+            e.alpha,
+            e.view,
+            format!("{m:.3} ± {se:.3}"),
+            i,
+            format!("{:.3} ± {:.3}", m * i, se * i)
+        );
         if e.config.label == COAT_LOCAL.label {
-            verdicts.push(format!(
-                "α {} {}: {:.3} ({})",
-                e.alpha,
-                e.view,
-                m * i,
-                if m * i <= 1.0 { "met" } else { "not met" }
-            ));
+            // Not met only beyond twice the standard error of the seeds.
+            let verdict = if m * i <= 1.0 {
+                "met"
+            } else if m * i - 2.0 * se * i <= 1.0 {
+                "within 2 se of 1"
+            } else {
+                "not met"
+            };
+            verdicts.push(format!("α {} {}: {:.3} ± {:.3} ({verdict})", e.alpha, e.view, m * i, se * i));
         }
     }
     if verdicts.is_empty() {

@@ -101,6 +101,10 @@ enum Command {
         /// instructions at GGX 0.2 only.
         #[arg(long)]
         quick: bool,
+        /// Seeds of the error × time part's renders per material, α and view (their MSE's
+        /// standard error falls as one over the square root).
+        #[arg(long, default_value_t = 6)]
+        mse_seeds: usize,
     },
     /// The physical reference of layered materials (issue #12): each stack
     /// built from Mitsuba's own geometry (rough dielectric rectangles over a
@@ -168,8 +172,8 @@ fn main() {
             }
         },
         Command::Stability { queries, seed, precision_only } => stability(queries, seed, precision_only),
-        Command::Bench { plot, stacks, n_ref, rounds, parts, quick } => {
-            bench(&plot, &stacks, n_ref, rounds, &parts, quick)
+        Command::Bench { plot, stacks, n_ref, rounds, parts, quick, mse_seeds } => {
+            bench(&plot, &stacks, n_ref, rounds, &parts, quick, mse_seeds)
         }
         Command::Slab {
             stacks,
@@ -325,7 +329,15 @@ fn sweeps(queries: u64, seed: u64) -> bool {
     clean
 }
 
-fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, parts: &[String], quick: bool) -> i32 {
+fn bench(
+    plot: &std::path::Path,
+    ids: &[String],
+    n_ref: u32,
+    rounds: usize,
+    parts: &[String],
+    quick: bool,
+    mse_seeds: usize,
+) -> i32 {
     use lamina_tools::bench::{self, InstructionOptions, MitsubaOptions, Options, Parts, STACKS};
     const PARTS: [&str; 6] = ["ladder", "slab", "effects", "mitsuba", "instructions", "llvm"];
     if let Some(bad) = parts.iter().find(|p| !PARTS.contains(&p.as_str())) {
@@ -361,8 +373,12 @@ fn bench(plot: &std::path::Path, ids: &[String], n_ref: u32, rounds: usize, part
         eprintln!("lamina bench: need --n-ref >= 2 and --rounds >= 1");
         return 2;
     }
+    if mse_seeds < 2 {
+        eprintln!("lamina bench: need --mse-seeds >= 2 (the standard error needs two)");
+        return 2;
+    }
     let mut opts = Options { n_ref, rounds, ..Options::default() };
-    let mut m = MitsubaOptions::default();
+    let mut m = MitsubaOptions { mse_reps: mse_seeds, ..MitsubaOptions::default() };
     if quick {
         opts.n_ref = opts.n_ref.min(2048);
         opts.rounds = opts.rounds.min(5);

@@ -375,7 +375,15 @@ fn invalid_samples_under_valgrind_make_a_pair_not_comparable() {
 #[test]
 fn error_times_instructions_multiplies_the_two_ratios() {
     let (local, plastic, _) = bench::INSTRUCTION_PAIRS[0];
-    let eff = |config, alpha, view, mse| bench::Efficiency { config, alpha, view, mse, seconds: 1.0, ref_mean: 0.3 };
+    let eff = |config, alpha, view, mse| bench::Efficiency {
+        config,
+        alpha,
+        view,
+        mse,
+        mse_se: 0.0,
+        seconds: 1.0,
+        ref_mean: 0.3,
+    };
     let es = [
         eff(local, 0.2, "normal", 1.2e-3),
         eff(plastic, 0.2, "normal", 1.0e-3),
@@ -397,9 +405,19 @@ fn error_times_instructions_multiplies_the_two_ratios() {
     };
     let t = bench::efficiency_by_instructions(&es, &[count(0.2, 99_000_000, 0), count(0.5, 101_000_000, 7)]);
     // 1.2 × 0.99 = 1.188 at α 0.2; α 0.5's count logged invalid samples.
-    assert!(t.contains("α 0.2 normal: 1.188 (not met)"), "{t}");
+    assert!(t.contains("α 0.2 normal: 1.188 ± 0.000 (not met)"), "{t}");
     assert!(!t.contains("α 0.5"), "{t}");
     let t = bench::efficiency_by_instructions(&es, &[count(0.5, 101_000_000, 0)]);
-    assert!(t.contains("α 0.5 normal: 0.909 (met)"), "{t}");
+    assert!(t.contains("α 0.5 normal: 0.909 ± 0.000 (met)"), "{t}");
     assert!(bench::efficiency_by_instructions(&es, &[]).is_empty());
+    // With seeds' noise: MSE 1.2e-3 ± 0.12e-3 against 1.0e-3 ± 0.05e-3 is a
+    // ratio of 1.2 ± 1.2 sqrt(0.1² + 0.05²) = 1.2 ± 0.134; × 0.99: 1.188 ±
+    // 0.133, within 2 se of 1.
+    let mut noisy = es.clone();
+    noisy[0].mse_se = 0.12e-3;
+    noisy[1].mse_se = 0.05e-3;
+    let (r, se) = noisy[0].mse_ratio(&noisy[1]);
+    assert!((r - 1.2).abs() < 1e-9 && (se - 1.2 * (0.01f64 + 0.0025).sqrt()).abs() < 1e-9);
+    let t = bench::efficiency_by_instructions(&noisy, &[count(0.2, 99_000_000, 0)]);
+    assert!(t.contains("α 0.2 normal: 1.188 ± 0.133 (within 2 se of 1)"), "{t}");
 }
