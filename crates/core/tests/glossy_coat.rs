@@ -246,11 +246,13 @@ fn rough_coat_over_smooth_conductor_is_glossy() {
 /// (`glossy_coat::mirror_mix`), and sampling the mixture stays exact. At
 /// normal view, Beckmann 0.4 / η 1.3 over smooth aluminium, the 10° cap 30°
 /// off the mirror direction against the walk (256 walks): +329 % with the
-/// GGX shape at Snell's directions (the slab: +289 %), now +17 % (the
-/// slab: +15.3 ± 1.8 %; with the mixture alone +13 % here, and with 64
-/// walks instead of 256 +21 %: the walk's noise here is several %); the
-/// mirror cap −13.6 % then, now −0.5 %. Bounds: 25 % and 8 %, the issue's
-/// 10 % plus room for that noise.
+/// GGX shape at Snell's directions (the slab: +289 %), +17 % with a GGX
+/// share constant over the angle (the slab: +15.3 ± 1.8 %; with 64 walks
+/// instead of 256 +21 %: the walk's noise here is several %), now +8.3 %
+/// with the share growing with the refraction's tilt (the slab: +6.8 %);
+/// the mirror cap −13.6 % then, now −0.2 %. Bounds: 14 % and 8 %, the
+/// issue's 10 % plus room for that noise (the constant share fails the
+/// first).
 #[test]
 fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
     let coat = r#""type": "roughcoating", "distribution": "beckmann", "alpha": 0.4, "int_ior": 1.3, "ext_ior": 1.0"#;
@@ -266,7 +268,7 @@ fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
     let e_off = at(&closed, off) / at(&walk, off) - 1.0;
     let e_mirror = at(&closed, mirror) / at(&walk, mirror) - 1.0;
     eprintln!("mirror cap {:+.1} %, off cap {:+.1} %", 100.0 * e_mirror, 100.0 * e_off);
-    assert!(e_off.abs() < 0.25, "off cap {:+.1} % against the walk", 100.0 * e_off);
+    assert!(e_off.abs() < 0.14, "off cap {:+.1} % against the walk", 100.0 * e_off);
     assert!(e_mirror.abs() < 0.08, "mirror cap {:+.1} % against the walk", 100.0 * e_mirror);
     // The sampler's density is the mixture's, to the pdf's precision.
     let ctx = Context::default();

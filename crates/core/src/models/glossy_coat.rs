@@ -67,9 +67,11 @@
 //!   further than Snell's law; 52° against 46.3° at 70° for Beckmann 0.4 /
 //!   η 1.3), as f_in(wi_s, wo_s) cos θo / η² (reciprocal);
 //! - a mirror's lobe is a mixture of the Beckmann shape, weight
-//!   1 − 1.2 α_c (η − 1), and the GGX shape ([`mirror_mix`]): the coat's
-//!   Gaussian slopes refracted in and out, with tails that grow with the
-//!   refraction's non-linearity;
+//!   1 − 0.93 α_c (η − 1) t at normal incidence, and the GGX shape
+//!   ([`mirror_mix`]): the coat's Gaussian slopes refracted in and out,
+//!   with tails that grow with the refraction's non-linearity; t the mean
+//!   over the two directions of the refraction's first-order tilt k(μ)/k0
+//!   (1 at normal incidence, 1.5 at 45° and 2.7 at 70° for η 1.3);
 //! - both keep the direct lobe's albedo that of the plain form (the base's
 //!   own shape at Snell's directions, which the slab's albedo rows
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
@@ -389,10 +391,11 @@ pub struct Widened {
     pub mix: f32,
 }
 
-/// The GGX share of a mirror's lobe under a Beckmann coat per unit
-/// α_c (η − 1): 1 − MIX_TAIL α_c (η − 1) is the Beckmann shape's weight
-/// (see [`mirror_mix`]).
-pub const MIX_TAIL: f32 = 1.2;
+/// The GGX share of a mirror's lobe under a Beckmann coat at normal
+/// incidence per unit α_c (η − 1): 1 − MIX_TAIL α_c (η − 1) is the Beckmann
+/// shape's weight there, and the share grows with the refraction's tilt
+/// towards grazing ([`mirror_mix`], `Widened::mix_at`).
+pub const MIX_TAIL: f32 = 0.93;
 /// Overrides [`mirror_mix`] when not negative (for the examples).
 pub static MIX_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
@@ -429,6 +432,28 @@ impl Widened {
         } else {
             row.map(|g| g * scale)
         }
+    }
+
+    /// The Beckmann shape's weight at the outside cosines (μi, μo): the GGX
+    /// share 1 − `mix` at normal incidence times the mean of t(μi) and
+    /// t(μo), t = k(μ) / k0 the first-order tilt of the refracted direction
+    /// per unit slope relative to its value at normal incidence (see
+    /// [`widening`]), clamped to [0, 1]; (μi, μi) for the sampler, which
+    /// knows wi alone. Symmetric in (μi, μo): reciprocal.
+    ///
+    /// Why: the lobe's tails come from the refraction's non-linearity,
+    /// which grows with the angle: at η 1.3 a constant share that met the
+    /// slab's off cap at 0° left the one at 45° 13 % too dim, and the one
+    /// that met it at 45° left 0° 15 % too bright.
+    #[inline]
+    fn mix_at(&self, mu_i: f32, mu_o: f32) -> f32 {
+        let t = |mu: f32| {
+            let mu_in = (1.0 - (1.0 - mu * mu) / (self.eta * self.eta)).max(1e-4).sqrt();
+            let k0 = (1.0 - 1.0 / self.eta).abs().max(1e-4);
+            (mu / self.eta - mu_in).abs() / (mu_in * k0)
+        };
+        let share = (1.0 - self.mix) * 0.5 * (t(mu_i) + t(mu_o));
+        (1.0 - share).clamp(0.0, 1.0)
     }
 
     /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis; for
@@ -490,7 +515,7 @@ impl Widened {
             let b =
                 if self.lobe.ggx && self.mix == 0.0 { 0.0 } else { BeckmannExact::new(su, sv).pdf_visible(wi_in, h) };
             let d = if self.lobe.ggx { Ggx::new(su, sv).pdf_visible(wi_in, h) } else { b };
-            let d = if self.mix == 0.0 { d } else { d + (b - d) * self.mix };
+            let d = if self.mix == 0.0 { d } else { d + (b - d) * self.mix_at(mu_i, mu_i) };
             d / (4.0 * wo_in.dot(h))
         } else {
             0.0
@@ -524,7 +549,7 @@ impl Widened {
             dg * ((table.at2(wi_in.z, wo_in.z, a0)) / table.at2(wi_in.z, wo_in.z, aw).max(1e-6)).sqrt()
         };
         let own = shape(self.lobe.ggx);
-        let dgn = if self.mix == 0.0 { own } else { own + (shape(false) - own) * self.mix };
+        let dgn = if self.mix == 0.0 { own } else { own + (shape(false) - own) * self.mix_at(mu_i, mu_o) };
         if dgn == 0.0 {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
@@ -543,12 +568,13 @@ impl Widened {
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
         let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
         // The mixture: u.x picks the shape and is reused, rescaled.
+        let w = if self.mix == 0.0 { 0.0 } else { self.mix_at(mu_i, mu_i) };
         let (beckmann, u) = if self.mix == 0.0 {
             (!self.lobe.ggx, u)
-        } else if u.x < self.mix {
-            (true, Vec2::new(u.x / self.mix, u.y))
+        } else if u.x < w {
+            (true, Vec2::new(u.x / w, u.y))
         } else {
-            (false, Vec2::new(((u.x - self.mix) / (1.0 - self.mix)).min(1.0 - f32::EPSILON), u.y))
+            (false, Vec2::new(((u.x - w) / (1.0 - w)).min(1.0 - f32::EPSILON), u.y))
         };
         let (m, _) = if !beckmann {
             Ggx::new(su, sv).sample_visible(wi_in, u)
@@ -562,7 +588,9 @@ impl Widened {
 
 /// The weight of the Beckmann shape in the lobe of a mirror (or a base
 /// smoother than this) under a Beckmann coat of roughness `coat_alpha` and
-/// relative IOR `eta`: 1 − MIX_TAIL α_c (η − 1), clamped to [0, 1]; 0 under
+/// relative IOR `eta` at normal incidence: 1 − MIX_TAIL α_c (η − 1),
+/// clamped to [0, 1] (the GGX share grows towards grazing with the
+/// refraction's first-order tilt, `Widened::mix_at`); 0 under
 /// a GGX or smooth coat and over a rough base (their own shape).
 ///
 /// Why: under a Beckmann coat a mirror's lobe is the coat's Gaussian slopes
@@ -573,7 +601,11 @@ impl Widened {
 /// off it; with the Beckmann shape alone its off caps were 53 / 30 % too
 /// dim at 0 / 45° (`glossy_depth`), and a constant weight of 0.85 left
 /// Beckmann 0.6 / η 1.5 33 % too bright there at 45° (`glossy_grid` over
-/// `ggx:0`; docs/layered.md).
+/// `ggx:0`; docs/layered.md). A share constant over the angle,
+/// 1.2 α_c (η − 1), left the slab's off cap of Beckmann 0.4 / η 1.3 over
+/// the aluminium mirror +15.3 % at 0°; the weight 0.88 there put it at
+/// +6.9 % but the 45° one at −13.2 % (from −10.0). The share at normal
+/// incidence 0.93 α_c (η − 1), growing as the tilt: +6.8 and −10.0 %.
 pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) -> f32 {
     // (A NaN roughness takes the base's own shape, not a NaN weight.)
     if coat_ggx || coat_alpha.is_nan() || coat_alpha <= 0.0 || base_alpha != 0.0 {
@@ -1218,7 +1250,7 @@ mod tests {
             }
         }
         assert_eq!(mirror_mix(false, f32::NAN, 1.3, 0.0), 0.0);
-        assert!((mirror_mix(false, 0.4, 1.3, 0.0) - (1.0 - 1.2 * 0.4 * 0.3)).abs() < 1e-6);
+        assert!((mirror_mix(false, 0.4, 1.3, 0.0) - (1.0 - MIX_TAIL * 0.4 * 0.3)).abs() < 1e-6);
     }
 
     /// not depend on it).
