@@ -119,15 +119,14 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-1276c39.txt): 121 of the 123 glossy rows within the targets
+//! docs/slab-a6b2318.txt): 122 of the 123 glossy rows within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
 //! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper and over a gold
 //! mirror (its 70° off cap +12.1 % before the GGX coat's share of the
 //! shift, now +8.3 %), Beckmann 0.5 over Beckmann 0.5 copper, Beckmann
-//! 0.4 / η 1.3 over Beckmann 0.2 aluminium, every row; misses: Beckmann
-//! 0.4 / η 1.3 over an aluminium mirror, off caps +15.3 % at 0° (0.5 % of
-//! the mirror cap) and +45.4 % at 70° (the walk's light there is 31 %
+//! 0.4 / η 1.3 over Beckmann 0.2 aluminium, every row, and over an
+//! aluminium mirror but its off cap at 70°, +46.9 % (the walk's light there is 31 %
 //! multiply scattered, trapped by total internal reflection, and leaves
 //! near the mirror direction; the direct lobe carries it instead and is
 //! 2.4× the walk's single scattering 30° off; docs/layered.md; before the
