@@ -265,6 +265,14 @@ impl AlbedoTable {
     }
 }
 
+/// The first-order tilt of the refracted direction per unit facet slope,
+/// (k(μ), k0): k = |μ/η − μ'| / (2 μ') at μ outside and μ' inside, k0 its
+/// value at normal incidence, |1 − 1/η| / 2 (see the module's doc).
+#[inline(always)]
+fn tilt(eta: f32, mu: f32, mu_in: f32) -> (f32, f32) {
+    ((mu / eta - mu_in).abs() / (2.0 * mu_in), (1.0 - 1.0 / eta).abs() / 2.0)
+}
+
 /// The widening scale of one direction, c α_c k(μ) g(μ), with μ outside,
 /// μ' inside and `g` the correction row of the coat's roughness.
 #[inline]
@@ -272,8 +280,7 @@ pub fn widening(c_alpha: f32, q: f32, eta: f32, mu: f32, mu_in: f32, g: &[f32; C
     if mu_in <= 0.0 {
         return 0.0;
     }
-    let k0 = (1.0 - 1.0 / eta).abs() / 2.0;
-    let k = (mu / eta - mu_in).abs() / (2.0 * mu_in);
+    let (k, k0) = tilt(eta, mu, mu_in);
     let k = k0 + q * (k - k0);
     c_alpha * k * correction_at(g, mu)
 }
@@ -393,7 +400,7 @@ pub struct Widened {
 /// The GGX share of a mirror's lobe under a Beckmann coat at normal
 /// incidence per unit α_c (η − 1): 1 − MIX_TAIL α_c (η − 1) is the Beckmann
 /// shape's weight there, and the share grows with the refraction's tilt
-/// towards grazing ([`mirror_mix`], `Widened::mix_at`).
+/// towards grazing ([`mirror_mix`], `Widened::tilt_ratio`).
 pub const MIX_TAIL: f32 = 0.93;
 /// Overrides [`mirror_mix`] when not negative (for the examples).
 pub static MIX_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
@@ -433,26 +440,27 @@ impl Widened {
         }
     }
 
-    /// The Beckmann shape's weight at the outside cosines (μi, μo): the GGX
-    /// share 1 − `mix` at normal incidence times the mean of t(μi) and
-    /// t(μo), t = k(μ) / k0 the first-order tilt of the refracted direction
-    /// per unit slope relative to its value at normal incidence (see
-    /// [`widening`]), clamped to [0, 1]; (μi, μi) for the sampler, which
-    /// knows wi alone. Symmetric in (μi, μo): reciprocal.
+    /// The Beckmann shape's weight for a tilt `t`: the GGX share 1 − `mix`
+    /// at normal incidence times t, clamped to [0, 1]. The value takes the
+    /// mean of [`Self::tilt_ratio`] at μi and μo (symmetric: reciprocal),
+    /// the sampler and its density that at μi alone (it knows wi alone).
     ///
     /// Why: the lobe's tails come from the refraction's non-linearity,
     /// which grows with the angle: at η 1.3 a constant share that met the
     /// slab's off cap at 0° left the one at 45° 13 % too dim, and the one
     /// that met it at 45° left 0° 15 % too bright.
     #[inline]
-    fn mix_at(&self, mu_i: f32, mu_o: f32) -> f32 {
-        let t = |mu: f32| {
-            let mu_in = (1.0 - (1.0 - mu * mu) / (self.eta * self.eta)).max(1e-4).sqrt();
-            let k0 = (1.0 - 1.0 / self.eta).abs().max(1e-4);
-            (mu / self.eta - mu_in).abs() / (mu_in * k0)
-        };
-        let share = (1.0 - self.mix) * 0.5 * (t(mu_i) + t(mu_o));
-        (1.0 - share).clamp(0.0, 1.0)
+    fn mix_at(&self, t: f32) -> f32 {
+        (1.0 - (1.0 - self.mix) * t).clamp(0.0, 1.0)
+    }
+
+    /// t(μ) = k(μ) / k0 ([`tilt`]) at Snell's inside cosine of μ outside: 1
+    /// at normal incidence, 1.53 at 45° and 2.7 at 70° for η 1.3.
+    #[inline]
+    fn tilt_ratio(&self, mu: f32) -> f32 {
+        let mu_in = (1.0 - (1.0 - mu * mu) / (self.eta * self.eta)).max(1e-4).sqrt();
+        let (k, k0) = tilt(self.eta, mu, mu_in);
+        k / k0.max(5e-5)
     }
 
     /// The widened roughnesses (α_b^p + s_i^p + s_o^p)^(1/p) per axis; for
@@ -514,7 +522,7 @@ impl Widened {
             let b =
                 if self.lobe.ggx && self.mix == 0.0 { 0.0 } else { BeckmannExact::new(su, sv).pdf_visible(wi_in, h) };
             let d = if self.lobe.ggx { Ggx::new(su, sv).pdf_visible(wi_in, h) } else { b };
-            let d = if self.mix == 0.0 { d } else { d + (b - d) * self.mix_at(mu_i, mu_i) };
+            let d = if self.mix == 0.0 { d } else { d + (b - d) * self.mix_at(self.tilt_ratio(mu_i)) };
             d / (4.0 * wo_in.dot(h))
         } else {
             0.0
@@ -548,7 +556,12 @@ impl Widened {
             dg * ((table.at2(wi_in.z, wo_in.z, a0)) / table.at2(wi_in.z, wo_in.z, aw).max(1e-6)).sqrt()
         };
         let own = shape(self.lobe.ggx);
-        let dgn = if self.mix == 0.0 { own } else { own + (shape(false) - own) * self.mix_at(mu_i, mu_o) };
+        let dgn = if self.mix == 0.0 {
+            own
+        } else {
+            let t = 0.5 * (self.tilt_ratio(mu_i) + self.tilt_ratio(mu_o));
+            own + (shape(false) - own) * self.mix_at(t)
+        };
         if dgn == 0.0 {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
@@ -567,7 +580,7 @@ impl Widened {
         let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
         let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
         // The mixture: u.x picks the shape and is reused, rescaled.
-        let w = if self.mix == 0.0 { 0.0 } else { self.mix_at(mu_i, mu_i) };
+        let w = if self.mix == 0.0 { 0.0 } else { self.mix_at(self.tilt_ratio(mu_i)) };
         let (beckmann, u) = if self.mix == 0.0 {
             (!self.lobe.ggx, u)
         } else if u.x < w {
@@ -589,7 +602,7 @@ impl Widened {
 /// smoother than this) under a Beckmann coat of roughness `coat_alpha` and
 /// relative IOR `eta` at normal incidence: 1 − MIX_TAIL α_c (η − 1),
 /// clamped to [0, 1] (the GGX share grows towards grazing with the
-/// refraction's first-order tilt, `Widened::mix_at`); 0 under
+/// refraction's first-order tilt, `Widened::tilt_ratio`); 0 under
 /// a GGX or smooth coat and over a rough base (their own shape).
 ///
 /// Why: under a Beckmann coat a mirror's lobe is the coat's Gaussian slopes
@@ -1252,6 +1265,7 @@ mod tests {
         assert!((mirror_mix(false, 0.4, 1.3, 0.0) - (1.0 - MIX_TAIL * 0.4 * 0.3)).abs() < 1e-6);
     }
 
+    /// A compensation with a made-up white-base albedo (the factor does
     /// not depend on it).
     fn comp(beta: f32) -> Compensation {
         let e = std::array::from_fn(|i| 0.6 + 0.3 * i as f32 / (COMP_RES - 1) as f32);
