@@ -1403,15 +1403,13 @@ pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<
                     let (img, _) = render_config_with(&c, &extra, v, o.mse_res, o.mse_spp, 1 + k as u32, &o.dir)?;
                     errs.push(mse(&img, r));
                 }
-                let n = errs.len() as f64;
-                let mean = errs.iter().sum::<f64>() / n;
-                let var = errs.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n - 1.0).max(1.0);
+                let (mean, se) = crate::slab::mean_se(&errs);
                 out.push(Efficiency {
                     config: c,
                     alpha,
                     view,
                     mse: mean,
-                    mse_se: if n > 1.0 { (var / n).sqrt() } else { 0.0 },
+                    mse_se: if errs.len() > 1 { se } else { 0.0 },
                     seconds: cpu_per_sample(&c).map_or(f64::NAN, |t| t * samples),
                     ref_mean: r.mean(),
                 });
@@ -1419,6 +1417,11 @@ pub fn mitsuba_efficiency(o: &MitsubaOptions, timings: &[PairTiming]) -> Result<
         }
     }
     Ok(out)
+}
+
+/// roughplastic's row at `e`'s α and view.
+fn plastic_of<'a>(es: &'a [Efficiency], e: &Efficiency) -> Option<&'a Efficiency> {
+    es.iter().find(|p| p.config.label == PLASTIC_MI.label && p.alpha == e.alpha && p.view == e.view)
 }
 
 pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
@@ -1431,14 +1434,9 @@ pub fn efficiency_table(es: &[Efficiency], o: &MitsubaOptions) -> String {
         "{:<30} {:>5} {:<8} {:>20} {:>9} {:>12} {:>14} {:>10}",
         "mode", "alpha", "view", "MSE ± se", "CPU [s]", "MSE × time", "÷ roughplastic", "ref. mean"
     );
-    let plastic = |e: &Efficiency| {
-        es.iter()
-            .find(|p| p.config.label == PLASTIC_MI.label && p.alpha == e.alpha && p.view == e.view)
-            .map(|p| p.mse_time())
-    };
     let mut verdicts = Vec::new();
     for e in es {
-        let ratio = plastic(e).map_or(f64::NAN, |p| e.mse_time() / p);
+        let ratio = plastic_of(es, e).map_or(f64::NAN, |p| e.mse_time() / p.mse_time());
         let _ = writeln!(
             s,
             "{:<30} {:>5} {:<8} {:>20} {:>9.3} {:>12.3e} {:>14.3} {:>10.4}",
@@ -1484,8 +1482,7 @@ pub fn efficiency_by_instructions(es: &[Efficiency], counts: &[InstructionCount]
     );
     let mut verdicts = Vec::new();
     for e in es.iter().filter(|e| e.config.label != PLASTIC_MI.label) {
-        let Some(p) = es.iter().find(|p| p.config.label == PLASTIC_MI.label && p.alpha == e.alpha && p.view == e.view)
-        else {
+        let Some(p) = plastic_of(es, e) else {
             continue;
         };
         let Some(c) = counts.iter().find(|c| {

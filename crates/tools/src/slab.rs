@@ -300,20 +300,28 @@ pub struct Stat {
     pub dropped: usize,
 }
 
+/// The mean of replicates `x` and its standard error (the sample variance
+/// over n − 1, ÷ n, square root; NaN for fewer than two replicates).
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len();
+    let mean = if n == 0 { f64::NAN } else { x.iter().sum::<f64>() / n as f64 };
+    let var = if n > 1 { x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64 } else { f64::NAN };
+    (mean, (var / n as f64).sqrt())
+}
+
 impl Stat {
     /// Of replicate RGB triples; each replicate's value is its channel mean.
     pub fn of(values: &[[f64; 3]]) -> Self {
         let n = values.len();
         let x: Vec<f64> = values.iter().map(|v| (v[0] + v[1] + v[2]) / 3.0).collect();
-        let mean = if n == 0 { f64::NAN } else { x.iter().sum::<f64>() / n as f64 };
-        let var = if n > 1 { x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64 } else { f64::NAN };
+        let (mean, se) = mean_se(&x);
         let mut rgb = [0.0; 3];
         for v in values {
             for c in 0..3 {
                 rgb[c] += v[c] / n.max(1) as f64;
             }
         }
-        Self { mean, se: (var / n as f64).sqrt(), n, rgb, seconds: 0.0, dropped: 0 }
+        Self { mean, se, n, rgb, seconds: 0.0, dropped: 0 }
     }
 
     /// [`Stat::of`] the replicates whose three values are finite. Mitsuba's
