@@ -40,24 +40,53 @@ pub fn dielectric(cos_theta_i: f32, eta: f32) -> (f32, f32, f32, f32) {
 /// Unpolarised Fresnel reflectance of a conductor with complex relative IOR
 /// `eta + i k`, per channel (Moeller, "Optics", 1988; the form Mitsuba uses).
 /// `cos_theta_i` must lie in [0, 1]. Always inlined, as [`dielectric`]:
-/// the conductors' eval and sample call it per query.
+/// the conductors' eval and sample call it per query. A model that
+/// evaluates one IOR many times holds a [`ConductorIor`] instead (the
+/// same bits, its IOR's terms computed once).
 #[inline(always)]
 pub fn conductor(cos_theta_i: f32, eta: Spectrum, k: Spectrum) -> Spectrum {
-    let c2 = Vec4::splat(cos_theta_i * cos_theta_i);
-    let s2 = Vec4::ONE - c2;
-    let s4 = s2 * s2;
-    let temp1 = eta * eta - k * k - s2;
-    let a2pb2 = safe_sqrt4(temp1 * temp1 + 4.0 * k * k * eta * eta);
-    let a = safe_sqrt4(0.5 * (a2pb2 + temp1));
-    let term1 = a2pb2 + c2;
-    let term2 = 2.0 * cos_theta_i * a;
-    let rs = (term1 - term2) / (term1 + term2);
-    let term3 = a2pb2 * c2 + s4;
-    let term4 = term2 * s2;
-    let rp = rs * (term3 - term4) / (term3 + term4);
-    // Clamped: where the IOR is (nearly) matched, eta = 1 and k = 0, the
-    // differences above round to values like -1e-8 (found by lamina stability).
-    (0.5 * (rs + rp)).clamp(Vec4::ZERO, Vec4::ONE)
+    ConductorIor::new(eta, k).fresnel(cos_theta_i)
+}
+
+/// A conductor's complex IOR `eta + i k` with the terms of [`conductor`]
+/// that depend on it alone, η² − k² and 4 k² η², computed once: a
+/// `torrancesparrow` evaluates its Fresnel factor twice a path vertex, and
+/// these terms were 7 vector operations of each (docs/bench.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConductorIor {
+    pub eta: Spectrum,
+    pub k: Spectrum,
+    eta2_minus_k2: Spectrum,
+    four_k2_eta2: Spectrum,
+}
+
+impl ConductorIor {
+    #[inline(always)]
+    pub fn new(eta: Spectrum, k: Spectrum) -> Self {
+        // The operations of the expressions they replace, in their order,
+        // so the same bits.
+        Self { eta, k, eta2_minus_k2: eta * eta - k * k, four_k2_eta2: 4.0 * k * k * eta * eta }
+    }
+
+    /// [`conductor`] at `cos_theta_i` in [0, 1].
+    #[inline(always)]
+    pub fn fresnel(&self, cos_theta_i: f32) -> Spectrum {
+        let c2 = Vec4::splat(cos_theta_i * cos_theta_i);
+        let s2 = Vec4::ONE - c2;
+        let s4 = s2 * s2;
+        let temp1 = self.eta2_minus_k2 - s2;
+        let a2pb2 = safe_sqrt4(temp1 * temp1 + self.four_k2_eta2);
+        let a = safe_sqrt4(0.5 * (a2pb2 + temp1));
+        let term1 = a2pb2 + c2;
+        let term2 = 2.0 * cos_theta_i * a;
+        let rs = (term1 - term2) / (term1 + term2);
+        let term3 = a2pb2 * c2 + s4;
+        let term4 = term2 * s2;
+        let rp = rs * (term3 - term4) / (term3 + term4);
+        // Clamped: where the IOR is (nearly) matched, eta = 1 and k = 0, the
+        // differences above round to values like -1e-8 (found by lamina stability).
+        (0.5 * (rs + rp)).clamp(Vec4::ZERO, Vec4::ONE)
+    }
 }
 
 /// Schlick's approximation F0 + (1 - F0)(1 - cos)^5.

@@ -932,7 +932,7 @@ mod tests {
     fn ts(sigma: f32, masking: Masking, sample_visible: bool) -> TorranceSparrow<Gaussian> {
         TorranceSparrow {
             distribution: Gaussian::new(sigma, sigma),
-            fresnel: FresnelTerm::Conductor { eta: Spectrum::ZERO, k: Spectrum::ONE },
+            fresnel: FresnelTerm::conductor(Spectrum::ZERO, Spectrum::ONE),
             masking,
             sample_visible,
             specular: Spectrum::ONE,

@@ -901,10 +901,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
     let lambert = Lambert { reflectance: Vec4::new(0.2, 0.45, 0.8, 0.0) };
     let gold = TorranceSparrow {
         distribution: Ggx::new(0.25, 0.25),
-        fresnel: FresnelTerm::Conductor {
-            eta: Vec4::new(0.143, 0.374, 1.442, 1.0),
-            k: Vec4::new(3.983, 2.385, 1.603, 1.0),
-        },
+        fresnel: FresnelTerm::conductor(Vec4::new(0.143, 0.374, 1.442, 1.0), Vec4::new(3.983, 2.385, 1.603, 1.0)),
         masking: Masking::Smith,
         sample_visible: true,
         specular: Vec4::ONE,

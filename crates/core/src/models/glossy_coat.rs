@@ -163,7 +163,7 @@ impl GlossyLobe {
     #[inline]
     pub fn fresnel_at(&self, cos: f32) -> Spectrum {
         match self.fresnel {
-            FresnelTerm::Conductor { eta, k } => fresnel::conductor(cos, eta, k),
+            FresnelTerm::Conductor(c) => c.fresnel(cos),
             FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(cos, eta).0),
         }
     }
@@ -566,7 +566,7 @@ impl Widened {
             return (Vec4::ZERO, pdf, Vec4::ZERO);
         }
         let f = match self.lobe.fresnel {
-            FresnelTerm::Conductor { eta, k } => fresnel::conductor(wi_in.dot(h), eta, k),
+            FresnelTerm::Conductor(c) => c.fresnel(wi_in.dot(h)),
             FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(wi_in.dot(h), eta).0),
         };
         let fs = f * self.lobe.specular;
@@ -989,7 +989,7 @@ impl Inner {
                 *g *= h;
             }
         }
-        let white = FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE };
+        let white = FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE);
         fn albedo_n<B: Bsdf + crate::models::coating::AlbedoEstimate, const N: usize>(s: &Stack<B>, mu: f32) -> f32 {
             let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
             const G: f64 = 1.220_744_084_605_759_5; // the R3 sequence (Roberts 2018)
@@ -1219,7 +1219,7 @@ mod tests {
             ggx: true,
             alpha_u: 0.2,
             alpha_v: 0.2,
-            fresnel: FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE },
+            fresnel: FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE),
             specular: Vec4::ONE,
         };
         let (alpha, eta) = (0.5, 1.5);

@@ -874,7 +874,7 @@ mod tests {
         let ts = Tables::new(Interface::Smooth, 1.4);
         let metal = TorranceSparrow {
             distribution: Ggx::new(0.3, 0.3),
-            fresnel: FresnelTerm::Conductor { eta: Vec4::splat(0.2), k: Vec4::splat(3.0) },
+            fresnel: FresnelTerm::conductor(Vec4::splat(0.2), Vec4::splat(3.0)),
             masking: Masking::Smith,
             sample_visible: true,
             specular: Vec4::ONE,
@@ -980,7 +980,7 @@ mod tests {
         let layers = [layer(beckmann(0.3), 1.5, 0.1, Some(&tables))];
         let base = TorranceSparrow {
             distribution: Ggx::new(0.2, 0.2),
-            fresnel: FresnelTerm::Conductor { eta: Vec4::splat(0.2), k: Vec4::splat(3.0) },
+            fresnel: FresnelTerm::conductor(Vec4::splat(0.2), Vec4::splat(3.0)),
             masking: Masking::Smith,
             sample_visible: true,
             specular: Vec4::ONE,
@@ -1228,7 +1228,7 @@ mod tests {
         ];
         let metal = TorranceSparrow {
             distribution: Ggx::new(0.3, 0.3),
-            fresnel: FresnelTerm::Conductor { eta: Vec4::splat(0.2), k: Vec4::splat(3.0) },
+            fresnel: FresnelTerm::conductor(Vec4::splat(0.2), Vec4::splat(3.0)),
             masking: Masking::Smith,
             sample_visible: true,
             specular: Vec4::ONE,

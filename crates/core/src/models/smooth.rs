@@ -140,7 +140,7 @@ impl AlbedoEstimate for SmoothConductor {
             ggx: true,
             alpha_u: 0.0,
             alpha_v: 0.0,
-            fresnel: crate::models::torrance_sparrow::FresnelTerm::Conductor { eta: self.eta, k: self.k },
+            fresnel: crate::models::torrance_sparrow::FresnelTerm::conductor(self.eta, self.k),
             specular: self.specular,
         })
     }

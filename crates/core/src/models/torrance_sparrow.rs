@@ -30,15 +30,21 @@ use glam::{Vec2, Vec3, Vec4};
 /// The Fresnel factor of a microfacet.
 #[derive(Clone, Copy, Debug)]
 pub enum FresnelTerm {
-    Conductor { eta: Spectrum, k: Spectrum },
+    Conductor(fresnel::ConductorIor),
     Dielectric { eta: f32 },
 }
 
 impl FresnelTerm {
+    /// A conductor of complex IOR `eta + i k`.
+    pub fn conductor(eta: Spectrum, k: Spectrum) -> Self {
+        FresnelTerm::Conductor(fresnel::ConductorIor::new(eta, k))
+    }
+
+    /// The factor at cos θ (in [0, 1] for a conductor).
     #[inline]
-    fn eval(&self, cos_theta: f32) -> Spectrum {
+    pub fn eval(&self, cos_theta: f32) -> Spectrum {
         match *self {
-            FresnelTerm::Conductor { eta, k } => fresnel::conductor(cos_theta, eta, k),
+            FresnelTerm::Conductor(c) => c.fresnel(cos_theta),
             FresnelTerm::Dielectric { eta } => Spectrum::splat(fresnel::dielectric(cos_theta, eta).0),
         }
     }
@@ -383,7 +389,7 @@ impl TorranceSparrowDesc {
         let av = sane_nonneg(self.alpha_v.get(q));
         let fresnel = match &self.fresnel {
             FresnelDesc::Conductor { eta, k } => {
-                FresnelTerm::Conductor { eta: eta.get(q).max(Vec4::ZERO), k: k.get(q).max(Vec4::ZERO) }
+                FresnelTerm::conductor(eta.get(q).max(Vec4::ZERO), k.get(q).max(Vec4::ZERO))
             }
             FresnelDesc::Dielectric { eta } => FresnelTerm::Dielectric { eta: *eta },
         };
@@ -428,7 +434,7 @@ mod tests {
     fn ts<D: Distribution>(d: D, masking: Masking) -> TorranceSparrow<D> {
         TorranceSparrow {
             distribution: d,
-            fresnel: FresnelTerm::Conductor { eta: Spectrum::ZERO, k: Spectrum::ONE },
+            fresnel: FresnelTerm::conductor(Spectrum::ZERO, Spectrum::ONE),
             masking,
             sample_visible: true,
             specular: Spectrum::ONE,
