@@ -313,8 +313,8 @@ macro_rules! dispatch {
 /// are valid (wo a unit vector, the random numbers finite), zeros and no
 /// sample for the others.
 macro_rules! fused {
-    ($m:expr, $ctx:expr, $wi:expr, $wo:expr, $u1:expr, $u2:expr) => {
-        match (unit($wo), finite_u($u1, $u2)) {
+    ($m:expr, $ctx:expr, $wi:expr, $wo:expr, $u1:expr, $u2:expr, $valid:expr) => {
+        match ($valid & VALID_WO != 0, $valid & VALID_U != 0) {
             (true, true) => $m.eval_pdf_sample($ctx, $wi, $wo, $u1, $u2),
             (true, false) => ($m.eval_pdf($ctx, $wi, $wo), None),
             (false, true) => ((Spectrum::ZERO, 0.0), $m.sample($ctx, $wi, $u1, $u2)),
@@ -625,11 +625,12 @@ impl Material {
         u1: f32,
         u2: Vec2,
     ) -> ((Spectrum, f32), Option<Sample>) {
-        if !unit(wi) {
+        let valid = validity(wi, wo, u1, u2);
+        if valid & VALID_WI == 0 {
             return ((Spectrum::ZERO, 0.0), None);
         }
-        let (e, s) = with_prebound!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2),
-            else self.general_eval_pdf_sample(ctx, q, wi, wo, u1, u2));
+        let (e, s) = with_prebound!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2, valid),
+            else self.general_eval_pdf_sample(ctx, q, wi, wo, u1, u2, valid));
         (clean_eval_pdf(e), clean_sample(s))
     }
 
@@ -682,8 +683,9 @@ impl Material {
         wo: Vec3,
         u1: f32,
         u2: Vec2,
+        valid: u32,
     ) -> ((Spectrum, f32), Option<Sample>) {
-        with_varying_ts!(d, q, m => fused!(m, ctx, wi, wo, u1, u2))
+        with_varying_ts!(d, q, m => fused!(m, ctx, wi, wo, u1, u2, valid))
     }
 
     #[inline(never)]
@@ -738,10 +740,11 @@ impl Material {
         wo: Vec3,
         u1: f32,
         u2: Vec2,
+        valid: u32,
     ) -> ((Spectrum, f32), Option<Sample>) {
         match &self.prebound {
-            Prebound::TorranceSparrow(d) => self.varying_eval_pdf_sample(d, ctx, q, wi, wo, u1, u2),
-            _ => self.bound_eval_pdf_sample(ctx, q, wi, wo, u1, u2),
+            Prebound::TorranceSparrow(d) => self.varying_eval_pdf_sample(d, ctx, q, wi, wo, u1, u2, valid),
+            _ => self.bound_eval_pdf_sample(ctx, q, wi, wo, u1, u2, valid),
         }
     }
 
@@ -782,8 +785,9 @@ impl Material {
         wo: Vec3,
         u1: f32,
         u2: Vec2,
+        valid: u32,
     ) -> ((Spectrum, f32), Option<Sample>) {
-        with_general!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2))
+        with_general!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2, valid))
     }
 
     #[inline(never)]
@@ -818,6 +822,25 @@ fn clean_sample(s: Option<Sample>) -> Option<Sample> {
 #[inline]
 fn finite_u(u1: f32, u2: Vec2) -> bool {
     (u1 - u1) + (u2.x - u2.x) + (u2.y - u2.y) == 0.0
+}
+
+/// [`validity`]'s bits: wi and wo unit vectors ([`unit`]), the random
+/// numbers finite ([`finite_u`]).
+const VALID_WI: u32 = 1;
+const VALID_WO: u32 = 2;
+const VALID_U: u32 = 4;
+
+/// The checks of a path vertex's query at once: [`unit`] of wi and of wo
+/// as two lanes of one vector computation (their sums of squares in
+/// `unit`'s order, so the same tests to the bit; two scalar tests were
+/// about 20 instructions), and [`finite_u`].
+#[inline(always)]
+fn validity(wi: Vec3, wo: Vec3, u1: f32, u2: Vec2) -> u32 {
+    let x = Vec4::new(wi.x, wo.x, 0.0, 0.0);
+    let y = Vec4::new(wi.y, wo.y, 0.0, 0.0);
+    let z = Vec4::new(wi.z, wo.z, 0.0, 0.0);
+    let units = ((x * x + y * y + z * z) - Vec4::ONE).abs().cmple(Vec4::splat(2e-3)).bitmask() & 3;
+    units | if finite_u(u1, u2) { VALID_U } else { 0 }
 }
 
 /// Unit length to 2e-3 (NaN and infinite components fail the comparison).
