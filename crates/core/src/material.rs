@@ -731,6 +731,7 @@ impl Material {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     #[inline(never)]
     fn general_eval_pdf_sample(
         &self,
@@ -776,6 +777,7 @@ impl Material {
         with_general!(self, q, ctx, m => m.eval_pdf(ctx, wi, wo))
     }
 
+    #[allow(clippy::too_many_arguments)]
     #[inline(never)]
     fn bound_eval_pdf_sample(
         &self,
