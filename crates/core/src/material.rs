@@ -614,7 +614,9 @@ impl Material {
 
     /// `eval_pdf(wi, wo)` and `sample(wi, u1, u2)` of one query (a
     /// renderer's path vertex: the light connection and the continuation),
-    /// bound once; the values of the two calls.
+    /// bound once; the values of the two calls. Its prebound match has the
+    /// varying torrancesparrow's arm (out of line) beside the kernels'
+    /// (inlined): see the general path's functions below.
     #[inline]
     pub fn eval_pdf_sample(
         &self,
@@ -629,8 +631,15 @@ impl Material {
         if valid & VALID_WI == 0 {
             return ((Spectrum::ZERO, 0.0), None);
         }
-        let (e, s) = with_prebound!(self, q, ctx, m => fused!(m, ctx, wi, wo, u1, u2, valid),
-            else self.general_eval_pdf_sample(ctx, q, wi, wo, u1, u2, valid));
+        let (e, s) = match &self.prebound {
+            Prebound::Leaf(m) => fused!(m, ctx, wi, wo, u1, u2, valid),
+            Prebound::CoatLambert(k) if k.handles(ctx) => {
+                let at = k.at(q);
+                fused!(&at, ctx, wi, wo, u1, u2, valid)
+            }
+            Prebound::TorranceSparrow(d) => self.varying_eval_pdf_sample(d, ctx, q, wi, wo, u1, u2, valid),
+            _ => self.bound_eval_pdf_sample(ctx, q, wi, wo, u1, u2, valid),
+        };
         (clean_eval_pdf(e), clean_sample(s))
     }
 
@@ -705,7 +714,11 @@ impl Material {
     // torrancesparrow (`varying_*`) or the general binding (`bound_*`),
     // each out of line. The test is here, not among the prebound path's
     // arms: there, inlined into the C ABI, it cost the coat over Lambert
-    // 25 instructions a vertex (docs/bench.md).
+    // 25 instructions a vertex (docs/bench.md). The path vertex's query,
+    // `eval_pdf_sample`, is the exception: its prebound match calls
+    // `varying_eval_pdf_sample` directly, one out-of-line level less, and
+    // that cost nothing but saved (torrancesparrow 672.3 -> 664.4 a vertex
+    // in RGB, 1,149.4 -> 1,135.5 in spectral; the coat 764.5 -> 750.4).
 
     #[inline(never)]
     fn general_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
@@ -728,24 +741,6 @@ impl Material {
         match &self.prebound {
             Prebound::TorranceSparrow(d) => self.varying_eval_pdf(d, ctx, q, wi, wo),
             _ => self.bound_eval_pdf(ctx, q, wi, wo),
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
-    fn general_eval_pdf_sample(
-        &self,
-        ctx: &Context,
-        q: &Query,
-        wi: Vec3,
-        wo: Vec3,
-        u1: f32,
-        u2: Vec2,
-        valid: u32,
-    ) -> ((Spectrum, f32), Option<Sample>) {
-        match &self.prebound {
-            Prebound::TorranceSparrow(d) => self.varying_eval_pdf_sample(d, ctx, q, wi, wo, u1, u2, valid),
-            _ => self.bound_eval_pdf_sample(ctx, q, wi, wo, u1, u2, valid),
         }
     }
 
