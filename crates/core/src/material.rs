@@ -583,7 +583,7 @@ impl Material {
     /// than 1e-3) and non-finite results give zero.
     #[inline]
     pub fn eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
-        if !(unit(wi) && unit(wo)) {
+        if units(wi, wo) != VALID_WI | VALID_WO {
             return Spectrum::ZERO;
         }
         finite_or_zero(with_prebound!(self, q, ctx, m => m.eval(ctx, wi, wo), else self.general_eval(ctx, q, wi, wo)))
@@ -591,7 +591,7 @@ impl Material {
 
     #[inline]
     pub fn pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> f32 {
-        if !(unit(wi) && unit(wo)) {
+        if units(wi, wo) != VALID_WI | VALID_WO {
             return 0.0;
         }
         let p = with_prebound!(self, q, ctx, m => m.pdf(ctx, wi, wo), else self.general_pdf(ctx, q, wi, wo));
@@ -604,7 +604,7 @@ impl Material {
 
     #[inline]
     pub fn eval_pdf(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> (Spectrum, f32) {
-        if !(unit(wi) && unit(wo)) {
+        if units(wi, wo) != VALID_WI | VALID_WO {
             return (Spectrum::ZERO, 0.0);
         }
         clean_eval_pdf(
@@ -833,11 +833,17 @@ const VALID_U: u32 = 4;
 /// about 20 instructions), and [`finite_u`].
 #[inline(always)]
 fn validity(wi: Vec3, wo: Vec3, u1: f32, u2: Vec2) -> u32 {
+    units(wi, wo) | if finite_u(u1, u2) { VALID_U } else { 0 }
+}
+
+/// [`unit`] of wi and of wo ([`VALID_WI`], [`VALID_WO`]) as two lanes of
+/// one vector computation.
+#[inline(always)]
+fn units(wi: Vec3, wo: Vec3) -> u32 {
     let x = Vec4::new(wi.x, wo.x, 0.0, 0.0);
     let y = Vec4::new(wi.y, wo.y, 0.0, 0.0);
     let z = Vec4::new(wi.z, wo.z, 0.0, 0.0);
-    let units = ((x * x + y * y + z * z) - Vec4::ONE).abs().cmple(Vec4::splat(2e-3)).bitmask() & 3;
-    units | if finite_u(u1, u2) { VALID_U } else { 0 }
+    ((x * x + y * y + z * z) - Vec4::ONE).abs().cmple(Vec4::splat(2e-3)).bitmask() & (VALID_WI | VALID_WO)
 }
 
 /// Unit length to 2e-3 (NaN and infinite components fail the comparison).

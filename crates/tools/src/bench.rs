@@ -1550,6 +1550,11 @@ pub struct InstructionOptions {
     pub progress: bool,
     /// Scratch folder for the scenes, images and callgrind profiles.
     pub dir: PathBuf,
+    /// The `lamina` program whose hidden `call-loop` command the per-call
+    /// counts run ([`call_loop`]).
+    pub lamina: PathBuf,
+    /// Count the per-call instructions too ([`call_instructions`]).
+    pub per_call: bool,
 }
 
 impl Default for InstructionOptions {
@@ -1565,6 +1570,8 @@ impl Default for InstructionOptions {
             max_depth: 6,
             progress: true,
             dir: PathBuf::from("target/bench/callgrind"),
+            lamina: std::env::current_exe().unwrap_or_else(|_| PathBuf::from("lamina")),
+            per_call: true,
         }
     }
 }
@@ -1934,7 +1941,151 @@ pub fn instructions_part(o: &InstructionOptions) -> Result<(String, Option<Vec<I
     let mut s = instructions_table(&counts, o, &version);
     let _ = writeln!(s, "({} pairs counted in {:.0} s)\n", counts.len(), t.elapsed().as_secs_f64());
     s += &instruction_calls_table(&counts);
+    if o.per_call {
+        s += "\n";
+        s += &call_instructions_table(&call_instructions(o)?);
+    }
     Ok((s, Some(counts)))
+}
+
+/// The number of pairs of the per-call table.
+pub const CALL_PAIRS_LEN: usize = CALL_PAIRS.len();
+
+/// How many times [`call_loop`] repeats its queries: about 2,300 calls of
+/// each method per BSDF (288 direction pairs and 384 samples a pass).
+pub const CALL_LOOP_PASSES: usize = 6;
+
+/// The per-call workload counted under callgrind, run in a process of its
+/// own (`lamina call-loop VARIANT PAIR`, hidden): both BSDFs of
+/// [`CALL_PAIRS`]`[pair]` loaded in `variant`, then each one's `eval_pdf`
+/// over the per-call timing's direction pairs and its `sample` over its
+/// samples, [`CALL_LOOP_PASSES`] times, the same queries as the timed
+/// per-call table.
+pub fn call_loop(variant: &str, pair: usize) -> Result<(), String> {
+    use crate::host::MitsubaBsdf;
+    let &(_, ax, _, bx) = CALL_PAIRS.get(pair).ok_or_else(|| format!("no call pair {pair}"))?;
+    let qs = queries(&STACKS[0], &Options::default());
+    let wl = if variant.contains("spectral") { Vec4::new(450.0, 520.0, 600.0, 680.0) } else { Vec4::ZERO };
+    let ctx = Context::default();
+    for xml in [ax, bx] {
+        let m = MitsubaBsdf::load(variant, xml)?;
+        for _ in 0..CALL_LOOP_PASSES {
+            for &(wi, wo) in &qs.pairs {
+                let _ = black_box(m.eval_pdf(&ctx, black_box(wi), black_box(wo), wl));
+            }
+            for &(wi, u1, u2) in &qs.samples {
+                let _ = black_box(m.sample(&ctx, black_box(wi), u1, u2, wl));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Instructions per call through Mitsuba's BSDF interface of one pair of
+/// [`CALL_PAIRS`] in one variant: inclusive Ir ÷ calls of each BSDF's
+/// `eval_pdf` and `sample` (lamina's adapter `LaminaBSDF`, the built-in's
+/// class), counted in one [`call_loop`] process.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CallInstructions {
+    pub variant: &'static str,
+    pub a: &'static str,
+    pub b: &'static str,
+    /// (A, B) instructions per eval_pdf and per sample.
+    pub eval_pdf: (f64, f64),
+    pub sample: (f64, f64),
+}
+
+impl CallInstructions {
+    /// Issue #15's per-call target of the eval_pdf ratio: the coat 1.2× roughplastic's
+    /// in RGB and 1.5× in spectral, torrancesparrow 1.0× roughconductor's.
+    pub fn eval_pdf_target(&self) -> f64 {
+        match (self.b, self.variant.contains("spectral")) {
+            ("roughplastic", false) => 1.2,
+            ("roughplastic", true) => 1.5,
+            _ => 1.0,
+        }
+    }
+}
+
+/// The Mitsuba class of a [`CALL_PAIRS`] BSDF by its label.
+fn call_class(label: &str) -> &'static str {
+    match label {
+        "roughplastic" => "RoughPlastic",
+        "roughconductor" => "RoughConductor",
+        _ => "LaminaBSDF",
+    }
+}
+
+/// Count every pair of [`CALL_PAIRS`] in the options' variants: one
+/// [`call_loop`] process of `lamina` (the program `o.lamina`) each under callgrind.
+pub fn call_instructions(o: &InstructionOptions) -> Result<Vec<CallInstructions>, String> {
+    let mut out = Vec::new();
+    for &variant in &o.variants {
+        for (i, &(a, _, b, _)) in CALL_PAIRS.iter().enumerate() {
+            let tag: String = format!("calls_{variant}_{a}")
+                .chars()
+                .map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '_' })
+                .collect();
+            let profile = o.dir.join(format!("{tag}.callgrind"));
+            let args: Vec<std::ffi::OsString> = vec!["call-loop".into(), variant.into(), i.to_string().into()];
+            let (ca, cb) = (call_class(a), call_class(b));
+            let selected = |n: &str| n.contains(&format!("::{ca}<")) || n.contains(&format!("::{cb}<"));
+            let run = callgrind::run(&o.valgrind, &o.lamina, &args, &profile, &selected)?;
+            let text = std::fs::read_to_string(&profile).map_err(|e| format!("{}: {e}", profile.display()))?;
+            let per = |class: &'static str, method: &str| -> Result<f64, String> {
+                bsdf_calls(&text, class)
+                    .iter()
+                    .find(|c| c.class == class && c.method == method)
+                    .map(CallCost::per_call)
+                    .ok_or_else(|| format!("{variant} {class}::{method}: not called in the call loop"))
+            };
+            if o.progress {
+                eprintln!("callgrind: {variant} per call, {a} and {b}: {:.1} s", run.seconds);
+            }
+            out.push(CallInstructions {
+                variant,
+                a,
+                b,
+                eval_pdf: (per(ca, "eval_pdf")?, per(cb, "eval_pdf")?),
+                sample: (per(ca, "sample")?, per(cb, "sample")?),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The per-call instruction table, with issue #15's eval_pdf targets.
+pub fn call_instructions_table(cs: &[CallInstructions]) -> String {
+    let mut s = format!(
+        "instructions per call through Mitsuba's BSDF interface (callgrind, inclusive Ir ÷ calls of each BSDF's method; the per-call timing's queries, {CALL_LOOP_PASSES} passes, GGX 0.2):\n"
+    );
+    let _ = writeln!(
+        s,
+        "{:<16} {:<30} {:<15} {:>10} {:>9} {:>6}   {:>9} {:>9} {:>6}",
+        "variant", "A (lamina)", "B (Mitsuba)", "eval_pdf A", "B", "A/B", "sample A", "B", "A/B"
+    );
+    for c in cs {
+        let _ = writeln!(
+            s,
+            "{:<16} {:<30} {:<15} {:>10.1} {:>9.1} {:>6.3}   {:>9.1} {:>9.1} {:>6.3}",
+            c.variant,
+            c.a,
+            c.b,
+            c.eval_pdf.0,
+            c.eval_pdf.1,
+            c.eval_pdf.0 / c.eval_pdf.1,
+            c.sample.0,
+            c.sample.1,
+            c.sample.0 / c.sample.1
+        );
+    }
+    for c in cs {
+        let r = c.eval_pdf.0 / c.eval_pdf.1;
+        let t = c.eval_pdf_target();
+        let verdict = if r <= t { "met" } else { "not met" };
+        let _ = writeln!(s, "  {:<16} {} / {}: eval_pdf {r:.3} (target ≤ {t}: {verdict})", c.variant, c.a, c.b);
+    }
+    s
 }
 
 /// The speed goals (lamina no costlier than Mitsuba's built-in) of every

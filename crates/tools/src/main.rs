@@ -106,6 +106,11 @@ enum Command {
         #[arg(long, default_value_t = 6)]
         mse_seeds: usize,
     },
+    /// The per-call workload `lamina bench --parts instructions` counts
+    /// under callgrind (bench::call_loop): pair PAIR of the per-call table
+    /// in VARIANT.
+    #[command(hide = true)]
+    CallLoop { variant: String, pair: usize },
     /// The physical reference of layered materials (issue #12): each stack
     /// built from Mitsuba's own geometry (rough dielectric rectangles over a
     /// base rectangle, absorbing media between them) and measured with a
@@ -160,6 +165,13 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let code = match cli.command {
+        Command::CallLoop { variant, pair } => match lamina_tools::bench::call_loop(&variant, pair) {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("lamina call-loop: {e}");
+                2
+            }
+        },
         Command::Models => {
             print!("{}", lamina_core::material::fields_markdown());
             0

@@ -421,3 +421,30 @@ fn error_times_instructions_multiplies_the_two_ratios() {
     let t = bench::efficiency_by_instructions(&noisy, &[count(0.2, 99_000_000, 0)]);
     assert!(t.contains("α 0.2 normal: 1.188 ± 0.133 (within 2 se of 1)"), "{t}");
 }
+
+/// The per-call instruction table's verdicts follow issue #15's targets:
+/// the coat's eval_pdf within 1.2× roughplastic's in RGB and 1.5× in
+/// spectral, torrancesparrow's within 1.0× roughconductor's. And the
+/// workload the bench counts under callgrind (`lamina call-loop`) runs
+/// natively on both pairs and rejects a pair it does not have.
+#[test]
+fn per_call_instruction_verdicts_and_the_call_loop() {
+    let row =
+        |variant, a, b, e: (f64, f64)| bench::CallInstructions { variant, a, b, eval_pdf: e, sample: (500.0, 600.0) };
+    let rows = [
+        row("scalar_rgb", "roughcoating/lambert (local)", "roughplastic", (370.0, 313.0)),
+        row("scalar_rgb", "torrancesparrow", "roughconductor", (280.0, 278.0)),
+        row("scalar_spectral", "roughcoating/lambert (local)", "roughplastic", (520.0, 348.0)),
+    ];
+    let t = bench::call_instructions_table(&rows);
+    // 370 / 313 = 1.182; 280 / 278 = 1.007; 520 / 348 = 1.494.
+    assert!(t.contains("roughcoating/lambert (local) / roughplastic: eval_pdf 1.182 (target ≤ 1.2: met)"), "{t}");
+    assert!(t.contains("torrancesparrow / roughconductor: eval_pdf 1.007 (target ≤ 1: not met)"), "{t}");
+    assert!(t.contains("eval_pdf 1.494 (target ≤ 1.5: met)"), "{t}");
+    assert!(t.contains("0.833"), "sample ratio 500 / 600: {t}");
+    for pair in 0..bench::CALL_PAIRS_LEN {
+        bench::call_loop("scalar_rgb", pair).expect("the call loop runs");
+    }
+    let e = bench::call_loop("scalar_rgb", bench::CALL_PAIRS_LEN).unwrap_err();
+    assert!(e.contains("no call pair"), "{e}");
+}
