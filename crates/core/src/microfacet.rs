@@ -248,14 +248,20 @@ impl Distribution for BeckmannExact {
     fn d(&self, m: Vec3) -> f32 {
         self.0.d(m)
     }
+    /// Λ(a) with erf(a) = 1 − P(t) e^{−a²}, t = 1 / (1 + p a) (Abramowitz
+    /// and Stegun 7.1.26, |error| ≤ 1.5e-7): both terms share e^{−a²}, so
+    /// Λ = e^{−a²} (1/(a√π) − P(t)) / 2, one exponential and no erf call
+    /// (libm's `erff` and the exponential were about 150 instructions a
+    /// call, three calls a path vertex of a Beckmann coat over Lambert;
+    /// docs/bench.md). G1's error is at most 7.5e-8 (half erf's), about
+    /// one unit in the last place of a G1 near 1 (a test against f64).
     #[inline]
     fn g1_from_tan2(a2tan2: f32) -> f32 {
         let a = a2tan2.sqrt().recip();
         if a >= 4.0 {
             return 1.0; // Λ < 1e-8
         }
-        let lambda = 0.5 * (libm::erff(a) - 1.0) + 0.5 * INV_SQRT_PI * (-a * a).exp() / a;
-        (1.0 + lambda).recip()
+        beckmann_exact_g1(a)
     }
     fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
         Beckmann::sample_visible_11(cos_theta_i, u)
@@ -264,6 +270,18 @@ impl Distribution for BeckmannExact {
     fn sample_theta(alpha2: f32, u: f32) -> f32 {
         Beckmann::sample_theta(alpha2, u)
     }
+}
+
+/// [`BeckmannExact`]'s G1 at a = 1 / (α tan θ) < 4, out of line: inlined
+/// into the coat's lobe it cost the smooth coats, whose G1 is mostly 1
+/// (a ≥ 4), 33 instructions a path vertex (docs/bench.md).
+#[inline(never)]
+fn beckmann_exact_g1(a: f32) -> f32 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    let p = t * (0.254_829_6 + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))));
+    // Λ ≥ 0; the approximation's error may take a tiny Λ below it.
+    let lambda = (0.5 * (-a * a).exp() * (INV_SQRT_PI / a - p)).max(0.0);
+    (1.0 + lambda).recip()
 }
 
 /// GGX / Trowbridge–Reitz distribution.
@@ -381,6 +399,24 @@ mod tests {
     /// values by no more), and the exact one is G1 = 1 / (1 + Λ) at a
     /// hand-computed point: a = 1 gives Λ = (erf 1 − 1)/2 + e⁻¹/(2√π)
     /// = −0.0786496 + 0.1037769 = 0.0251273.
+    /// The exact G1's erf approximation (Abramowitz and Stegun 7.1.26)
+    /// against Λ in f64 with libm's erf: within 2e-7 of G1 (its bound is
+    /// 7.5e-8, plus the f32 rounding of the operations), and never above 1.
+    #[test]
+    fn beckmann_exact_g1_against_f64() {
+        let mut worst = 0.0f64;
+        for k in 0..=4000 {
+            let a2tan2 = 10f32.powf(-3.0 + 6.0 * k as f32 / 4000.0);
+            let a = 1.0 / (a2tan2 as f64).sqrt();
+            let lambda = 0.5 * (libm::erf(a) - 1.0) + 0.5 * (-a * a).exp() / (a * std::f64::consts::PI.sqrt());
+            let exact = 1.0 / (1.0 + lambda);
+            let g = BeckmannExact::g1_from_tan2(a2tan2);
+            assert!(g <= 1.0, "a2tan2 {a2tan2}: G1 {g}");
+            worst = worst.max((g as f64 - exact).abs());
+        }
+        assert!(worst <= 2e-7, "worst |G1 − G1(f64)| {worst}");
+    }
+
     #[test]
     fn beckmann_exact_g1() {
         assert!((BeckmannExact::g1_from_tan2(1.0) - 1.0 / 1.025_127_3).abs() < 2e-6);
