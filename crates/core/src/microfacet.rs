@@ -346,8 +346,12 @@ impl Distribution for Ggx {
 }
 
 /// Inverse error function in single precision (Giles 2010, "Approximating
-/// the erfinv function", GPU Computing Gems), refined by one Newton step
-/// against `libm::erff`.
+/// the erfinv function", GPU Computing Gems): relative error 1.25e-7 over
+/// (−1, 1) in exact arithmetic, about one unit in the last place of an
+/// f32, what Dr.Jit's `erfinv` uses. (A Newton step against `libm::erff`
+/// refined it until 2026: it gained nothing at f32 precision and was about
+/// 150 instructions of each of the Beckmann sampler's five calls; tests:
+/// `erfinv_inverts_erf`, `erfinv_against_f64`.)
 pub fn erfinv(x: f32) -> f32 {
     if x <= -1.0 {
         return f32::NEG_INFINITY;
@@ -379,15 +383,7 @@ pub fn erfinv(x: f32) -> f32 {
         p = 1.001_674 + p * w;
         2.832_976_8 + p * w
     };
-    let y = p * x;
-    // One Newton step: erf'(y) = 2/sqrt(pi) exp(-y^2).
-    let err = libm::erff(y) - x;
-    let dy = err / (2.0 * INV_SQRT_PI * (-y * y).exp());
-    if dy.is_finite() {
-        y - dy
-    } else {
-        y
-    }
+    p * x
 }
 
 #[cfg(test)]
@@ -455,6 +451,24 @@ mod tests {
             let a = projected_area(d, Vec3::Z);
             assert!((a - 1.0).abs() < 0.02, "Beckmann {a}");
         }
+    }
+
+    /// Against the inverse of f64's erf (Newton's method to convergence):
+    /// within 4e-7 relative (the polynomial's 1.25e-7 and f32 rounding).
+    #[test]
+    fn erfinv_against_f64() {
+        let mut worst = 0.0f64;
+        for i in -9999..10000 {
+            let x = i as f32 / 10000.0;
+            let mut t = erfinv(x) as f64;
+            for _ in 0..4 {
+                t -= (libm::erf(t) - x as f64) / (2.0 / std::f64::consts::PI.sqrt() * (-t * t).exp());
+            }
+            if t != 0.0 {
+                worst = worst.max(((erfinv(x) as f64 - t) / t).abs());
+            }
+        }
+        assert!(worst <= 4e-7, "worst relative error {worst}");
     }
 
     #[test]
