@@ -718,7 +718,8 @@ impl Material {
     // `eval_pdf_sample`, is the exception: its prebound match calls
     // `varying_eval_pdf_sample` directly, one out-of-line level less, and
     // that cost nothing but saved (torrancesparrow 672.3 -> 664.4 a vertex
-    // in RGB, 1,149.4 -> 1,135.5 in spectral; the coat 764.5 -> 750.4).
+    // in RGB, 1,149.5 -> 1,135.5 in spectral; the coat 777.9 -> 763.6 and
+    // 872.1 -> 857.9).
 
     #[inline(never)]
     fn general_eval(&self, ctx: &Context, q: &Query, wi: Vec3, wo: Vec3) -> Spectrum {
