@@ -149,11 +149,14 @@ fn physical_form_agrees_with_the_walk_on_glossy_bases() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-const RECIPROCAL: [&str; 4] = [
+const RECIPROCAL: [&str; 5] = [
     r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.3, "int_ior": 1.5, "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.1, "eta": [0.2, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}}"#,
     r#"{"type": "roughcoating", "alpha": 0.5, "int_ior": 2.0, "sigma_a": [0.3, 0.1, 0.0], "base": {"type": "torrancesparrow", "alpha_u": 0.05, "alpha_v": 0.2}}"#,
     r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.6, "int_ior": 1.3, "base": {"type": "smoothconductor"}}"#,
     r#"{"type": "coating", "int_ior": 1.7, "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.4}}"#,
+    // A mirror under a Beckmann coat: the traced ring ratio and trapped
+    // light (`glossy_coat::Inner::ring`, `Inner::trapped`).
+    r#"{"type": "roughcoating", "alpha": 0.4, "int_ior": 1.3, "base": {"type": "smoothconductor", "eta": [1.657, 0.880, 0.521], "k": [9.224, 6.270, 4.837]}}"#,
 ];
 
 /// f(wi, wo) = f(wo, wi) to float precision: every factor of the form is
@@ -270,6 +273,26 @@ fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
     eprintln!("mirror cap {:+.1} %, off cap {:+.1} %", 100.0 * e_mirror, 100.0 * e_off);
     assert!(e_off.abs() < 0.14, "off cap {:+.1} % against the walk", 100.0 * e_off);
     assert!(e_mirror.abs() < 0.08, "mirror cap {:+.1} % against the walk", 100.0 * e_mirror);
+    // At 70° the light inside is beyond the critical angle: the direct
+    // lobe's ring energies and the trapped light are traced
+    // (`glossy_coat::Inner::ring`, `Inner::trapped`). Against the walk here
+    // (256 walks), the 10° caps at the mirror direction and 30° off it:
+    // −7.2 / +50.3 % before (the slab: −7.5 / +46.9 %), now +7.8 / +1.6 %
+    // (the slab: +7.5 / +1.5 %); at 0° −0.2 / +8.3 → −2.4 / +2.6 %. The
+    // bound 14 % fails the untraced lobe by 36 points.
+    let wi = dir(70.0);
+    let at = |mat: &Material, c: Vec3| {
+        sum(testkit::cap_mean(|w| mat.eval(&Context::default(), &Query::RGB, wi, w), c, 10.0, 16))
+    };
+    // On the mirror side (x < 0): the mirror direction and 30° from it
+    // towards the normal.
+    let side = |deg: f32| Vec3::new(-dir(deg).x, 0.0, dir(deg).z);
+    let (off, mirror) = (side(40.0), side(70.0));
+    let e_off = at(&closed, off) / at(&walk, off) - 1.0;
+    let e_mirror = at(&closed, mirror) / at(&walk, mirror) - 1.0;
+    eprintln!("at 70°: mirror cap {:+.1} %, off cap {:+.1} %", 100.0 * e_mirror, 100.0 * e_off);
+    assert!(e_off.abs() < 0.14, "off cap at 70° {:+.1} % against the walk", 100.0 * e_off);
+    assert!(e_mirror.abs() < 0.12, "mirror cap at 70° {:+.1} % against the walk", 100.0 * e_mirror);
     // The sampler's density is the mixture's, to the pdf's precision.
     let ctx = Context::default();
     for v in [0.0f32, 45.0, 70.0] {

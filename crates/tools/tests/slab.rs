@@ -252,21 +252,19 @@ fn default_form_meets_the_targets_over_a_beckmann_base() {
 /// A Beckmann 0.4 / η 1.3 coat over a smooth aluminium mirror, where the
 /// lobe is the coat's nearly Gaussian slopes refracted in and out
 /// (`glossy_coat::mirror_mix`, its GGX share growing with the refraction's
-/// tilt) at the interface's shifted directions (`glossy_coat::Inner::shifted`):
-/// with the GGX shape at Snell's directions the mirror caps were −13.1 /
-/// −8.5 / −11.1 % at 0 / 45 / 70° and the off caps +289 / +110 / +110 %
-/// (docs/slab-14a7403.txt); with a share constant over the angle the off
-/// cap at 0° was +15.3 ± 1.8 % (docs/slab-1276c39.txt). Eight of its nine
-/// rows are held to the targets; the off cap at 70° (+47 %: light trapped
-/// by total internal reflection, docs/layered.md) still misses and is left
-/// out here, by name.
+/// tilt) at the interface's shifted directions (`glossy_coat::Inner::shifted`),
+/// its ring energies those of the traced single scattering and the light
+/// trapped by total internal reflection traced too
+/// (`glossy_coat::Inner::ring`, `Inner::trapped`): with the GGX shape at
+/// Snell's directions the mirror caps were −13.1 / −8.5 / −11.1 % at 0 /
+/// 45 / 70° and the off caps +289 / +110 / +110 % (docs/slab-14a7403.txt);
+/// with a share constant over the angle the off cap at 0° was +15.3 ±
+/// 1.8 % (docs/slab-1276c39.txt); before the tracing the off cap at 70° was
+/// +46.9 ± 1.6 % (docs/slab-a6b2318.txt), now +1.5 ± 1.0 %. Every row.
 #[test]
 fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
     let rows = every_measure("beckmann0.4-eta1.3-mirror", 4096);
-    let known = |r: &&Row| r.measure == "lobe-off" && r.view == 70.0;
-    let held: Vec<Row> = rows.iter().filter(|r| !known(r)).cloned().collect();
-    assert_eq!(held.len(), 8);
-    check_targets(&held);
+    check_targets(&rows);
 }
 
 /// A Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium: at 70° the

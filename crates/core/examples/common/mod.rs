@@ -29,6 +29,11 @@ pub fn m(json: &str) -> Material {
     if let Some(w) = std::env::var("GLOSSY_MIX").ok().and_then(|s| s.parse::<f32>().ok()) {
         lamina_core::models::glossy_coat::MIX_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }
+    // GLOSSY_RING=0: a mirror under a Beckmann coat without its ring table
+    // (`glossy_coat::RING_FORCED`).
+    if let Some(w) = std::env::var("GLOSSY_RING").ok().and_then(|s| s.parse::<f32>().ok()) {
+        lamina_core::models::glossy_coat::RING_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
     Material::from_json(json, ColorMode::Rgb).unwrap_or_else(|e| panic!("{json}: {e}"))
 }
 

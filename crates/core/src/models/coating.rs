@@ -988,7 +988,9 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             return l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z));
         };
         let one_way = |w_in: Vec3| (Vec4::ONE - rho * g.r_in(w_in.z) * l.absorption(w_in, w_in)).max(floor);
-        let series = (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip();
+        // (A traced direct lobe is single scattering: the light reflected
+        // back inside is `Inner::trapped`'s.)
+        let series = if g.traced { Vec4::ONE } else { (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip() };
         let tr = (t.t(wi.z) * g.t_in(wi_in.z) * t.t(wo.z) * g.t_in(wo_in.z)).sqrt();
         l.absorption(wi_in, wo_in) * series * tr
     }
@@ -1396,7 +1398,12 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 // half vector (symmetric in wi, wo), at cos 0.5 where the
                 // lobe was not evaluated.
                 let f = if fresnel != Vec4::ZERO { fresnel } else { w.lobe.fresnel_at(0.5) * w.lobe.specular };
-                value += c.colour(f) * l.mean_round_trip() * c.value(wi, wo);
+                // A mirror under a Beckmann coat: its trapped light traced
+                // (`glossy_coat::Trapped`) in place of the separable lobe.
+                value += match g_in.and_then(|g| g.trapped.as_deref()) {
+                    Some(t) => t.colour(f) * l.mean_round_trip() * t.value(wi, wo),
+                    None => c.colour(f) * l.mean_round_trip() * c.value(wi, wo),
+                };
             }
             return (value, pdf);
         }

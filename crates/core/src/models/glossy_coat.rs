@@ -662,10 +662,205 @@ pub struct Inner {
     /// normal than Snell's (times [`shift_share`]); see [`Inner::shifted`].
     /// (Boxed: only those layers carry it.)
     pub shift: Option<Box<Shift>>,
+    /// For a mirror under a Beckmann coat: over pairs of outside angles
+    /// (μi, μo), the ratio of the single scattering's ring energy (the
+    /// light that enters, meets the mirror once and leaves at its first
+    /// arrival, summed over the azimuth of wo, traced through the
+    /// interface's microfacets, [`mirror_rings`]) to the direct lobe's,
+    /// symmetric; the direct lobe is multiplied by it ([`Inner::energy`]).
+    /// (Boxed: only those layers carry it.)
+    pub ring: Option<Box<Ring>>,
+    /// With [`Inner::ring`]: the light trapped at first, traced likewise
+    /// ([`Trapped`]), in place of the separable compensation's lobe.
+    pub trapped: Option<Box<Trapped>>,
+    /// Whether the direct lobe is the traced single scattering's (set with
+    /// [`Inner::ring`]): then it carries no internal-reflection series,
+    /// the light the interface reflects back being [`Inner::trapped`]'s.
+    pub traced: bool,
 }
 
 /// sin Δ and cos Δ over cos θ outside ([`Inner::shift`]).
 pub type Shift = ([f32; TABLE_RES], [f32; TABLE_RES]);
+
+/// Nodes of [`Inner::ring`] per axis, over x = sqrt(1 − μ) (μ the outside
+/// cosine; about the angle near the normal, and fine enough at grazing).
+pub const RING: usize = 24;
+/// The ring ratio over (x(μi), x(μo)), x = sqrt(1 − μ) at the nodes
+/// k / (RING − 1).
+pub type Ring = [[f32; RING]; RING];
+
+/// Whether a mirror under a Beckmann coat is traced ([`Inner::ring`],
+/// [`Inner::trapped`]): 0 not (the energy ratio and the separable
+/// compensation, as before), anything else or negative (the default)
+/// traced; for the examples (`GLOSSY_RING`).
+pub static RING_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
+
+#[inline]
+fn ring_x(mu: f32) -> f32 {
+    (1.0 - mu.clamp(0.0, 1.0)).sqrt() * (RING - 1) as f32
+}
+
+/// Bilinear lookup of a ring table at (μ1, μ2), arguments ordered so that
+/// the value is exactly symmetric (reciprocal).
+#[inline]
+fn ring_at(t: &Ring, mu1: f32, mu2: f32) -> f32 {
+    let (a, b) = (ring_x(mu1), ring_x(mu2));
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    let (i, j) = ((a as usize).min(RING - 2), (b as usize).min(RING - 2));
+    let (s, u) = (a - i as f32, b - j as f32);
+    let r0 = t[i][j] * (1.0 - u) + t[i][j + 1] * u;
+    let r1 = t[i + 1][j] * (1.0 - u) + t[i + 1][j + 1] * u;
+    r0 * (1.0 - s) + r1 * s
+}
+
+/// What a white mirror under `interface` (relative IOR `eta`) sends back,
+/// traced through the microfacets (the random walk's interface sampling):
+/// light enters (visible normals, weight (1 − F) G1), meets the mirror and
+/// arrives at the interface from inside, where it leaves or is reflected
+/// (with probability F; total internal reflection included) back to the
+/// mirror, up to 64 times. Per node μi of [`Ring`] (`n` points each), over
+/// the bins of x(μo) at the nearest node: `ss`, ∫ f·cos dω over the bin of
+/// the light that leaves at its first arrival (single scattering); `ms`, of
+/// the rest (trapped at first, it leaves later); `c1`, the rest's mean
+/// cosine of the azimuth of wo from the mirror direction (its forward
+/// lean); `k`, the rest's mean number of mirror bounces.
+struct Rings {
+    ss: Ring,
+    ms: Ring,
+    c1: Ring,
+    k: f32,
+}
+
+fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
+    use crate::lobe::{sample_interface, Select};
+    let mut r = Rings { ss: [[0.0; RING]; RING], ms: [[0.0; RING]; RING], c1: [[0.0; RING]; RING], k: 0.0 };
+    // The R2 sequence (Roberts 2018) for the first interface, a xorshift
+    // for the rest.
+    const G: f64 = 1.324_717_957_244_746;
+    let (a1, a2) = (1.0 / G, 1.0 / (G * G));
+    let (mut kw, mut w_all) = (0.0f64, 0.0f64);
+    for i in 0..RING {
+        let x = i as f32 / (RING - 1) as f32;
+        let mu = (1.0 - x * x).clamp(1e-3, 1.0);
+        let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+        let (mut ss, mut ms, mut c1) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
+        let mut rng = 0x2545_f491_u32 ^ (i as u32 + 1).wrapping_mul(0x9e37_79b9);
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 17;
+            rng ^= rng << 5;
+            (rng >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for k in 0..n {
+            let k = k as f64 + 0.5;
+            let u = Vec2::new(fract(0.5 + a1 * k) as f32, fract(0.5 + a2 * k) as f32);
+            let Some(s) = sample_interface(&interface, wi, eta, u, 0.0, Select::Transmit) else {
+                continue;
+            };
+            // Travel directions in the surface's frame (the walk's
+            // convention: from inside, the interface is sampled at the
+            // travel direction a with 1/η and the new travel direction is
+            // −dir). The mirror turns the travel direction up.
+            let mut d = s.dir;
+            let mut w = s.weight;
+            for bounce in 0..64u32 {
+                let a = Vec3::new(d.x, d.y, -d.z);
+                let Some(t) =
+                    sample_interface(&interface, a, 1.0 / eta, Vec2::new(next(), next()), next(), Select::Fresnel)
+                else {
+                    break;
+                };
+                w *= t.weight;
+                d = -t.dir;
+                if t.reflected {
+                    continue;
+                }
+                let bin = (ring_x(d.z.abs()).round() as usize).min(RING - 1);
+                if bounce == 0 {
+                    ss[bin] += w as f64;
+                } else {
+                    ms[bin] += w as f64;
+                    // The azimuth of wo from the mirror direction (−x).
+                    let h = (d.x * d.x + d.y * d.y).sqrt();
+                    if h > 1e-6 {
+                        c1[bin] += (w * -d.x / h) as f64;
+                    }
+                    kw += (w * (bounce + 1) as f32) as f64;
+                    w_all += w as f64;
+                }
+                break;
+            }
+        }
+        for o in 0..RING {
+            r.ss[i][o] = (ss[o] / n as f64) as f32;
+            r.ms[i][o] = (ms[o] / n as f64) as f32;
+            r.c1[i][o] = if ms[o] > 0.0 { (c1[o] / ms[o]) as f32 } else { 0.0 };
+        }
+    }
+    r.k = if w_all > 0.0 { (kw / w_all) as f32 } else { 2.0 };
+    r
+}
+
+/// The bin of node o over x = sqrt(1 − μ): [lo, hi], clamped to [0, 1].
+fn ring_bin(o: usize) -> (f32, f32) {
+    let dx = 1.0 / (RING - 1) as f32;
+    (((o as f32 - 0.5) * dx).max(0.0), ((o as f32 + 0.5) * dx).min(1.0))
+}
+
+/// The light a mirror under a Beckmann coat traps at first and sends out
+/// later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
+/// f (symmetric), A = ((1 + cos φ) / 2)^n / m(n) its azimuthal shape (φ
+/// from the mirror direction; mean 1 over φ, so the ring energies are M's;
+/// n from the lean c1 as n = c1 / (1 − c1), whose mean cosine is c1;
+/// symmetric), and the base's Fresnel to the power `k`, the mean number of
+/// mirror bounces.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trapped {
+    m: Ring,
+    n: Ring,
+    norm: Ring,
+    pub k: f32,
+}
+
+impl Trapped {
+    /// f·cos at (wi, wo) outside, white.
+    #[inline]
+    pub fn value(&self, wi: Vec3, wo: Vec3) -> f32 {
+        let m = ring_at(&self.m, wi.z, wo.z);
+        if m <= 0.0 {
+            return 0.0;
+        }
+        let n = ring_at(&self.n, wi.z, wo.z);
+        let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
+        let a = if n > 1e-3 && s2 > 1e-12 {
+            let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
+            (0.5 * (1.0 + c)).max(0.0).powf(n) * ring_at(&self.norm, wi.z, wo.z)
+        } else {
+            1.0
+        };
+        m * a * wo.z
+    }
+
+    /// The colour: the base's Fresnel f to the power k, about 1 − k (1 − f)
+    /// for a bright base, exactly f^k.
+    #[inline]
+    pub fn colour(&self, f: Spectrum) -> Spectrum {
+        let k = self.k;
+        Vec4::new(f.x.max(0.0).powf(k), f.y.max(0.0).powf(k), f.z.max(0.0).powf(k), f.w.max(0.0).powf(k))
+    }
+}
+
+/// 1 / the mean over φ of ((1 + cos φ) / 2)^n (= sqrt(π) Γ(n + 1) /
+/// Γ(n + 1/2)), by a midpoint rule (256 points); built once per table node.
+fn azimuth_norm(n: f32) -> f32 {
+    const K: usize = 256;
+    let mut acc = 0.0f64;
+    for j in 0..K {
+        let phi = std::f64::consts::PI * (j as f64 + 0.5) / K as f64;
+        acc += (0.5 * (1.0 + phi.cos())).powf(n as f64);
+    }
+    (K as f64 / acc.max(1e-12)) as f32
+}
 
 /// The share of the interface's mean refraction shift by which a Beckmann
 /// coat's lobe is evaluated ([`Inner::shifted`]).
@@ -970,7 +1165,7 @@ impl Inner {
             Interface::Beckmann(_) => shift_table(interface, eta, shift_share(false, 0.0)),
             _ => None,
         };
-        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift }
+        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift, ring: None, trapped: None, traced: false }
     }
 
     /// Add the compensation for a base lobe of constant roughness `alpha`
@@ -1066,22 +1261,35 @@ impl Inner {
                     }
                 })
             };
-            let own = direct(&Inner { shift: None, ..self.clone() });
             self.mix = if ggx { mix } else { 0.0 };
-            // The ratio, then once more with it applied: the geometric mean
-            // sqrt(r(μi) r(μo)) spreads each entry's correction over the
-            // lobe's other angles, so one pass leaves a few % (5 % at 70°
-            // over a mirror under Beckmann 0.4 / η 1.3).
-            let mut r = [1.0f32; COMP_RES];
-            for _ in 0..2 {
-                let mixed = direct(&Inner { energy: Some(r), ..self.clone() });
-                for (r, (o, m)) in r.iter_mut().zip(own.iter().zip(mixed)) {
-                    if m > 1e-4 && *o > 0.0 {
-                        *r = (*r * o / m).clamp(0.25, 4.0);
+            let forced = f32::from_bits(RING_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+            if self.mix > 0.0 && forced != 0.0 {
+                // A mirror under a Beckmann coat: the direct lobe's ring
+                // energies are the traced single scattering's, the light
+                // trapped at first is traced too (`Inner::ring`,
+                // `Inner::trapped`); no energy ratio.
+                self.traced = true;
+                let (ring, trapped) = self.ring_table(interface, eta, tables);
+                self.ring = Some(Box::new(ring));
+                self.trapped = Some(Box::new(trapped));
+            } else {
+                let own = direct(&Inner { shift: None, mix: 0.0, ..self.clone() });
+                // The ratio, then once more with it applied: the geometric
+                // mean sqrt(r(μi) r(μo)) spreads each entry's correction
+                // over the lobe's other angles, so one pass leaves a few %
+                // (5 % at 70° over a mirror under Beckmann 0.4 / η 1.3,
+                // before that stack's direct lobe was traced).
+                let mut r = [1.0f32; COMP_RES];
+                for _ in 0..2 {
+                    let mixed = direct(&Inner { energy: Some(r), ..self.clone() });
+                    for (r, (o, m)) in r.iter_mut().zip(own.iter().zip(mixed)) {
+                        if m > 1e-4 && *o > 0.0 {
+                            *r = (*r * o / m).clamp(0.25, 4.0);
+                        }
                     }
                 }
+                self.energy = Some(r);
             }
-            self.energy = Some(r);
         }
         let mut t = tables.clone();
         t.glossy = Some(std::sync::Arc::new(self.clone()));
@@ -1177,17 +1385,125 @@ impl Inner {
             Vec3::new(rs, 0.0, z)
         }
     }
-    /// Bytes of these tables, the boxed shift included.
+    /// Bytes of these tables, the boxed shift and ring included.
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Inner>() + self.shift.as_ref().map_or(0, |_| std::mem::size_of::<Shift>())
+        std::mem::size_of::<Inner>()
+            + self.shift.as_ref().map_or(0, |_| std::mem::size_of::<Shift>())
+            + self.ring.as_ref().map_or(0, |_| std::mem::size_of::<Ring>())
+            + self.trapped.as_ref().map_or(0, |_| std::mem::size_of::<Trapped>())
     }
 
-    /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it).
+    /// The ring table and the trapped lobe of a white mirror under
+    /// `interface` with this interface's direct lobe (its shift and mixture
+    /// set, no series, no energy ratio): the single scattering's ring
+    /// energies ([`mirror_rings`]) over the direct lobe's over the same
+    /// bins (midpoint rule over x and the azimuth), the ratio's geometric
+    /// mean with its transpose (reciprocal), clamped to [1/4, 4], 1 where
+    /// the direct lobe carries next to nothing; and [`Trapped`] from the
+    /// rest of the traced light.
+    ///
+    /// Why: at 70° under Beckmann 0.4 / η 1.3 the light inside (about 52°
+    /// from the normal) is beyond the critical angle (50.3°): it leaves at
+    /// its first arrival only through facets tilted towards it, near
+    /// grazing; the rest (31 % of what leaves, in the walk) is trapped and
+    /// leaves later, spread in azimuth. The closed lobe's Gaussian spread
+    /// about the shifted directions sent twice the single scattering 30–40°
+    /// towards the normal, and the slab's off cap there was +46.9 %
+    /// (docs/layered.md).
+    fn ring_table(&self, interface: Interface, eta: f32, tables: &Tables) -> (Ring, Trapped) {
+        use crate::bsdf::{Bsdf, Context};
+        use crate::models::coating::{Form, Layer, Sampling, Stack, TableRef};
+        use crate::models::torrance_sparrow::{Masking, TorranceSparrow};
+        let rings = mirror_rings(interface, eta, 16384);
+        let ss = rings.ss;
+        let mut t = tables.clone();
+        t.glossy = Some(std::sync::Arc::new(Inner { ring: None, trapped: None, energy: None, ..self.clone() }));
+        let layer =
+            [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ZERO, tables: Some(TableRef::fixed(&t)) }];
+        let base = TorranceSparrow {
+            distribution: Ggx::new(0.0, 0.0),
+            fresnel: FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE },
+            masking: Masking::Smith,
+            sample_visible: true,
+            specular: Vec4::ONE,
+        };
+        let stack = Stack {
+            layers: &layer,
+            base: &base,
+            sampling: Sampling::Global,
+            form: Form::Physical,
+            diffuse: crate::models::coating::Diffuse::Closed,
+            albedos: &[],
+        };
+        let ctx = Context::default();
+        const SUB: usize = 8;
+        const PHI: usize = 48;
+        let dx = 1.0 / (RING - 1) as f32;
+        // The trapped light: M, the ring mean of f, ∫ f·cos dω over the bin
+        // over ∫ cos dω = π (μ_hi² − μ_lo²), symmetrised; its lean and n.
+        let cos_area = |o: usize| {
+            let (lo, hi) = ring_bin(o);
+            let (mu_lo, mu_hi) = (1.0 - hi * hi, 1.0 - lo * lo);
+            std::f32::consts::PI * (mu_hi * mu_hi - mu_lo * mu_lo)
+        };
+        let m: Ring = std::array::from_fn(|i| {
+            std::array::from_fn(|o| 0.5 * (rings.ms[i][o] / cos_area(o) + rings.ms[o][i] / cos_area(i)))
+        });
+        let n: Ring = std::array::from_fn(|i| {
+            std::array::from_fn(|o| {
+                let (wa, wb) = (rings.ms[i][o], rings.ms[o][i]);
+                let c = if wa + wb > 0.0 { (rings.c1[i][o] * wa + rings.c1[o][i] * wb) / (wa + wb) } else { 0.0 };
+                let c = c.clamp(0.0, 0.95);
+                c / (1.0 - c)
+            })
+        });
+        let norm: Ring = std::array::from_fn(|i| std::array::from_fn(|o| azimuth_norm(n[i][o])));
+        let trapped = Trapped { m, n, norm, k: rings.k.max(1.0) };
+        let mut closed = [[0.0f32; RING]; RING];
+        for (i, row) in closed.iter_mut().enumerate() {
+            let xi = i as f32 * dx;
+            let mu = (1.0 - xi * xi).clamp(1e-3, 1.0);
+            let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+            for (o, v) in row.iter_mut().enumerate() {
+                // The bin of node o over x, clamped to [0, 1].
+                let (lo, hi) = (((o as f32 - 0.5) * dx).max(0.0), ((o as f32 + 0.5) * dx).min(1.0));
+                let h = (hi - lo) / SUB as f32;
+                let mut acc = 0.0f64;
+                for s in 0..SUB {
+                    let x = lo + (s as f32 + 0.5) * h;
+                    let muo = (1.0 - x * x).max(1e-4);
+                    let so = (1.0 - muo * muo).max(0.0).sqrt();
+                    for p in 0..PHI {
+                        // φ over [0, π] (the lobe is even about the plane).
+                        let phi = std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32;
+                        let wo = Vec3::new(so * phi.cos(), so * phi.sin(), muo);
+                        // dω = dμ dφ = 2x dx dφ, both halves of the circle.
+                        acc += (stack.eval(&ctx, wi, wo).x * 2.0 * x) as f64;
+                    }
+                }
+                *v = (acc * (h as f64) * 2.0 * std::f64::consts::PI / PHI as f64) as f32;
+            }
+        }
+        let peak = closed.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
+        let ratio = |i: usize, o: usize| {
+            let c = closed[i][o];
+            if c > 1e-4 * peak && c > 0.0 {
+                (ss[i][o] / c).clamp(0.25, 4.0)
+            } else {
+                1.0
+            }
+        };
+        (std::array::from_fn(|i| std::array::from_fn(|o| (ratio(i, o) * ratio(o, i)).sqrt())), trapped)
+    }
+
+    /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it), times the
+    /// ring ratio of [`Inner::ring`] where there is one.
     #[inline]
     pub fn energy(&self, mu_i: f32, mu_o: f32) -> f32 {
+        let ring = self.ring.as_ref().map_or(1.0, |t| ring_at(t, mu_i, mu_o));
         match &self.energy {
-            None => 1.0,
-            Some(r) => (Compensation::lerp(r, mu_i) * Compensation::lerp(r, mu_o)).sqrt(),
+            None => ring,
+            Some(r) => (Compensation::lerp(r, mu_i) * Compensation::lerp(r, mu_o)).sqrt() * ring,
         }
     }
     #[inline]
