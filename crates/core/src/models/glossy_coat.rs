@@ -76,7 +76,18 @@
 //!   own shape at Snell's directions, which the slab's albedo rows
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
 //!   direct lobe over a white base each way, 512 points per entry), applied
-//!   as sqrt(r(μi) r(μo)).
+//!   as sqrt(r(μi) r(μo)); but
+//! - a mirror under a Beckmann coat is traced instead, per material: the
+//!   interface sampled as the walk samples it, in, the mirror, out or back
+//!   (up to 64 times). The direct lobe, without the series, is multiplied
+//!   by the ratio of the traced single scattering's ring energies (summed
+//!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`]),
+//!   and the light trapped at first is a lobe of its own, its traced ring
+//!   mean, forward lean and number of bounces ([`Trapped`]), in place of
+//!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
+//!   light inside is beyond the critical angle, and the Gaussian spread had
+//!   sent twice the single scattering 30–40° towards the normal (the
+//!   slab's off cap +46.9 %, now +1.5 %).
 //!
 //! Under GGX coats the mixture is not applied, and the shift only over a
 //! mirror or a nearly smooth base, at 0.12 of its size ([`shift_share`]):
@@ -119,19 +130,18 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-a6b2318.txt): 122 of the 123 glossy rows within the targets
+//! docs/slab-c869f6e.txt): all 123 glossy rows within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
 //! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper and over a gold
 //! mirror (its 70° off cap +12.1 % before the GGX coat's share of the
 //! shift, now +8.3 %), Beckmann 0.5 over Beckmann 0.5 copper, Beckmann
 //! 0.4 / η 1.3 over Beckmann 0.2 aluminium, every row, and over an
-//! aluminium mirror but its off cap at 70°, +46.9 % (the walk's light there is 31 %
-//! multiply scattered, trapped by total internal reflection, and leaves
-//! near the mirror direction; the direct lobe carries it instead and is
-//! 2.4× the walk's single scattering 30° off; docs/layered.md; before the
-//! mixture and the shift: mirror caps −8 to −13 %, off caps
-//! 2–4× the slab's). Beyond the slab's stacks (walk,
+//! aluminium mirror, every row since it is traced (its 70° off cap +46.9 →
+//! +1.5 %, mirror cap −7.5 → +7.5 %, albedo −5.0 → +0.8 %; the 45° off cap
+//! −11.7 ± 1.6 %, within the target by its 2 se; docs/layered.md; before
+//! the mixture and the shift: mirror caps −8 to −13 %, off caps 2–4× the
+//! slab's). Beyond the slab's stacks (walk,
 //! `glossy_probe -- physical 64 beck0.7`): Beckmann 0.5 over Beckmann 0.7
 //! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.5 / +4.7 % at 0 / 45°,
 //! 5° mirror cap +13.8 / +32.1 % (+8.7 / +4.7 and +16 / +32 before).
