@@ -277,9 +277,10 @@ fn a_mirror_under_a_beckmann_coat_is_not_ggx_tailed() {
     // lobe's ring energies and the trapped light are traced
     // (`glossy_coat::Inner::ring`, `Inner::trapped`). Against the walk here
     // (256 walks), the 10° caps at the mirror direction and 30° off it:
-    // −7.2 / +50.3 % before (the slab: −7.5 / +46.9 %), now +7.8 / +1.6 %
-    // (the slab: +7.5 / +1.5 %); at 0° −0.2 / +8.3 → −2.4 / +2.6 %. The
-    // bound 14 % fails the untraced lobe by 36 points.
+    // −7.2 / +50.3 % before (the slab: −7.5 / +46.9 %), now +8.4 / +5.6 %
+    // (the slab: +8.1 / +5.5 %; +7.8 / +1.6 % without the azimuthal
+    // correction, `glossy_coat::Azimuth`); at 0° −0.2 / +8.3 → −2.4 /
+    // +2.6 %. The bound 14 % fails the untraced lobe by 36 points.
     let wi = dir(70.0);
     let at = |mat: &Material, c: Vec3| {
         sum(testkit::cap_mean(|w| mat.eval(&Context::default(), &Query::RGB, wi, w), c, 10.0, 16))

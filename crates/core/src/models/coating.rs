@@ -1390,7 +1390,7 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             }
             if f_below != Vec4::ZERO {
                 let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
-                let energy = g_in.map_or(1.0, |g| g.energy(wi.z, wo.z));
+                let energy = g_in.map_or(1.0, |g| g.energy(wi, wo));
                 value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard * energy);
             }
             if let (Some(c), true) = (comp, on) {

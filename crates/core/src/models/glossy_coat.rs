@@ -81,8 +81,10 @@
 //!   interface sampled as the walk samples it, in, the mirror, out or back
 //!   (up to 64 times). The direct lobe, without the series, is multiplied
 //!   by the ratio of the traced single scattering's ring energies (summed
-//!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`]),
-//!   and the light trapped at first is a lobe of its own, its traced ring
+//!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`])
+//!   and, within each ring, by exp(b cos φ′) renormalised so that its mean
+//!   azimuth is the traced one's ([`Azimuth`]), and the light trapped at
+//!   first is a lobe of its own, its traced ring
 //!   mean, forward lean and number of bounces ([`Trapped`]), in place of
 //!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
 //!   light inside is beyond the critical angle, and the Gaussian spread had
@@ -687,7 +689,31 @@ pub struct Inner {
     /// [`Inner::ring`]): then it carries no internal-reflection series,
     /// the light the interface reflects back being [`Inner::trapped`]'s.
     pub traced: bool,
+    /// With [`Inner::ring`]: the direct lobe's azimuthal correction within
+    /// each ring ([`Azimuth`]).
+    pub azimuth: Option<Box<Azimuth>>,
 }
+
+/// Within the ring of (μi, μo), the direct lobe times exp(b cos φ′ + ln N),
+/// φ′ the azimuth of wo from the mirror direction, b such that the lobe's
+/// mean cos φ′ over the ring is the traced single scattering's, N keeping
+/// the ring's energy (both symmetric). ln N, not N, is interpolated beside
+/// b: interpolated apart, exp(b c) and N (e^−4 where b is 4) multiplied to
+/// several times 1 between nodes where b changes fast, and the walk's off
+/// caps came out 30–600 % too bright.
+///
+/// Why: with the ring energies the traced ones, the direct lobe's spread in
+/// azimuth was still its own: under Beckmann 0.4 / η 1.3 over the aluminium
+/// mirror the slab's off cap at 45° was −11.7 ± 1.6 % (within the target by
+/// its 2 se), with this +1.4 %.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Azimuth {
+    b: Ring,
+    ln_norm: Ring,
+}
+
+/// The bound of |b| in [`Azimuth`].
+const AZIMUTH_B: f32 = 4.0;
 
 /// sin Δ and cos Δ over cos θ outside ([`Inner::shift`]).
 pub type Shift = ([f32; TABLE_RES], [f32; TABLE_RES]);
@@ -701,8 +727,8 @@ pub type Ring = [[f32; RING]; RING];
 
 /// Whether a mirror under a Beckmann coat is traced ([`Inner::ring`],
 /// [`Inner::trapped`]): 0 not (the energy ratio and the separable
-/// compensation, as before), anything else or negative (the default)
-/// traced; for the examples (`GLOSSY_RING`).
+/// compensation, as before), 2 traced without [`Inner::azimuth`], anything
+/// else or negative (the default) traced; for the examples (`GLOSSY_RING`).
 pub static RING_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0xbf80_0000);
 
 #[inline]
@@ -738,12 +764,15 @@ struct Rings {
     ss: Ring,
     ms: Ring,
     c1: Ring,
+    /// The single scattering's mean cosine of the azimuth, as `c1`.
+    c1_ss: Ring,
     k: f32,
 }
 
 fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
     use crate::lobe::{sample_interface, Select};
-    let mut r = Rings { ss: [[0.0; RING]; RING], ms: [[0.0; RING]; RING], c1: [[0.0; RING]; RING], k: 0.0 };
+    let zero = [[0.0; RING]; RING];
+    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, k: 0.0 };
     // The R2 sequence (Roberts 2018) for the first interface, a xorshift
     // for the rest.
     const G: f64 = 1.324_717_957_244_746;
@@ -753,7 +782,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
         let x = i as f32 / (RING - 1) as f32;
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-        let (mut ss, mut ms, mut c1) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
+        let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
         let mut rng = 0x2545_f491_u32 ^ (i as u32 + 1).wrapping_mul(0x9e37_79b9);
         let mut next = || {
             rng ^= rng << 13;
@@ -786,15 +815,15 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
                     continue;
                 }
                 let bin = (ring_x(d.z.abs()).round() as usize).min(RING - 1);
+                // The cosine of the azimuth of wo from the mirror direction (−x).
+                let h = (d.x * d.x + d.y * d.y).sqrt();
+                let c = if h > 1e-6 { -d.x / h } else { 0.0 };
                 if bounce == 0 {
                     ss[bin] += w as f64;
+                    c1_ss[bin] += (w * c) as f64;
                 } else {
                     ms[bin] += w as f64;
-                    // The azimuth of wo from the mirror direction (−x).
-                    let h = (d.x * d.x + d.y * d.y).sqrt();
-                    if h > 1e-6 {
-                        c1[bin] += (w * -d.x / h) as f64;
-                    }
+                    c1[bin] += (w * c) as f64;
                     kw += (w * (bounce + 1) as f32) as f64;
                     w_all += w as f64;
                 }
@@ -805,6 +834,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
             r.ss[i][o] = (ss[o] / n as f64) as f32;
             r.ms[i][o] = (ms[o] / n as f64) as f32;
             r.c1[i][o] = if ms[o] > 0.0 { (c1[o] / ms[o]) as f32 } else { 0.0 };
+            r.c1_ss[i][o] = if ss[o] > 0.0 { (c1_ss[o] / ss[o]) as f32 } else { 0.0 };
         }
     }
     r.k = if w_all > 0.0 { (kw / w_all) as f32 } else { 2.0 };
@@ -1175,7 +1205,19 @@ impl Inner {
             Interface::Beckmann(_) => shift_table(interface, eta, shift_share(false, 0.0)),
             _ => None,
         };
-        Self { t_in, r_in, comp: None, row, mix: 0.0, energy: None, shift, ring: None, trapped: None, traced: false }
+        Self {
+            t_in,
+            r_in,
+            comp: None,
+            row,
+            mix: 0.0,
+            energy: None,
+            shift,
+            ring: None,
+            trapped: None,
+            traced: false,
+            azimuth: None,
+        }
     }
 
     /// Add the compensation for a base lobe of constant roughness `alpha`
@@ -1279,8 +1321,11 @@ impl Inner {
                 // trapped at first is traced too (`Inner::ring`,
                 // `Inner::trapped`); no energy ratio.
                 self.traced = true;
-                let (ring, trapped) = self.ring_table(interface, eta, tables);
+                let (ring, azimuth, trapped) = self.ring_table(interface, eta, tables);
                 self.ring = Some(Box::new(ring));
+                if forced != 2.0 {
+                    self.azimuth = Some(Box::new(azimuth));
+                }
                 self.trapped = Some(Box::new(trapped));
             } else {
                 let own = direct(&Inner { shift: None, mix: 0.0, ..self.clone() });
@@ -1401,6 +1446,7 @@ impl Inner {
             + self.shift.as_ref().map_or(0, |_| std::mem::size_of::<Shift>())
             + self.ring.as_ref().map_or(0, |_| std::mem::size_of::<Ring>())
             + self.trapped.as_ref().map_or(0, |_| std::mem::size_of::<Trapped>())
+            + self.azimuth.as_ref().map_or(0, |_| std::mem::size_of::<Azimuth>())
     }
 
     /// The ring table and the trapped lobe of a white mirror under
@@ -1420,14 +1466,15 @@ impl Inner {
     /// about the shifted directions sent twice the single scattering 30–40°
     /// towards the normal, and the slab's off cap there was +46.9 %
     /// (docs/layered.md).
-    fn ring_table(&self, interface: Interface, eta: f32, tables: &Tables) -> (Ring, Trapped) {
+    fn ring_table(&self, interface: Interface, eta: f32, tables: &Tables) -> (Ring, Azimuth, Trapped) {
         use crate::bsdf::{Bsdf, Context};
         use crate::models::coating::{Form, Layer, Sampling, Stack, TableRef};
         use crate::models::torrance_sparrow::{Masking, TorranceSparrow};
         let rings = mirror_rings(interface, eta, 16384);
         let ss = rings.ss;
         let mut t = tables.clone();
-        t.glossy = Some(std::sync::Arc::new(Inner { ring: None, trapped: None, energy: None, ..self.clone() }));
+        t.glossy =
+            Some(std::sync::Arc::new(Inner { ring: None, trapped: None, azimuth: None, energy: None, ..self.clone() }));
         let layer =
             [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ZERO, tables: Some(TableRef::fixed(&t)) }];
         let base = TorranceSparrow {
@@ -1470,6 +1517,8 @@ impl Inner {
         let norm: Ring = std::array::from_fn(|i| std::array::from_fn(|o| azimuth_norm(n[i][o])));
         let trapped = Trapped { m, n, norm, k: rings.k.max(1.0) };
         let mut closed = [[0.0f32; RING]; RING];
+        // The direct lobe's energy over the azimuth per (i, o).
+        let mut prof = vec![[0.0f32; PHI]; RING * RING];
         for (i, row) in closed.iter_mut().enumerate() {
             let xi = i as f32 * dx;
             let mu = (1.0 - xi * xi).clamp(1e-3, 1.0);
@@ -1483,12 +1532,14 @@ impl Inner {
                     let x = lo + (s as f32 + 0.5) * h;
                     let muo = (1.0 - x * x).max(1e-4);
                     let so = (1.0 - muo * muo).max(0.0).sqrt();
-                    for p in 0..PHI {
+                    for (p, pv) in prof[i * RING + o].iter_mut().enumerate() {
                         // φ over [0, π] (the lobe is even about the plane).
                         let phi = std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32;
                         let wo = Vec3::new(so * phi.cos(), so * phi.sin(), muo);
                         // dω = dμ dφ = 2x dx dφ, both halves of the circle.
-                        acc += (stack.eval(&ctx, wi, wo).x * 2.0 * x) as f64;
+                        let v = stack.eval(&ctx, wi, wo).x * 2.0 * x;
+                        acc += v as f64;
+                        *pv += v;
                     }
                 }
                 *v = (acc * (h as f64) * 2.0 * std::f64::consts::PI / PHI as f64) as f32;
@@ -1503,14 +1554,79 @@ impl Inner {
                 1.0
             }
         };
-        (std::array::from_fn(|i| std::array::from_fn(|o| (ratio(i, o) * ratio(o, i)).sqrt())), trapped)
+        // The azimuth: exp(b cos φ') (φ' from the mirror direction) with b
+        // such that the direct lobe's mean cos φ' in the ring is the traced
+        // single scattering's (bisection; the mean grows with b), b
+        // symmetrised, and the factor's mean over the ring's energy 1.
+        let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
+        let mean_cos = |pr: &[f32; PHI], b: f32| {
+            let (mut a, mut w) = (0.0f64, 0.0f64);
+            for (f, c) in pr.iter().zip(cphi) {
+                let e = (f * (b * c).exp()) as f64;
+                a += e * c as f64;
+                w += e;
+            }
+            if w > 0.0 {
+                (a / w) as f32
+            } else {
+                0.0
+            }
+        };
+        let solve = |i: usize, o: usize| {
+            let pr = &prof[i * RING + o];
+            let target = rings.c1_ss[i][o];
+            if closed[i][o] <= 1e-4 * peak || rings.ss[i][o] <= 0.0 {
+                return 0.0;
+            }
+            let (mut lo, mut hi) = (-AZIMUTH_B, AZIMUTH_B);
+            for _ in 0..32 {
+                let mid = 0.5 * (lo + hi);
+                if mean_cos(pr, mid) < target {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let b0: Ring = std::array::from_fn(|i| std::array::from_fn(|o| solve(i, o)));
+        let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| 0.5 * (b0[i][o] + b0[o][i])));
+        let norm1 = |i: usize, o: usize| {
+            let pr = &prof[i * RING + o];
+            let (mut a, mut w) = (0.0f64, 0.0f64);
+            for (f, c) in pr.iter().zip(cphi) {
+                a += *f as f64;
+                w += (f * (b[i][o] * c).exp()) as f64;
+            }
+            if w > 0.0 && a > 0.0 {
+                ((a / w) as f32).ln()
+            } else {
+                0.0
+            }
+        };
+        // ln N (interpolated beside b, see `Azimuth`).
+        let nb: Ring = std::array::from_fn(|i| std::array::from_fn(|o| 0.5 * (norm1(i, o) + norm1(o, i))));
+        (
+            std::array::from_fn(|i| std::array::from_fn(|o| (ratio(i, o) * ratio(o, i)).sqrt())),
+            Azimuth { b, ln_norm: nb },
+            trapped,
+        )
     }
 
     /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it), times the
-    /// ring ratio of [`Inner::ring`] where there is one.
+    /// ring ratio of [`Inner::ring`] and the azimuthal factor of
+    /// [`Inner::azimuth`] where there are (wi, wo outside).
     #[inline]
-    pub fn energy(&self, mu_i: f32, mu_o: f32) -> f32 {
-        let ring = self.ring.as_ref().map_or(1.0, |t| ring_at(t, mu_i, mu_o));
+    pub fn energy(&self, wi: Vec3, wo: Vec3) -> f32 {
+        let (mu_i, mu_o) = (wi.z, wo.z);
+        let mut ring = self.ring.as_ref().map_or(1.0, |t| ring_at(t, mu_i, mu_o));
+        if let Some(a) = &self.azimuth {
+            let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
+            if s2 > 1e-12 {
+                let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
+                ring *= (ring_at(&a.b, mu_i, mu_o) * c + ring_at(&a.ln_norm, mu_i, mu_o)).exp();
+            }
+        }
         match &self.energy {
             None => ring,
             Some(r) => (Compensation::lerp(r, mu_i) * Compensation::lerp(r, mu_o)).sqrt() * ring,
