@@ -260,7 +260,9 @@ fn default_form_meets_the_targets_over_a_beckmann_base() {
 /// 45 / 70° and the off caps +289 / +110 / +110 % (docs/slab-14a7403.txt);
 /// with a share constant over the angle the off cap at 0° was +15.3 ±
 /// 1.8 % (docs/slab-1276c39.txt); before the tracing the off cap at 70° was
-/// +46.9 ± 1.6 % (docs/slab-a6b2318.txt), now +1.5 ± 1.0 %. Every row.
+/// +46.9 ± 1.6 % (docs/slab-a6b2318.txt), now +5.5 ± 1.0 %, and the 45°
+/// one −11.7 ± 1.6 % before the azimuthal correction (docs/slab-c869f6e.txt),
+/// now +1.4 ± 1.8 % (docs/slab-3f6dc39.txt). Every row.
 #[test]
 fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
     let rows = every_measure("beckmann0.4-eta1.3-mirror", 4096);

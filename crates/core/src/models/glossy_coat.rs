@@ -89,7 +89,7 @@
 //!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
 //!   light inside is beyond the critical angle, and the Gaussian spread had
 //!   sent twice the single scattering 30–40° towards the normal (the
-//!   slab's off cap +46.9 %, now +1.5 %).
+//!   slab's off cap +46.9 %, now +5.5 %).
 //!
 //! Under GGX coats the mixture is not applied, and the shift only over a
 //! mirror or a nearly smooth base, at 0.12 of its size ([`shift_share`]):
@@ -132,7 +132,7 @@
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
-//! docs/slab-c869f6e.txt): all 123 glossy rows within the targets
+//! docs/slab-3f6dc39.txt): all 123 glossy rows within the targets
 //! (albedo 5 %, lobe 10 %) at 0/45/70°: coated gold, copper, silver,
 //! aluminium under GGX 0.05–0.1 coats, GGX 0.3 over GGX 0.1 copper and over
 //! Beckmann 0.2 copper, GGX 0.5 over GGX 0.2 and 0.3 copper and over a gold
@@ -140,10 +140,9 @@
 //! shift, now +8.3 %), Beckmann 0.5 over Beckmann 0.5 copper, Beckmann
 //! 0.4 / η 1.3 over Beckmann 0.2 aluminium, every row, and over an
 //! aluminium mirror, every row since it is traced (its 70° off cap +46.9 →
-//! +1.5 %, mirror cap −7.5 → +7.5 %, albedo −5.0 → +0.8 %; the 45° off cap
-//! −11.7 ± 1.6 %, within the target by its 2 se; docs/layered.md; before
-//! the mixture and the shift: mirror caps −8 to −13 %, off caps 2–4× the
-//! slab's). Beyond the slab's stacks (walk,
+//! +5.5 %, mirror cap −7.5 → +8.1 %, albedo −5.0 → +0.8 %, the 45° off cap
+//! −10.0 → +1.4 %; docs/layered.md; before the mixture and the shift:
+//! mirror caps −8 to −13 %, off caps 2–4× the slab's). Beyond the slab's stacks (walk,
 //! `glossy_probe -- physical 64 beck0.7`): Beckmann 0.5 over Beckmann 0.7
 //! copper, beyond h's nodes (α_b ≤ 0.5): albedo +8.5 / +4.7 % at 0 / 45°,
 //! 5° mirror cap +13.8 / +32.1 % (+8.7 / +4.7 and +16 / +32 before).
