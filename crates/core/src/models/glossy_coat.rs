@@ -1478,7 +1478,7 @@ impl Inner {
             [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ZERO, tables: Some(TableRef::fixed(&t)) }];
         let base = TorranceSparrow {
             distribution: Ggx::new(0.0, 0.0),
-            fresnel: FresnelTerm::Conductor { eta: Vec4::ZERO, k: Vec4::ONE },
+            fresnel: FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE),
             masking: Masking::Smith,
             sample_visible: true,
             specular: Vec4::ONE,
