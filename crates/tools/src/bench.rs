@@ -1233,13 +1233,13 @@ const CALL_PAIRS: &[(&str, &str, &str, &str)] = &[
 
 /// ns per call of a lamina plugin and a Mitsuba built-in, called through
 /// Mitsuba's BSDF interface in this process (lamina::host), single-threaded,
-/// side by side.
-#[derive(Clone, Debug)]
+/// side by side (or, as [`CallInstructions`], instructions per call).
+#[derive(Clone, Debug, PartialEq)]
 pub struct CallTiming {
     pub a: &'static str,
     pub b: &'static str,
     pub variant: &'static str,
-    /// (A, B) ns per eval_pdf and per sample.
+    /// (A, B) ns (instructions) per eval_pdf and per sample.
     pub eval_pdf: (f64, f64),
     pub sample: (f64, f64),
 }
@@ -1984,18 +1984,11 @@ pub fn call_loop(variant: &str, pair: usize) -> Result<(), String> {
 /// Instructions per call through Mitsuba's BSDF interface of one pair of
 /// [`CALL_PAIRS`] in one variant: inclusive Ir ÷ calls of each BSDF's
 /// `eval_pdf` and `sample` (lamina's adapter `LaminaBSDF`, the built-in's
-/// class), counted in one [`call_loop`] process.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CallInstructions {
-    pub variant: &'static str,
-    pub a: &'static str,
-    pub b: &'static str,
-    /// (A, B) instructions per eval_pdf and per sample.
-    pub eval_pdf: (f64, f64),
-    pub sample: (f64, f64),
-}
+/// class), counted in one [`call_loop`] process; a [`CallTiming`] whose
+/// figures are instructions, not ns.
+pub type CallInstructions = CallTiming;
 
-impl CallInstructions {
+impl CallTiming {
     /// Issue #15's per-call target of the eval_pdf ratio: the coat 1.2× roughplastic's
     /// in RGB and 1.5× in spectral, torrancesparrow 1.0× roughconductor's.
     pub fn eval_pdf_target(&self) -> f64 {

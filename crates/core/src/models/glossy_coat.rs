@@ -770,10 +770,11 @@ struct Rings {
 
 fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
     use crate::lobe::{sample_interface, Select};
+    use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
     let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, k: 0.0 };
-    // The R2 sequence (Roberts 2018) for the first interface, a xorshift
-    // for the rest.
+    // The R2 sequence (Roberts 2018) for the first interface, PCG32 (one
+    // stream per node) for the rest.
     const G: f64 = 1.324_717_957_244_746;
     let (a1, a2) = (1.0 / G, 1.0 / (G * G));
     let (mut kw, mut w_all) = (0.0f64, 0.0f64);
@@ -782,13 +783,8 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
         let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
-        let mut rng = 0x2545_f491_u32 ^ (i as u32 + 1).wrapping_mul(0x9e37_79b9);
-        let mut next = || {
-            rng ^= rng << 13;
-            rng ^= rng >> 17;
-            rng ^= rng << 5;
-            (rng >> 8) as f32 / (1u32 << 24) as f32
-        };
+        let mut rng = rand_pcg::Pcg32::seed_from_u64(i as u64 + 1);
+        let mut next = || rng.random::<f32>();
         for k in 0..n {
             let k = k as f64 + 0.5;
             let u = Vec2::new(fract(0.5 + a1 * k) as f32, fract(0.5 + a2 * k) as f32);
