@@ -1216,7 +1216,7 @@ pub fn timings_table(ts: &[PairTiming], o: &MitsubaOptions) -> String {
 }
 
 /// The BSDFs of [`PAIRS`] as Mitsuba XML, for per-call timing.
-const CALL_PAIRS: &[(&str, &str, &str, &str)] = &[
+pub const CALL_PAIRS: &[(&str, &str, &str, &str)] = &[
     (
         "roughcoating/lambert (local)",
         r#"<bsdf type="roughcoating"><string name="distribution" value="ggx"/><float name="alpha" value="0.2"/><float name="int_ior" value="1.5"/><bsdf type="lambert"><rgb name="reflectance" value="0.2, 0.45, 0.8"/></bsdf></bsdf>"#,
@@ -1286,9 +1286,16 @@ pub fn mitsuba_calls(o: &Options, variants: &[&'static str]) -> Result<Vec<CallT
 }
 
 pub fn calls_table(ts: &[CallTiming]) -> String {
-    let mut s = String::from(
-        "cost per call through Mitsuba's BSDF interface (this process, one thread, side by side, fastest of the rounds), ns:\n",
-    );
+    call_rows(
+        "cost per call through Mitsuba's BSDF interface (this process, one thread, side by side, fastest of the rounds), ns:",
+        ts,
+    )
+}
+
+/// `title`, then a row per pair of [`CALL_PAIRS`]: A, B and A/B of eval_pdf
+/// and of sample, and of both (ns or instructions per call).
+fn call_rows(title: &str, ts: &[CallTiming]) -> String {
+    let mut s = format!("{title}\n");
     let _ = writeln!(
         s,
         "{:<16} {:<30} {:<15} {:>9} {:>9} {:>6}   {:>9} {:>9} {:>6}   {:>6}",
@@ -1948,9 +1955,6 @@ pub fn instructions_part(o: &InstructionOptions) -> Result<(String, Option<Vec<I
     Ok((s, Some(counts)))
 }
 
-/// The number of pairs of the per-call table.
-pub const CALL_PAIRS_LEN: usize = CALL_PAIRS.len();
-
 /// How many times [`call_loop`] repeats its queries: about 2,300 calls of
 /// each method per BSDF (288 direction pairs and 384 samples a pass).
 pub const CALL_LOOP_PASSES: usize = 6;
@@ -2022,7 +2026,8 @@ pub fn call_instructions(o: &InstructionOptions) -> Result<Vec<CallInstructions>
             let profile = o.dir.join(format!("{tag}.callgrind"));
             let args: Vec<std::ffi::OsString> = vec!["call-loop".into(), variant.into(), i.to_string().into()];
             let (ca, cb) = (call_class(a), call_class(b));
-            let selected = |n: &str| n.contains(&format!("::{ca}<")) || n.contains(&format!("::{cb}<"));
+            let (sa, sb) = (format!("::{ca}<"), format!("::{cb}<"));
+            let selected = |n: &str| n.contains(&sa) || n.contains(&sb);
             let run = callgrind::run(&o.valgrind, &o.lamina, &args, &profile, &selected)?;
             let text = std::fs::read_to_string(&profile).map_err(|e| format!("{}: {e}", profile.display()))?;
             let per = |class: &'static str, method: &str| -> Result<f64, String> {
@@ -2049,29 +2054,10 @@ pub fn call_instructions(o: &InstructionOptions) -> Result<Vec<CallInstructions>
 
 /// The per-call instruction table, with issue #15's eval_pdf targets.
 pub fn call_instructions_table(cs: &[CallInstructions]) -> String {
-    let mut s = format!(
-        "instructions per call through Mitsuba's BSDF interface (callgrind, inclusive Ir ÷ calls of each BSDF's method; the per-call timing's queries, {CALL_LOOP_PASSES} passes, GGX 0.2):\n"
+    let mut s = call_rows(
+        &format!("instructions per call through Mitsuba's BSDF interface (callgrind, inclusive Ir ÷ calls of each BSDF's method; the per-call timing's queries, {CALL_LOOP_PASSES} passes, GGX 0.2):"),
+        cs,
     );
-    let _ = writeln!(
-        s,
-        "{:<16} {:<30} {:<15} {:>10} {:>9} {:>6}   {:>9} {:>9} {:>6}",
-        "variant", "A (lamina)", "B (Mitsuba)", "eval_pdf A", "B", "A/B", "sample A", "B", "A/B"
-    );
-    for c in cs {
-        let _ = writeln!(
-            s,
-            "{:<16} {:<30} {:<15} {:>10.1} {:>9.1} {:>6.3}   {:>9.1} {:>9.1} {:>6.3}",
-            c.variant,
-            c.a,
-            c.b,
-            c.eval_pdf.0,
-            c.eval_pdf.1,
-            c.eval_pdf.0 / c.eval_pdf.1,
-            c.sample.0,
-            c.sample.1,
-            c.sample.0 / c.sample.1
-        );
-    }
     for c in cs {
         let r = c.eval_pdf.0 / c.eval_pdf.1;
         let t = c.eval_pdf_target();

@@ -442,9 +442,9 @@ fn per_call_instruction_verdicts_and_the_call_loop() {
     assert!(t.contains("torrancesparrow / roughconductor: eval_pdf 1.007 (target ≤ 1: not met)"), "{t}");
     assert!(t.contains("eval_pdf 1.494 (target ≤ 1.5: met)"), "{t}");
     assert!(t.contains("0.833"), "sample ratio 500 / 600: {t}");
-    for pair in 0..bench::CALL_PAIRS_LEN {
+    for pair in 0..bench::CALL_PAIRS.len() {
         bench::call_loop("scalar_rgb", pair).expect("the call loop runs");
     }
-    let e = bench::call_loop("scalar_rgb", bench::CALL_PAIRS_LEN).unwrap_err();
+    let e = bench::call_loop("scalar_rgb", bench::CALL_PAIRS.len()).unwrap_err();
     assert!(e.contains("no call pair"), "{e}");
 }

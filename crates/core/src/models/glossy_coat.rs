@@ -880,8 +880,7 @@ impl Trapped {
     /// for a bright base, exactly f^k.
     #[inline]
     pub fn colour(&self, f: Spectrum) -> Spectrum {
-        let k = self.k;
-        Vec4::new(f.x.max(0.0).powf(k), f.y.max(0.0).powf(k), f.z.max(0.0).powf(k), f.w.max(0.0).powf(k))
+        f.max(Vec4::ZERO).map(|c| c.powf(self.k))
     }
 }
 
@@ -1519,8 +1518,7 @@ impl Inner {
             let mu = (1.0 - xi * xi).clamp(1e-3, 1.0);
             let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
             for (o, v) in row.iter_mut().enumerate() {
-                // The bin of node o over x, clamped to [0, 1].
-                let (lo, hi) = (((o as f32 - 0.5) * dx).max(0.0), ((o as f32 + 0.5) * dx).min(1.0));
+                let (lo, hi) = ring_bin(o);
                 let h = (hi - lo) / SUB as f32;
                 let mut acc = 0.0f64;
                 for s in 0..SUB {
