@@ -197,10 +197,15 @@ impl Distribution for Beckmann {
     fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
         let tan_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt() / cos_theta_i;
         let cot_i = tan_i.recip();
-        let maxval = libm::erff(cot_i);
+        // erf(cot θ) and erf(√(−ln u)) by Abramowitz and Stegun 7.1.26
+        // (|error| ≤ 1.5e-7, below the Newton steps' own tolerance), whose
+        // e^{−a²} is the exponential below and, for the second, u itself:
+        // libm's `erff` was about 120 instructions a call (docs/bench.md).
+        let e_cot = (-cot_i * cot_i).exp();
+        let maxval = 1.0 - erfc_factor(cot_i) * e_cot;
         let u = u.clamp(Vec2::splat(1e-6), Vec2::splat(1.0 - 1e-6));
-        let mut x = maxval - (maxval + 1.0) * libm::erff((-u.x.ln()).sqrt());
-        let ux = u.x * (1.0 + maxval + INV_SQRT_PI * tan_i * (-cot_i * cot_i).exp());
+        let mut x = maxval - (maxval + 1.0) * (1.0 - erfc_factor((-u.x.ln()).sqrt()) * u.x);
+        let ux = u.x * (1.0 + maxval + INV_SQRT_PI * tan_i * e_cot);
         for _ in 0..3 {
             let slope = erfinv(x);
             let value = 1.0 + x + INV_SQRT_PI * tan_i * (-slope * slope).exp() - ux;
@@ -277,11 +282,18 @@ impl Distribution for BeckmannExact {
 /// (a ≥ 4), 33 instructions a path vertex (docs/bench.md).
 #[inline(never)]
 fn beckmann_exact_g1(a: f32) -> f32 {
-    let t = 1.0 / (1.0 + 0.327_591_1 * a);
-    let p = t * (0.254_829_6 + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))));
     // Λ ≥ 0; the approximation's error may take a tiny Λ below it.
-    let lambda = (0.5 * (-a * a).exp() * (INV_SQRT_PI / a - p)).max(0.0);
+    let lambda = (0.5 * (-a * a).exp() * (INV_SQRT_PI / a - erfc_factor(a))).max(0.0);
     (1.0 + lambda).recip()
+}
+
+/// Abramowitz and Stegun 7.1.26: erfc(a) = P(t) e^{−a²} for a ≥ 0, with
+/// t = 1 / (1 + p a) and |erf's error| ≤ 1.5e-7; this returns P(t) (0 at
+/// a = ∞), the caller supplying e^{−a²}, which it often has already.
+#[inline]
+fn erfc_factor(a: f32) -> f32 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    t * (0.254_829_6 + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))))
 }
 
 /// GGX / Trowbridge–Reitz distribution.
@@ -469,6 +481,26 @@ mod tests {
             }
         }
         assert!(worst <= 4e-7, "worst relative error {worst}");
+    }
+
+    /// 7.1.26 as the sampler uses it, against f64's erf: within 5e-7
+    /// absolute over a ∈ [0, 6] (the formula's 1.5e-7 and f32's rounding
+    /// of its coefficients and steps; 4.1e-7 measured, at a = 0.251), and
+    /// 1 at ∞. The sampler's Newton steps solve for the slope against this
+    /// erf, so the error moves a sample's CDF by about that much.
+    #[test]
+    fn erf_7_1_26_against_f64() {
+        let mut worst = (0.0f64, 0.0);
+        for i in 0..=6000 {
+            let a = i as f32 / 1000.0;
+            let e = 1.0 - erfc_factor(a) * (-a * a).exp();
+            let d = (e as f64 - libm::erf(a as f64)).abs();
+            if d > worst.0 {
+                worst = (d, a);
+            }
+        }
+        assert!(worst.0 <= 5e-7, "worst error {worst:?}");
+        assert_eq!(1.0 - erfc_factor(f32::INFINITY) * 0.0, 1.0);
     }
 
     #[test]
