@@ -197,6 +197,21 @@ pub fn builtin() -> Vec<StackSpec> {
         "Beckmann 0.4 coat, η 1.3, over a smooth conductor (aluminium, Al)",
         coat("beckmann", 0.4, 1.3, json!({"type": "smoothconductor", "material": "Al"})),
     );
+    // Beckmann coats over mirrors beyond 0.4 / η 1.3 (traced too): a rough
+    // coat's peak at 70° and a smooth one's tail at 0° missed until the
+    // traced tables were pooled over both directions and the azimuth
+    // matched in two moments (docs/layered.md).
+    let mirror = |m: &str| json!({"type": "smoothconductor", "material": m});
+    for (a, eta, m, name) in
+        [(0.2, 1.5, "Ag", "silver"), (0.3, 1.3, "Cu", "copper"), (0.5, 1.5, "Cu", "copper"), (0.6, 1.5, "Au", "gold")]
+    {
+        let id = if eta == 1.5 { format!("beckmann{a}-mirror") } else { format!("beckmann{a}-eta{eta}-mirror") };
+        add(
+            &id,
+            &format!("Beckmann {a} coat, η {eta}, over a smooth conductor ({name}, {m})"),
+            coat("beckmann", a, eta, mirror(m)),
+        );
+    }
     add(
         "ggx0.5-mirror",
         "GGX 0.5 coat, η 1.5, over a smooth conductor (gold, Au)",

@@ -269,6 +269,23 @@ fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
     check_targets(&rows);
 }
 
+/// The traced mirror under a rough and a smooth Beckmann coat (0.6 over
+/// gold, 0.2 over silver, η 1.5): every target at 0, 45 and 70° (se ≈
+/// 0.1–0.3 % in albedo and the mirror caps, 0.4–2.5 % in the off caps at
+/// 4096 spp; the smooth coat's off cap at 0° is its dimmest, 0.003). With
+/// the traced tables symmetrised as plain means of the two directions
+/// (whose bins near the normal hold a path or none) and the direct lobe's
+/// azimuth matched in its mean cosine alone, the rough coat's mirror cap at
+/// 70° was +18.4 ± 0.2 % and the smooth coat's off cap at 0° −14.2 ± 1.8 %.
+#[test]
+fn default_form_meets_the_targets_over_mirrors_under_rough_and_smooth_beckmann_coats() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(&["beckmann0.6-mirror", "beckmann0.2-mirror"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 18);
+    check_targets(&rows);
+}
+
 /// A Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium: at 70° the
 /// lobe evaluated at Snell's directions was 11.8 % too dim in the mirror cap
 /// (docs/slab-14a7403.txt); at the interface's shifted directions every

@@ -82,8 +82,9 @@
 //!   (up to 64 times). The direct lobe, without the series, is multiplied
 //!   by the ratio of the traced single scattering's ring energies (summed
 //!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`])
-//!   and, within each ring, by exp(b cos φ′) renormalised so that its mean
-//!   azimuth is the traced one's ([`Azimuth`]), and the light trapped at
+//!   and, within each ring, by exp(b cos φ′ + b₂ cos 2φ′) renormalised so
+//!   that its mean cos φ′ and cos 2φ′ are the traced ones' ([`Azimuth`]),
+//!   and the light trapped at
 //!   first is a lobe of its own, its traced ring
 //!   mean, forward lean and number of bounces ([`Trapped`]), in place of
 //!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
@@ -693,21 +694,28 @@ pub struct Inner {
     pub azimuth: Option<Box<Azimuth>>,
 }
 
-/// Within the ring of (μi, μo), the direct lobe times exp(b cos φ′ + ln N),
-/// φ′ the azimuth of wo from the mirror direction, b such that the lobe's
-/// mean cos φ′ over the ring is the traced single scattering's, N keeping
-/// the ring's energy (both symmetric). ln N, not N, is interpolated beside
-/// b: interpolated apart, exp(b c) and N (e^−4 where b is 4) multiplied to
+/// Within the ring of (μi, μo), the direct lobe times exp(b cos φ′ + b₂ cos
+/// 2φ′ + ln N), φ′ the azimuth of wo from the mirror direction, (b, b₂)
+/// such that the lobe's mean cos φ′ and mean cos 2φ′ over the ring are the
+/// traced single scattering's (its lean and its width), N keeping the
+/// ring's energy (all three symmetric: the two directions' values weighted
+/// by their traced energies). ln N, not N, is interpolated beside b:
+/// interpolated apart, exp(b c) and N (e^−4 where b is 4) multiplied to
 /// several times 1 between nodes where b changes fast, and the walk's off
 /// caps came out 30–600 % too bright.
 ///
 /// Why: with the ring energies the traced ones, the direct lobe's spread in
 /// azimuth was still its own: under Beckmann 0.4 / η 1.3 over the aluminium
 /// mirror the slab's off cap at 45° was −11.7 ± 1.6 % (within the target by
-/// its 2 se), with this +1.4 %.
+/// its 2 se), with the mean cosine matched +1.4 %. With the lean alone the
+/// lobe stayed too narrow across the plane: under Beckmann 0.6 / η 1.5 over
+/// gold at 70° it was +25 % at the mirror direction and −30 % 20–30° across
+/// it (against the walk, 3° caps), and the slab's mirror cap +18.4 %; with
+/// the width matched too +3 % and −15 to −20 %, the slab's cap −0.8 %.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Azimuth {
     b: Ring,
+    b2: Ring,
     ln_norm: Ring,
 }
 
@@ -765,6 +773,8 @@ struct Rings {
     c1: Ring,
     /// The single scattering's mean cosine of the azimuth, as `c1`.
     c1_ss: Ring,
+    /// The single scattering's mean cosine of twice the azimuth.
+    c2_ss: Ring,
     k: f32,
 }
 
@@ -772,7 +782,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
-    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, k: 0.0 };
+    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, c2_ss: zero, k: 0.0 };
     // The R2 sequence (Roberts 2018) for the first interface, PCG32 (one
     // stream per node) for the rest.
     const G: f64 = 1.324_717_957_244_746;
@@ -783,6 +793,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
         let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
+        let mut c2_ss = [0.0f64; RING];
         let mut rng = rand_pcg::Pcg32::seed_from_u64(i as u64 + 1);
         let mut next = || rng.random::<f32>();
         for k in 0..n {
@@ -816,6 +827,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
                 if bounce == 0 {
                     ss[bin] += w as f64;
                     c1_ss[bin] += (w * c) as f64;
+                    c2_ss[bin] += (w * (2.0 * c * c - 1.0)) as f64;
                 } else {
                     ms[bin] += w as f64;
                     c1[bin] += (w * c) as f64;
@@ -830,6 +842,7 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
             r.ms[i][o] = (ms[o] / n as f64) as f32;
             r.c1[i][o] = if ms[o] > 0.0 { (c1[o] / ms[o]) as f32 } else { 0.0 };
             r.c1_ss[i][o] = if ss[o] > 0.0 { (c1_ss[o] / ss[o]) as f32 } else { 0.0 };
+            r.c2_ss[i][o] = if ss[o] > 0.0 { (c2_ss[o] / ss[o]) as f32 } else { 0.0 };
         }
     }
     r.k = if w_all > 0.0 { (kw / w_all) as f32 } else { 2.0 };
@@ -844,16 +857,23 @@ fn ring_bin(o: usize) -> (f32, f32) {
 
 /// The light a mirror under a Beckmann coat traps at first and sends out
 /// later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
-/// f (symmetric), A = ((1 + cos φ) / 2)^n / m(n) its azimuthal shape (φ
-/// from the mirror direction; mean 1 over φ, so the ring energies are M's;
-/// n from the lean c1 as n = c1 / (1 − c1), whose mean cosine is c1;
-/// symmetric), and the base's Fresnel to the power `k`, the mean number of
-/// mirror bounces.
+/// f, A = e^{κ (cos φ − 1)} N its azimuthal shape (φ from the mirror
+/// direction; a von Mises law, N = 1 / the mean of e^{κ (cos φ − 1)} over φ,
+/// so the ring energies are M's; κ such that its mean cos φ is the traced
+/// lean c1), and the base's Fresnel to the power `k`, the mean number of
+/// mirror bounces. M and c1 are pooled over both directions (reciprocal)
+/// and over the neighbouring nodes ([`smoothed`]): a node's trapped light is
+/// a few hundred of its paths.
+///
+/// Why von Mises: the shape ((1 + cos φ) / 2)^n it replaced (n = c1 / (1 −
+/// c1)) is 0 straight behind for any lean; the walk's trapped light under
+/// Beckmann 0.3 / η 1.3 at 20° is about as bright behind as ahead, and
+/// there the slab's off cap was −16.5 ± 2.4 %.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trapped {
     m: Ring,
-    n: Ring,
-    norm: Ring,
+    kappa: Ring,
+    ln_norm: Ring,
     pub k: f32,
 }
 
@@ -865,11 +885,10 @@ impl Trapped {
         if m <= 0.0 {
             return 0.0;
         }
-        let n = ring_at(&self.n, wi.z, wo.z);
         let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
-        let a = if n > 1e-3 && s2 > 1e-12 {
+        let a = if s2 > 1e-12 {
             let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
-            (0.5 * (1.0 + c)).max(0.0).powf(n) * ring_at(&self.norm, wi.z, wo.z)
+            (ring_at(&self.kappa, wi.z, wo.z) * (c - 1.0) + ring_at(&self.ln_norm, wi.z, wo.z)).exp()
         } else {
             1.0
         };
@@ -884,16 +903,47 @@ impl Trapped {
     }
 }
 
-/// 1 / the mean over φ of ((1 + cos φ) / 2)^n (= sqrt(π) Γ(n + 1) /
-/// Γ(n + 1/2)), by a midpoint rule (256 points); built once per table node.
-fn azimuth_norm(n: f32) -> f32 {
+/// The von Mises κ whose mean cos φ is `c` (|c| ≤ 0.95, bisection over
+/// |κ| ≤ 40), and ln N, N = 1 / the mean over φ of e^{κ (cos φ − 1)}
+/// (midpoint rule, 256 points); built once per table node.
+fn von_mises(c: f32) -> (f32, f32) {
     const K: usize = 256;
-    let mut acc = 0.0f64;
-    for j in 0..K {
-        let phi = std::f64::consts::PI * (j as f64 + 0.5) / K as f64;
-        acc += (0.5 * (1.0 + phi.cos())).powf(n as f64);
+    let moments = |kappa: f64| {
+        let (mut w, mut m) = (0.0f64, 0.0f64);
+        for j in 0..K {
+            let cp = (std::f64::consts::PI * (j as f64 + 0.5) / K as f64).cos();
+            let e = (kappa * (cp - 1.0)).exp();
+            w += e;
+            m += e * cp;
+        }
+        (w / K as f64, m / w.max(1e-300))
+    };
+    let c = c.clamp(-0.95, 0.95) as f64;
+    let (mut lo, mut hi) = (-40.0f64, 40.0f64);
+    for _ in 0..48 {
+        let mid = 0.5 * (lo + hi);
+        if moments(mid).1 < c {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
     }
-    (K as f64 / acc.max(1e-12)) as f32
+    let kappa = 0.5 * (lo + hi);
+    (kappa as f32, -moments(kappa).0.ln() as f32)
+}
+
+/// Σ over the nodes (i′, o′) next to (i, o) (|i′ − i|, |o′ − o| ≤ 1, weights
+/// 1 2 1 in each axis) of f(i′, o′) + f(o′, i′): a table's sums pooled over
+/// both directions and smoothed.
+fn smoothed(f: &dyn Fn(usize, usize) -> f64, i: usize, o: usize) -> f64 {
+    let mut acc = 0.0;
+    for a in i.saturating_sub(1)..=(i + 1).min(RING - 1) {
+        for b in o.saturating_sub(1)..=(o + 1).min(RING - 1) {
+            let w = (if a == i { 2.0 } else { 1.0 }) * (if b == o { 2.0 } else { 1.0 });
+            acc += w * (f(a, b) + f(b, a));
+        }
+    }
+    acc
 }
 
 /// The share of the interface's mean refraction shift by which a Beckmann
@@ -1447,10 +1497,20 @@ impl Inner {
     /// `interface` with this interface's direct lobe (its shift and mixture
     /// set, no series, no energy ratio): the single scattering's ring
     /// energies ([`mirror_rings`]) over the direct lobe's over the same
-    /// bins (midpoint rule over x and the azimuth), the ratio's geometric
-    /// mean with its transpose (reciprocal), clamped to [1/4, 4], 1 where
-    /// the direct lobe carries next to nothing; and [`Trapped`] from the
-    /// rest of the traced light.
+    /// bins (midpoint rule over x and the azimuth), both directions pooled
+    /// (the sum of the two traced energies over the sum of the two closed
+    /// ones: reciprocal), clamped to [1/4, 4], 1 where the direct lobe
+    /// carries next to nothing; and [`Trapped`] from the rest of the traced
+    /// light, its ring mean pooled likewise (the two energies over the two
+    /// bins' ∫ cos dω).
+    ///
+    /// Pooled, each direction counts by the paths it traced into the bin:
+    /// the bins next to the normal are small (bin 0 holds 0.1 % of the
+    /// cosine-weighted hemisphere): the trapped light's estimates into the
+    /// normal's bin were 0 in 12 of the 23 other nodes (a path or none), a
+    /// plain mean of the two directions halved them, and under Beckmann 0.2 /
+    /// η 1.5 over silver
+    /// the slab's off cap at 0° was −14.2 ± 1.8 % (now −2.2 ± 2.1 %).
     ///
     /// Why: at 70° under Beckmann 0.4 / η 1.3 the light inside (about 52°
     /// from the normal) is beyond the critical angle (50.3°): it leaves at
@@ -1491,25 +1551,31 @@ impl Inner {
         const PHI: usize = 48;
         let dx = 1.0 / (RING - 1) as f32;
         // The trapped light: M, the ring mean of f, ∫ f·cos dω over the bin
-        // over ∫ cos dω = π (μ_hi² − μ_lo²), symmetrised; its lean and n.
+        // over ∫ cos dω = π (μ_hi² − μ_lo²), and its lean, pooled and
+        // smoothed ([`smoothed`]).
         let cos_area = |o: usize| {
             let (lo, hi) = ring_bin(o);
             let (mu_lo, mu_hi) = (1.0 - hi * hi, 1.0 - lo * lo);
             std::f32::consts::PI * (mu_hi * mu_hi - mu_lo * mu_lo)
         };
+        let ms = |i: usize, o: usize| rings.ms[i][o] as f64;
         let m: Ring = std::array::from_fn(|i| {
-            std::array::from_fn(|o| 0.5 * (rings.ms[i][o] / cos_area(o) + rings.ms[o][i] / cos_area(i)))
+            std::array::from_fn(|o| (smoothed(&ms, i, o) / smoothed(&|_, o| cos_area(o) as f64, i, o)) as f32)
         });
-        let n: Ring = std::array::from_fn(|i| {
+        let lean: Ring = std::array::from_fn(|i| {
             std::array::from_fn(|o| {
-                let (wa, wb) = (rings.ms[i][o], rings.ms[o][i]);
-                let c = if wa + wb > 0.0 { (rings.c1[i][o] * wa + rings.c1[o][i] * wb) / (wa + wb) } else { 0.0 };
-                let c = c.clamp(0.0, 0.95);
-                c / (1.0 - c)
+                let w = smoothed(&ms, i, o);
+                if w > 0.0 {
+                    (smoothed(&|i, o| ms(i, o) * rings.c1[i][o] as f64, i, o) / w) as f32
+                } else {
+                    0.0
+                }
             })
         });
-        let norm: Ring = std::array::from_fn(|i| std::array::from_fn(|o| azimuth_norm(n[i][o])));
-        let trapped = Trapped { m, n, norm, k: rings.k.max(1.0) };
+        let vm: Vec<(f32, f32)> = lean.iter().flatten().map(|&c| von_mises(c)).collect();
+        let kappa: Ring = std::array::from_fn(|i| std::array::from_fn(|o| vm[i * RING + o].0));
+        let ln_norm: Ring = std::array::from_fn(|i| std::array::from_fn(|o| vm[i * RING + o].1));
+        let trapped = Trapped { m, kappa, ln_norm, k: rings.k.max(1.0) };
         let mut closed = [[0.0f32; RING]; RING];
         // The direct lobe's energy over the azimuth per (i, o).
         let mut prof = vec![[0.0f32; PHI]; RING * RING];
@@ -1540,9 +1606,9 @@ impl Inner {
         }
         let peak = closed.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
         let ratio = |i: usize, o: usize| {
-            let c = closed[i][o];
-            if c > 1e-4 * peak && c > 0.0 {
-                (ss[i][o] / c).clamp(0.25, 4.0)
+            let c = closed[i][o] + closed[o][i];
+            if c > 1e-4 * peak {
+                ((ss[i][o] + ss[o][i]) / c).clamp(0.25, 4.0)
             } else {
                 1.0
             }
@@ -1552,44 +1618,70 @@ impl Inner {
         // single scattering's (bisection; the mean grows with b), b
         // symmetrised, and the factor's mean over the ring's energy 1.
         let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
-        let mean_cos = |pr: &[f32; PHI], b: f32| {
-            let (mut a, mut w) = (0.0f64, 0.0f64);
-            for (f, c) in pr.iter().zip(cphi) {
-                let e = (f * (b * c).exp()) as f64;
-                a += e * c as f64;
-                w += e;
+        // (b1, b2) minimising the convex ln Σ f e^{b1 c + b2 c2} − b1 t1 −
+        // b2 t2 (its minimum matches both means): damped Newton steps, the
+        // Hessian the tilted profile's covariance of (c, c2), b kept in
+        // the box |b| ≤ AZIMUTH_B (a noisy target beyond what the profile
+        // can reach stops at the box).
+        let solve = |i: usize, o: usize| -> (f32, f32) {
+            let pr = &prof[i * RING + o];
+            if closed[i][o] <= 1e-4 * peak || rings.ss[i][o] <= 0.0 {
+                return (0.0, 0.0);
             }
+            let (t1, t2) = (rings.c1_ss[i][o] as f64, rings.c2_ss[i][o] as f64);
+            let (mut b1, mut b2) = (0.0f64, 0.0f64);
+            for _ in 0..40 {
+                let (mut w, mut m1, mut m2, mut s11, mut s12, mut s22) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
+                for (f, c) in pr.iter().zip(cphi) {
+                    let (c, c2) = (c as f64, 2.0 * (c as f64) * (c as f64) - 1.0);
+                    let e = *f as f64 * (b1 * c + b2 * c2).exp();
+                    w += e;
+                    m1 += e * c;
+                    m2 += e * c2;
+                    s11 += e * c * c;
+                    s12 += e * c * c2;
+                    s22 += e * c2 * c2;
+                }
+                if w <= 0.0 {
+                    return (0.0, 0.0);
+                }
+                let (m1, m2) = (m1 / w, m2 / w);
+                let (h11, h12, h22) = (s11 / w - m1 * m1 + 1e-6, s12 / w - m1 * m2, s22 / w - m2 * m2 + 1e-6);
+                let (g1, g2) = (m1 - t1, m2 - t2);
+                let det = h11 * h22 - h12 * h12;
+                if det <= 0.0 {
+                    break;
+                }
+                let (d1, d2) = ((h22 * g1 - h12 * g2) / det, (h11 * g2 - h12 * g1) / det);
+                // At most a step of 1 in either (the Newton step of a flat
+                // profile can overshoot far).
+                let k = 1.0f64.min(1.0 / d1.abs().max(d2.abs()).max(1e-12));
+                let lim = AZIMUTH_B as f64;
+                b1 = (b1 - k * d1).clamp(-lim, lim);
+                b2 = (b2 - k * d2).clamp(-lim, lim);
+                if g1.abs().max(g2.abs()) < 1e-5 {
+                    break;
+                }
+            }
+            (b1 as f32, b2 as f32)
+        };
+        let b0: Vec<(f32, f32)> = (0..RING * RING).map(|k| solve(k / RING, k % RING)).collect();
+        let pool = |t: &dyn Fn(usize, usize) -> f32, i: usize, o: usize| {
+            let w = ss[i][o] + ss[o][i];
             if w > 0.0 {
-                (a / w) as f32
+                (t(i, o) * ss[i][o] + t(o, i) * ss[o][i]) / w
             } else {
                 0.0
             }
         };
-        let solve = |i: usize, o: usize| {
-            let pr = &prof[i * RING + o];
-            let target = rings.c1_ss[i][o];
-            if closed[i][o] <= 1e-4 * peak || rings.ss[i][o] <= 0.0 {
-                return 0.0;
-            }
-            let (mut lo, mut hi) = (-AZIMUTH_B, AZIMUTH_B);
-            for _ in 0..32 {
-                let mid = 0.5 * (lo + hi);
-                if mean_cos(pr, mid) < target {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            0.5 * (lo + hi)
-        };
-        let b0: Ring = std::array::from_fn(|i| std::array::from_fn(|o| solve(i, o)));
-        let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| 0.5 * (b0[i][o] + b0[o][i])));
+        let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o].0, i, o)));
+        let b2: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o].1, i, o)));
         let norm1 = |i: usize, o: usize| {
             let pr = &prof[i * RING + o];
             let (mut a, mut w) = (0.0f64, 0.0f64);
             for (f, c) in pr.iter().zip(cphi) {
                 a += *f as f64;
-                w += (f * (b[i][o] * c).exp()) as f64;
+                w += (f * (b[i][o] * c + b2[i][o] * (2.0 * c * c - 1.0)).exp()) as f64;
             }
             if w > 0.0 && a > 0.0 {
                 ((a / w) as f32).ln()
@@ -1598,12 +1690,8 @@ impl Inner {
             }
         };
         // ln N (interpolated beside b, see `Azimuth`).
-        let nb: Ring = std::array::from_fn(|i| std::array::from_fn(|o| 0.5 * (norm1(i, o) + norm1(o, i))));
-        (
-            std::array::from_fn(|i| std::array::from_fn(|o| (ratio(i, o) * ratio(o, i)).sqrt())),
-            Azimuth { b, ln_norm: nb },
-            trapped,
-        )
+        let nb: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&norm1, i, o)));
+        (std::array::from_fn(|i| std::array::from_fn(|o| ratio(i, o))), Azimuth { b, b2, ln_norm: nb }, trapped)
     }
 
     /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it), times the
@@ -1617,7 +1705,10 @@ impl Inner {
             let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
             if s2 > 1e-12 {
                 let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
-                ring *= (ring_at(&a.b, mu_i, mu_o) * c + ring_at(&a.ln_norm, mu_i, mu_o)).exp();
+                let c2 = 2.0 * c * c - 1.0;
+                ring *=
+                    (ring_at(&a.b, mu_i, mu_o) * c + ring_at(&a.b2, mu_i, mu_o) * c2 + ring_at(&a.ln_norm, mu_i, mu_o))
+                        .exp();
             }
         }
         match &self.energy {
