@@ -195,24 +195,7 @@ impl Distribution for Beckmann {
         (3.535 * a + 2.181 * a2) / (1.0 + 2.276 * a + 2.577 * a2)
     }
     fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
-        let tan_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt() / cos_theta_i;
-        let cot_i = tan_i.recip();
-        // erf(cot θ) and erf(√(−ln u)) by Abramowitz and Stegun 7.1.26
-        // (|error| ≤ 1.5e-7, below the Newton steps' own tolerance), whose
-        // e^{−a²} is the exponential below and, for the second, u itself:
-        // libm's `erff` was about 120 instructions a call (docs/bench.md).
-        let e_cot = (-cot_i * cot_i).exp();
-        let maxval = 1.0 - erfc_factor(cot_i) * e_cot;
-        let u = u.clamp(Vec2::splat(1e-6), Vec2::splat(1.0 - 1e-6));
-        let mut x = maxval - (maxval + 1.0) * (1.0 - erfc_factor((-u.x.ln()).sqrt()) * u.x);
-        let ux = u.x * (1.0 + maxval + INV_SQRT_PI * tan_i * e_cot);
-        for _ in 0..3 {
-            let slope = erfinv(x);
-            let value = 1.0 + x + INV_SQRT_PI * tan_i * (-slope * slope).exp() - ux;
-            let derivative = 1.0 - slope * tan_i;
-            x -= value / derivative;
-        }
-        Vec2::new(erfinv(x), erfinv(2.0 * u.y - 1.0))
+        beckmann_visible_11::<false>(cos_theta_i, u)
     }
     #[inline]
     fn sample_theta(alpha2: f32, u: f32) -> f32 {
@@ -269,12 +252,41 @@ impl Distribution for BeckmannExact {
         beckmann_exact_g1(a)
     }
     fn sample_visible_11(cos_theta_i: f32, u: Vec2) -> Vec2 {
-        Beckmann::sample_visible_11(cos_theta_i, u)
+        beckmann_visible_11::<true>(cos_theta_i, u)
     }
     #[inline]
     fn sample_theta(alpha2: f32, u: f32) -> f32 {
         Beckmann::sample_theta(alpha2, u)
     }
+}
+
+/// Beckmann's visible slopes at cos θi = `cos_theta_i` from `u` (Jakob's
+/// inversion, as Mitsuba's `roughconductor`: an initial guess from
+/// erf(√(−ln u)) refined by three Newton steps on the slopes' CDF, which
+/// holds erf(cot θ)). In the coats ([`BeckmannExact`], `FAST`) both erfs
+/// are Abramowitz and Stegun 7.1.26 (|error| ≤ 1.5e-7, 4e-7 in f32) with
+/// the exponentials the sampler has anyway (e^{−cot²θ}, and e^{ln u} = u):
+/// libm's `erff` was about 120 instructions a call (docs/bench.md). Where
+/// the sample must equal Mitsuba's ([`Beckmann`]) both stay libm's: three
+/// Newton steps do not take a grazing sample from 7.1.26's guess to the
+/// same root, and its weight moved by 1e-4 relative (`builtin.rs`).
+fn beckmann_visible_11<const FAST: bool>(cos_theta_i: f32, u: Vec2) -> Vec2 {
+    let tan_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt() / cos_theta_i;
+    let cot_i = tan_i.recip();
+    let e_cot = (-cot_i * cot_i).exp();
+    let maxval = if FAST { 1.0 - erfc_factor(cot_i) * e_cot } else { libm::erff(cot_i) };
+    let u = u.clamp(Vec2::splat(1e-6), Vec2::splat(1.0 - 1e-6));
+    let a = (-u.x.ln()).sqrt();
+    let erf_a = if FAST { 1.0 - erfc_factor(a) * u.x } else { libm::erff(a) };
+    let mut x = maxval - (maxval + 1.0) * erf_a;
+    let ux = u.x * (1.0 + maxval + INV_SQRT_PI * tan_i * e_cot);
+    for _ in 0..3 {
+        let slope = erfinv(x);
+        let value = 1.0 + x + INV_SQRT_PI * tan_i * (-slope * slope).exp() - ux;
+        let derivative = 1.0 - slope * tan_i;
+        x -= value / derivative;
+    }
+    Vec2::new(erfinv(x), erfinv(2.0 * u.y - 1.0))
 }
 
 /// [`BeckmannExact`]'s G1 at a = 1 / (α tan θ) < 4, out of line: inlined
