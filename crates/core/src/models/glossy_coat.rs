@@ -77,9 +77,11 @@
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
 //!   direct lobe over a white base each way, 512 points per entry), applied
 //!   as sqrt(r(μi) r(μo)); but
-//! - a mirror under a Beckmann coat is traced instead, per material: the
-//!   interface sampled as the walk samples it, in, the mirror, out or back
-//!   (up to 64 times). The direct lobe, without the series, is multiplied
+//! - a mirror under a Beckmann coat, and any base of constant roughness
+//!   under a GGX coat of α ≥ [`TRACE_GGX`], is traced instead, per
+//!   material: the interface sampled as the walk samples it, in, the base
+//!   (the mirror, or a sample of the white rough base), out or back (up to
+//!   64 times). The direct lobe, without the series, is multiplied
 //!   by the ratio of the traced single scattering's ring energies (summed
 //!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`])
 //!   and, within each ring, by exp(b cos φ′ + b₂ cos 2φ′) renormalised so
@@ -90,7 +92,9 @@
 //!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
 //!   light inside is beyond the critical angle, and the Gaussian spread had
 //!   sent twice the single scattering 30–40° towards the normal (the
-//!   slab's off cap +46.9 %, now +5.5 %).
+//!   slab's off cap +46.9 %, now +5.5 %); at 80° under GGX 0.3–0.5 coats
+//!   over GGX 0–0.2 metals the closed lobe was 11–26 % too bright 30° off
+//!   the mirror direction (now within ±7 %).
 //!
 //! Under GGX coats the mixture is not applied, and the shift only over a
 //! mirror or a nearly smooth base, at 0.12 of its size ([`shift_share`]):
@@ -674,9 +678,11 @@ pub struct Inner {
     /// normal than Snell's (times [`shift_share`]); see [`Inner::shifted`].
     /// (Boxed: only those layers carry it.)
     pub shift: Option<Box<Shift>>,
-    /// For a mirror under a Beckmann coat: over pairs of outside angles
-    /// (μi, μo), the ratio of the single scattering's ring energy (the
-    /// light that enters, meets the mirror once and leaves at its first
+    /// For a traced base (a mirror under a Beckmann coat, any base of
+    /// constant roughness under a GGX coat of α ≥ [`TRACE_GGX`]): over
+    /// pairs of outside angles (μi, μo), the ratio of the single
+    /// scattering's ring energy (the light that enters, meets the base once
+    /// and leaves at its first
     /// arrival, summed over the azimuth of wo, traced through the
     /// interface's microfacets, [`mirror_rings`]) to the direct lobe's,
     /// symmetric; the direct lobe is multiplied by it ([`Inner::energy`]).
@@ -732,7 +738,16 @@ pub const RING: usize = 24;
 /// k / (RING − 1).
 pub type Ring = [[f32; RING]; RING];
 
-/// Whether a mirror under a Beckmann coat is traced ([`Inner::ring`],
+/// The GGX coat roughness from which a glossy base under it is traced
+/// ([`Inner::ring`]). Below it the closed lobe is kept: against the walk
+/// (`glossy_grid`, copper), tracing took GGX 0.05 and 0.1 coats over GGX
+/// 0.05 copper from +2.3 / +12.0 % to −18.6 / −11.1 % in the off cap at 80°
+/// (their narrow lobes and small off caps ask for finer tables), while GGX
+/// 0.3 and 0.5 coats over GGX 0–0.2 copper went from +11 to +26 % to
+/// within ±7 %.
+pub const TRACE_GGX: f32 = 0.2;
+
+/// Whether the traced bases are traced ([`Inner::ring`],
 /// [`Inner::trapped`]): 0 not (the energy ratio and the separable
 /// compensation, as before), 2 traced without [`Inner::azimuth`], anything
 /// else or negative (the default) traced; for the examples (`GLOSSY_RING`).
@@ -756,9 +771,11 @@ fn ring_at(t: &Ring, mu1: f32, mu2: f32) -> f32 {
     r0 * (1.0 - s) + r1 * s
 }
 
-/// What a white mirror under `interface` (relative IOR `eta`) sends back,
-/// traced through the microfacets (the random walk's interface sampling):
-/// light enters (visible normals, weight (1 − F) G1), meets the mirror and
+/// What a white mirror (`base` None) or a white rough base under
+/// `interface` (relative IOR `eta`) sends back, traced through the
+/// microfacets (the random walk's interface sampling, the base's own
+/// sampler): light enters (visible normals, weight (1 − F) G1), meets the
+/// base and
 /// arrives at the interface from inside, where it leaves or is reflected
 /// (with probability F; total internal reflection included) back to the
 /// mirror, up to 64 times. Per node μi of [`Ring`] (`n` points each), over
@@ -766,7 +783,7 @@ fn ring_at(t: &Ring, mu1: f32, mu2: f32) -> f32 {
 /// the light that leaves at its first arrival (single scattering); `ms`, of
 /// the rest (trapped at first, it leaves later); `c1`, the rest's mean
 /// cosine of the azimuth of wo from the mirror direction (its forward
-/// lean); `k`, the rest's mean number of mirror bounces.
+/// lean); `k`, the rest's mean number of base bounces.
 struct Rings {
     ss: Ring,
     ms: Ring,
@@ -778,15 +795,18 @@ struct Rings {
     k: f32,
 }
 
-fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
+fn mirror_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
     let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, c2_ss: zero, k: 0.0 };
-    // The R2 sequence (Roberts 2018) for the first interface, PCG32 (one
-    // stream per node) for the rest.
-    const G: f64 = 1.324_717_957_244_746;
-    let (a1, a2) = (1.0 / G, 1.0 / (G * G));
+    // The R8 sequence (Roberts 2018: the generalised golden ratio of eight
+    // dimensions) for the single scattering's eight random numbers (the
+    // entry's two, the base's three, the exit's three), PCG32 (one stream
+    // per node) for the bounces after it: with PCG32 for all but the entry
+    // the ring energies next to the normal were 10 % off at 16384 paths
+    // under GGX 0.5 over GGX 0.1 (against 262144).
+    let a = r_alphas::<8>();
     let (mut kw, mut w_all) = (0.0f64, 0.0f64);
     for i in 0..RING {
         let x = i as f32 / (RING - 1) as f32;
@@ -795,10 +815,18 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
         let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
         let mut c2_ss = [0.0f64; RING];
         let mut rng = rand_pcg::Pcg32::seed_from_u64(i as u64 + 1);
-        let mut next = || rng.random::<f32>();
         for k in 0..n {
             let k = k as f64 + 0.5;
-            let u = Vec2::new(fract(0.5 + a1 * k) as f32, fract(0.5 + a2 * k) as f32);
+            let q: [f32; 8] = std::array::from_fn(|j| fract(0.5 + a[j] * k) as f32);
+            // The first bounce's three numbers at `at` of q, later ones PCG32's.
+            let next3 = |rng: &mut rand_pcg::Pcg32, bounce: u32, at: usize| -> [f32; 3] {
+                if bounce == 0 {
+                    [q[at], q[at + 1], q[at + 2]]
+                } else {
+                    [rng.random::<f32>(), rng.random::<f32>(), rng.random::<f32>()]
+                }
+            };
+            let u = Vec2::new(q[0], q[1]);
             let Some(s) = sample_interface(&interface, wi, eta, u, 0.0, Select::Transmit) else {
                 continue;
             };
@@ -809,9 +837,24 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
             let mut d = s.dir;
             let mut w = s.weight;
             for bounce in 0..64u32 {
-                let a = Vec3::new(d.x, d.y, -d.z);
-                let Some(t) =
-                    sample_interface(&interface, a, 1.0 / eta, Vec2::new(next(), next()), next(), Select::Fresnel)
+                // The base: the mirror, or a sample of the white rough base
+                // from −d (its weight f·cos/pdf).
+                let a = match base {
+                    None => Vec3::new(d.x, d.y, -d.z),
+                    Some(b) => {
+                        let ctx = crate::bsdf::Context::default();
+                        let r = next3(&mut rng, bounce, 2);
+                        match b.sample(&ctx, -d, r[0], Vec2::new(r[1], r[2])) {
+                            Some(x) if x.wo.z > 0.0 && x.weight.x > 0.0 => {
+                                w *= x.weight.x;
+                                x.wo
+                            }
+                            _ => break,
+                        }
+                    }
+                };
+                let r = next3(&mut rng, bounce, 5);
+                let Some(t) = sample_interface(&interface, a, 1.0 / eta, Vec2::new(r[0], r[1]), r[2], Select::Fresnel)
                 else {
                     break;
                 };
@@ -849,6 +892,16 @@ fn mirror_rings(interface: Interface, eta: f32, n: usize) -> Rings {
     r
 }
 
+/// The steps 1/φ^j (j = 1..D) of Roberts' R_D sequence, φ the positive root
+/// of x^{D+1} = x + 1 (Newton's method from 2).
+fn r_alphas<const D: usize>() -> [f64; D] {
+    let mut g = 2.0f64;
+    for _ in 0..64 {
+        g -= (g.powi(D as i32 + 1) - g - 1.0) / ((D as f64 + 1.0) * g.powi(D as i32) - 1.0);
+    }
+    std::array::from_fn(|j| g.powi(-(j as i32 + 1)))
+}
+
 /// The bin of node o over x = sqrt(1 − μ): [lo, hi], clamped to [0, 1].
 fn ring_bin(o: usize) -> (f32, f32) {
     let dx = 1.0 / (RING - 1) as f32;
@@ -861,7 +914,7 @@ fn ring_bin(o: usize) -> (f32, f32) {
 /// direction; a von Mises law, N = 1 / the mean of e^{κ (cos φ − 1)} over φ,
 /// so the ring energies are M's; κ such that its mean cos φ is the traced
 /// lean c1), and the base's Fresnel to the power `k`, the mean number of
-/// mirror bounces. M and c1 are pooled over both directions (reciprocal)
+/// base bounces. M and c1 are pooled over both directions (reciprocal)
 /// and over the neighbouring nodes ([`smoothed`]): a node's trapped light is
 /// a few hundred of its paths.
 ///
@@ -1337,7 +1390,16 @@ impl Inner {
         if matches!(interface, Interface::Ggx(_)) {
             self.shift = shift_table(interface, eta, shift_share(true, alpha));
         }
-        if (mix > 0.0 && ggx) || self.shift.is_some() {
+        // Under a GGX coat of roughness ≥ TRACE_GGX every base of constant
+        // roughness is traced (`Inner::ring`, `Inner::trapped`, as a mirror
+        // under a Beckmann coat below): at 80° the closed lobe of GGX
+        // 0.3–0.5 coats over GGX 0–0.2 bases was 11–26 % too bright 30° off
+        // the mirror direction (the slab's off caps) and the albedo 6 % too
+        // bright.
+        let forced = f32::from_bits(RING_FORCED.load(std::sync::atomic::Ordering::Relaxed));
+        if forced != 0.0 && matches!(interface, Interface::Ggx(_)) && interface_alpha(interface) >= TRACE_GGX {
+            self.trace(interface, eta, tables, ggx, alpha, forced);
+        } else if (mix > 0.0 && ggx) || self.shift.is_some() {
             let direct = |inner: &Inner| -> [f32; COMP_RES] {
                 let mut t = tables.clone();
                 t.glossy = Some(std::sync::Arc::new(inner.clone()));
@@ -1358,19 +1420,12 @@ impl Inner {
                 })
             };
             self.mix = if ggx { mix } else { 0.0 };
-            let forced = f32::from_bits(RING_FORCED.load(std::sync::atomic::Ordering::Relaxed));
             if self.mix > 0.0 && forced != 0.0 {
                 // A mirror under a Beckmann coat: the direct lobe's ring
                 // energies are the traced single scattering's, the light
                 // trapped at first is traced too (`Inner::ring`,
                 // `Inner::trapped`); no energy ratio.
-                self.traced = true;
-                let (ring, azimuth, trapped) = self.ring_table(interface, eta, tables);
-                self.ring = Some(Box::new(ring));
-                if forced != 2.0 {
-                    self.azimuth = Some(Box::new(azimuth));
-                }
-                self.trapped = Some(Box::new(trapped));
+                self.trace(interface, eta, tables, ggx, alpha, forced);
             } else {
                 let own = direct(&Inner { shift: None, mix: 0.0, ..self.clone() });
                 // The ratio, then once more with it applied: the geometric
@@ -1493,7 +1548,26 @@ impl Inner {
             + self.azimuth.as_ref().map_or(0, |_| std::mem::size_of::<Azimuth>())
     }
 
-    /// The ring table and the trapped lobe of a white mirror under
+    /// Trace the white base (GGX or Beckmann of roughness `alpha`, 0 a
+    /// mirror) under `interface` and keep its tables: the direct lobe's
+    /// ring ratio and azimuth, the trapped lobe, no series ([`Inner::traced`];
+    /// `forced` 2 leaves the azimuth out, for the examples).
+    fn trace(&mut self, interface: Interface, eta: f32, tables: &Tables, ggx: bool, alpha: f32, forced: f32) {
+        self.traced = true;
+        let (ring, azimuth, trapped) = if ggx {
+            self.ring_table(interface, eta, tables, Ggx::new(alpha, alpha))
+        } else {
+            self.ring_table(interface, eta, tables, BeckmannExact::new(alpha, alpha))
+        };
+        self.ring = Some(Box::new(ring));
+        if forced != 2.0 {
+            self.azimuth = Some(Box::new(azimuth));
+        }
+        self.trapped = Some(Box::new(trapped));
+    }
+
+    /// The ring table and the trapped lobe of the white base `d` (a mirror
+    /// at α 0) under
     /// `interface` with this interface's direct lobe (its shift and mixture
     /// set, no series, no energy ratio): the single scattering's ring
     /// energies ([`mirror_rings`]) over the direct lobe's over the same
@@ -1520,24 +1594,35 @@ impl Inner {
     /// about the shifted directions sent twice the single scattering 30–40°
     /// towards the normal, and the slab's off cap there was +46.9 %
     /// (docs/layered.md).
-    fn ring_table(&self, interface: Interface, eta: f32, tables: &Tables) -> (Ring, Azimuth, Trapped) {
+    fn ring_table<D: crate::microfacet::Distribution>(
+        &self,
+        interface: Interface,
+        eta: f32,
+        tables: &Tables,
+        d: D,
+    ) -> (Ring, Azimuth, Trapped)
+    where
+        crate::models::torrance_sparrow::TorranceSparrow<D>: crate::bsdf::Bsdf + crate::models::coating::AlbedoEstimate,
+    {
         use crate::bsdf::{Bsdf, Context};
         use crate::models::coating::{Form, Layer, Sampling, Stack, TableRef};
         use crate::models::torrance_sparrow::{Masking, TorranceSparrow};
-        let rings = mirror_rings(interface, eta, 16384);
+        // The white base (the mirror, or the rough base's distribution).
+        let base = TorranceSparrow {
+            distribution: d,
+            fresnel: FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE),
+            masking: Masking::Smith,
+            sample_visible: true,
+            specular: Vec4::ONE,
+        };
+        let rough = d.alpha_u() > crate::microfacet::MIN_ALPHA;
+        let rings = mirror_rings(interface, eta, 16384, rough.then_some(&base as &dyn Bsdf));
         let ss = rings.ss;
         let mut t = tables.clone();
         t.glossy =
             Some(std::sync::Arc::new(Inner { ring: None, trapped: None, azimuth: None, energy: None, ..self.clone() }));
         let layer =
             [Layer { interface, eta, sigma_d: Vec4::ZERO, specular: Vec4::ZERO, tables: Some(TableRef::fixed(&t)) }];
-        let base = TorranceSparrow {
-            distribution: Ggx::new(0.0, 0.0),
-            fresnel: FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE),
-            masking: Masking::Smith,
-            sample_visible: true,
-            specular: Vec4::ONE,
-        };
         let stack = Stack {
             layers: &layer,
             base: &base,
