@@ -141,7 +141,7 @@ enum Command {
         /// Independent seeds.
         #[arg(long, default_value_t = 4)]
         seeds: u32,
-        /// Views (zenith angles of wo, degrees), comma-separated; default each stack's own (0, 45, 70).
+        /// Views (zenith angles of wo, degrees), comma-separated; default each stack's own (0, 45, 70, 80).
         #[arg(long, value_delimiter = ',')]
         views: Vec<f32>,
         /// Half-angle of the lobe caps, degrees.

@@ -278,7 +278,7 @@ pub struct Options {
     pub plugin_dir: Option<PathBuf>,
 }
 
-pub const DEFAULT_VIEWS: &[f32] = &[0.0, 45.0, 70.0];
+pub const DEFAULT_VIEWS: &[f32] = &[0.0, 45.0, 70.0, 80.0];
 
 impl Default for Options {
     fn default() -> Self {

@@ -185,7 +185,9 @@ fn default_form_meets_the_targets_over_bright_lambert() {
 /// 0.2–0.5 % in the caps). Before a GGX coat's lobe over a mirror was
 /// evaluated at a share of the interface's refraction shift
 /// (`glossy_coat::shift_share`) the off cap at 70° missed, +12.1 ± 0.4 %
-/// (docs/slab-f5fd546.txt), and the mirror cap there was −7.8 %.
+/// (docs/slab-f5fd546.txt), and the mirror cap there was −7.8 %; before
+/// the base was traced under GGX coats of α ≥ 0.2 (`glossy_coat::TRACE_GGX`)
+/// the off cap at 80° was +24.8 ± 0.4 %.
 #[test]
 fn default_form_meets_the_targets_over_a_smooth_conductor() {
     let rows = every_measure("ggx0.5-mirror", 8192);
@@ -194,8 +196,8 @@ fn default_form_meets_the_targets_over_a_smooth_conductor() {
 
 /// The default closed form against the slab at a rough coat over a rough
 /// conductor (Beckmann 0.5, η 1.5, over Beckmann 0.5 copper): every measure
-/// within the glossy targets (albedo 5 %, lobe 10 %) beyond 2 se at 0, 45
-/// and 70° (se ≈ 0.2–0.3 % in albedo, 0.3–0.9 % in the caps at 4096 spp).
+/// within the glossy targets (albedo 5 %, lobe 10 %) beyond 2 se at 0, 45,
+/// 70 and 80° (se ≈ 0.2–0.3 % in albedo, 0.3–0.9 % in the caps at 4096 spp).
 /// Before κ0 rose with a Beckmann base's roughness the albedo missed by
 /// 14–16 %; before the compensation leaned forward in azimuth the mirror
 /// caps at 45° and 70° missed by −13 % and the off cap at 70° by −17 %
@@ -226,8 +228,8 @@ fn default_form_meets_the_albedo_target_over_rough_ggx() {
 /// The default closed form against the slab at a rough GGX coat over a
 /// moderately rough GGX conductor (GGX 0.5, η 1.5, over GGX 0.2 copper):
 /// every measure within the glossy targets (albedo 5 %, lobe 10 %) beyond
-/// 2 se at 0, 45 and 70° (se ≈ 0.3 % in albedo, 0.2–0.5 % in the caps at
-/// 4096 spp). Before the widening was corrected for the base's roughness
+/// 2 se at 0, 45, 70 and 80° (se ≈ 0.3 % in albedo, 0.2–0.5 % in the caps
+/// at 4096 spp). Before the widening was corrected for the base's roughness
 /// (`glossy_fit::BASE`) its mirror caps were 13–18 % too dim (against the
 /// walk, `cargo run --release --example glossy_grid -p lamina-core`); the
 /// slab puts them at −3.9 / −5.9 / −6.3 % (docs/slab-glossy-283fdca.txt).
@@ -270,7 +272,7 @@ fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
 }
 
 /// The traced mirror under a rough and a smooth Beckmann coat (0.6 over
-/// gold, 0.2 over silver, η 1.5): every target at 0, 45 and 70° (se ≈
+/// gold, 0.2 over silver, η 1.5): every target at 0, 45, 70 and 80° (se ≈
 /// 0.1–0.3 % in albedo and the mirror caps, 0.4–2.5 % in the off caps at
 /// 4096 spp; the smooth coat's off cap at 0° is its dimmest, 0.003). With
 /// the traced tables symmetrised as plain means of the two directions
@@ -279,30 +281,36 @@ fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
 /// 70° was +18.4 ± 0.2 % and the smooth coat's off cap at 0° −14.2 ± 1.8 %.
 #[test]
 fn default_form_meets_the_targets_over_mirrors_under_rough_and_smooth_beckmann_coats() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(4096, &["physical"], slab::MEASURES) };
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0, 80.0]), ..opts(4096, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&["beckmann0.6-mirror", "beckmann0.2-mirror"]), &o).unwrap();
     show(&rows);
-    assert_eq!(rows.len(), 18);
+    assert_eq!(rows.len(), 24);
     check_targets(&rows);
 }
 
 /// A Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium: at 70° the
 /// lobe evaluated at Snell's directions was 11.8 % too dim in the mirror cap
 /// (docs/slab-14a7403.txt); at the interface's shifted directions every
-/// target holds (+2.0 %).
+/// target holds (+2.0 %). At 0, 45 and 70° only: at 80° its mirror cap is
+/// +10.9 ± 0.3 %, the one row of the slab's set that misses (docs/slab.md).
 #[test]
 fn default_form_meets_the_targets_over_rough_aluminium_under_a_beckmann_coat() {
-    let rows = every_measure("beckmann0.4-eta1.3-aluminium0.2", 4096);
+    let rows = every_measure_at("beckmann0.4-eta1.3-aluminium0.2", 4096, &[0.0, 45.0, 70.0]);
     check_targets(&rows);
 }
 
 /// The default form's rows of built-in stack `id` against the slab: every
-/// measure at 0, 45 and 70° (9 rows), printed.
+/// measure at 0, 45, 70 and 80° (12 rows), printed.
 fn every_measure(id: &str, spp: u32) -> Vec<Row> {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0]), ..opts(spp, &["physical"], slab::MEASURES) };
+    every_measure_at(id, spp, &[0.0, 45.0, 70.0, 80.0])
+}
+
+/// [`every_measure`] at `views` (3 rows each).
+fn every_measure_at(id: &str, spp: u32, views: &[f32]) -> Vec<Row> {
+    let o = Options { views: Some(views.to_vec()), ..opts(spp, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&[id]), &o).unwrap();
     show(&rows);
-    assert_eq!(rows.len(), 9);
+    assert_eq!(rows.len(), 3 * views.len());
     rows
 }
 
