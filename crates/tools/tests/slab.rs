@@ -89,13 +89,13 @@ fn slab_geometry_matches_closed_forms() {
 /// roughplastic (nonlinear) approximates: the doc measured albedo within
 /// 0.5 % (GGX 0.2) and 1.3 % (GGX 0.5), η 1.5, ρ 0.8. Tolerance: |d| − 2 se
 /// < 1.5 %, with se < 0.4 % so that the test has the power to see a 2.5 %
-/// error.
+/// error. At the slab's default views (0, 45, 70, 80°: −0.4 to −0.8 %).
 #[test]
 fn slab_agrees_with_roughplastic() {
     let o = opts(4096, &["roughplastic"], &["albedo"]);
     let rows = slab::measure(&stacks(&["ggx0.2-lambert0.8", "ggx0.5-lambert0.8"]), &o).unwrap();
     show(&rows);
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 2 * slab::DEFAULT_VIEWS.len());
     for r in &rows {
         let d = r.diff("roughplastic").expect("roughplastic applies to one rough coat over Lambert");
         assert!(d.se < 0.004, "{} {}: se {} too large to test", r.stack, r.view, d.se);
