@@ -1,5 +1,5 @@
-//! What the glossy examples (glossy_azimuth, glossy_depth, glossy_grid,
-//! glossy_plane, glossy_probe) share; each includes it with `mod common;`.
+//! What the glossy examples (glossy_azimuth, glossy_cost, glossy_cross,
+//! glossy_depth, glossy_grid, glossy_plane, glossy_probe) share; each includes it with `mod common;`.
 use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};
@@ -9,6 +9,7 @@ use rayon::prelude::*;
 /// Mean f·cos per channel over a cap of half-angle `deg` around `c`
 /// (`testkit::cap_row`'s midpoint rule, k × k points), rows in parallel,
 /// summed in order.
+#[allow(dead_code)] // not every example measures caps
 pub fn cap(mat: &Material, wi: Vec3, c: Vec3, deg: f32, k: usize) -> Vec4 {
     let f = |w| mat.eval(&Context::default(), &Query::RGB, wi, w);
     let rows: Vec<Vec4> = (0..k).into_par_iter().map(|i| testkit::cap_row(f, c, deg, k, i)).collect();
