@@ -1,5 +1,6 @@
 //! What a glossy layer's tables cost a material: the build time of
-//! `Material::from_json` (three builds; the first pays the page faults) and
+//! `Material::from_json` (three builds, each alone; the first pays the page
+//! faults; then one beside a live material alike, which shares its tables) and
 //! the eval time in RGB (best of five passes over 200 000 fixed direction
 //! pairs, θ up to 85°, one thread). With GLOSSY_RING=0 the traced bases are
 //! not traced (`glossy_coat::RING_FORCED`), for the before and after.
@@ -21,6 +22,12 @@ fn main() {
         println!("build {:.3} s ({} heap bytes)", t.elapsed().as_secs_f64(), m.heap_bytes());
     }
     let m = common::m(&json);
+    // A second material alike while the first lives shares its glossy
+    // tables (`glossy_coat::shared_inner`).
+    let t = std::time::Instant::now();
+    let twin = common::m(&json);
+    println!("build {:.3} s beside a live one alike", t.elapsed().as_secs_f64());
+    drop(twin);
     let n = 200_000;
     // Weyl sequences over (θi, θo, φo): the same pairs every run.
     let dirs: Vec<(Vec3, Vec3)> = (0..n)

@@ -488,11 +488,15 @@ impl Tables {
     }
 
     /// [`Tables::with_glossy`] and the compensation for a base lobe of
-    /// constant roughness `alpha` (GGX or Beckmann, 0: a mirror).
+    /// constant roughness `alpha` (GGX or Beckmann, 0: a mirror), shared
+    /// with every live material of the same coat and base roughness
+    /// (`glossy_coat::shared_inner`).
     pub fn with_glossy_base(self, interface: Interface, eta: f32, ggx: bool, alpha: f32) -> Self {
-        let mut t = self.with_glossy(interface, eta);
-        let inner = Inner::new(interface, eta).with_compensation(interface, eta, &t, ggx, alpha);
-        t.glossy = Some(Arc::new(inner));
+        // (The compensation reads these tables' own, not their glossy ones.)
+        let mut t = self;
+        t.glossy = Some(crate::models::glossy_coat::shared_inner(interface, eta, ggx, alpha, || {
+            Inner::new(interface, eta).with_compensation(interface, eta, &t, ggx, alpha)
+        }));
         t
     }
 

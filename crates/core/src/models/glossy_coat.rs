@@ -647,6 +647,65 @@ pub fn mirror_mix(coat_ggx: bool, coat_alpha: f32, eta: f32, base_alpha: f32) ->
     1.0 - (MIX_TAIL * coat_alpha * (e - 1.0)).clamp(0.0, 1.0)
 }
 
+/// What a glossy layer's inside tables ([`Inner`] with its compensation)
+/// depend on: the interface (kind and roughness), η, the base's
+/// distribution and roughness, and the examples' forced constants. Not the
+/// base's colour (they are built over a white base), nor the coat's
+/// absorption: of the absorbed tables they read only the τ = 0 node, which
+/// is computed alone ([`crate::models::coating::Absorbed::new`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct SharedKey {
+    interface: (u8, u32, u32),
+    eta: u32,
+    ggx: bool,
+    alpha: u32,
+    forced: [u32; 5],
+}
+
+/// The glossy layer's inside tables for this key, built by `build` only
+/// when no live material holds them already: a scene's materials of one
+/// coat and one base roughness, and Mitsuba's rebuilds of a material whose
+/// roughness did not change, share one build (a traced one takes 0.4–0.8 s,
+/// docs/layered.md). Entries are weak, so the tables go with the last
+/// material that holds them. (A poisoned lock builds without sharing.)
+pub(crate) fn shared_inner(
+    interface: Interface,
+    eta: f32,
+    ggx: bool,
+    alpha: f32,
+    build: impl FnOnce() -> Inner,
+) -> std::sync::Arc<Inner> {
+    use std::sync::atomic::Ordering::Relaxed;
+    use std::sync::{Arc, Mutex, Weak};
+    static LIVE: Mutex<Vec<(SharedKey, Weak<Inner>)>> = Mutex::new(Vec::new());
+    let interface_key = match interface {
+        Interface::Smooth => (0, 0, 0),
+        Interface::Beckmann(d) => (1, d.alpha_u().to_bits(), d.alpha_v().to_bits()),
+        Interface::Ggx(d) => (2, d.alpha_u().to_bits(), d.alpha_v().to_bits()),
+    };
+    let key = SharedKey {
+        interface: interface_key,
+        eta: eta.to_bits(),
+        ggx,
+        alpha: alpha.to_bits(),
+        forced: [&MIX_FORCED, &RING_FORCED, &SHIFT_FORCED, &KAPPA_FORCED, &BETA_FORCED].map(|f| f.load(Relaxed)),
+    };
+    let find = |live: &[(SharedKey, Weak<Inner>)]| live.iter().find(|(k, _)| *k == key).and_then(|(_, w)| w.upgrade());
+    if let Some(a) = LIVE.lock().ok().and_then(|live| find(&live)) {
+        return a;
+    }
+    // Built outside the lock: other materials' builds go on meanwhile.
+    let a = Arc::new(build());
+    if let Ok(mut live) = LIVE.lock() {
+        if let Some(b) = find(&live) {
+            return b; // another thread built the same tables meanwhile
+        }
+        live.retain(|(_, w)| w.strong_count() > 0);
+        live.push((key, Arc::downgrade(&a)));
+    }
+    a
+}
+
 /// The interface seen from inside: directional transmittance and
 /// reflectance over cos θ inside, total internal reflection and the masking
 /// loss included (1024 R2 points per entry, as the physical form's other
@@ -1810,6 +1869,27 @@ impl Inner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Materials of one coat and one base roughness share their glossy
+    /// tables while one of them lives (`shared_inner`); another base
+    /// roughness, a coat's absorption aside, gets its own; and shared
+    /// tables are those a build of its own makes (here a traced one, GGX
+    /// 0.3 over GGX 0.1).
+    #[test]
+    fn glossy_tables_are_shared_by_what_they_depend_on() {
+        let coat = Interface::Ggx(Ggx::new(0.3, 0.3));
+        let one = |taus: &[f32], alpha: f32| {
+            Tables::with_absorption(coat, 1.5, taus).with_glossy_base(coat, 1.5, true, alpha)
+        };
+        let (a, b, c) = (one(&[], 0.1), one(&[0.5, 2.0], 0.1), one(&[], 0.2));
+        let (a, b, c) = (a.glossy.unwrap(), b.glossy.unwrap(), c.glossy.unwrap());
+        assert!(std::sync::Arc::ptr_eq(&a, &b), "the same coat and base roughness, another absorption");
+        assert!(!std::sync::Arc::ptr_eq(&a, &c), "another base roughness");
+        assert!(a.traced);
+        let t = Tables::with_absorption(coat, 1.5, &[]);
+        let own = Inner::new(coat, 1.5).with_compensation(coat, 1.5, &t, true, 0.1);
+        assert!(*a == own, "shared tables differ from a build of their own");
+    }
     use crate::bsdf::Context;
     use crate::material::{ColorMode, Material, Query};
 
