@@ -1172,17 +1172,22 @@ pub static KAPPA_FORCED: std::sync::atomic::AtomicU32 = std::sync::atomic::Atomi
 pub const KAPPA_GGX: [f32; 4] = [0.439, 1.601, 0.837, 0.303];
 
 /// κ0 of a base lobe of roughness `alpha` under a coat of roughness
-/// `coat_alpha`: over a GGX base or a mirror, and over a Beckmann base under
-/// a GGX coat, [`KAPPA_GGX`]; over a Beckmann base under a Beckmann coat
-/// KAPPA + KAPPA_BECKMANN (1 − exp(−(α / KAPPA_BECKMANN_ALPHA)²)) (that
-/// rise was measured under Beckmann coats; GGX 0.3 over Beckmann 0.2 copper
-/// asks for 0.33–0.38 at 45 and 70°, where the rise gives 0.47).
-pub fn kappa0(ggx: bool, coat_ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
+/// `coat_alpha`: over a GGX base or a mirror [`KAPPA_GGX`]; over a Beckmann
+/// base, under either coat, KAPPA + KAPPA_BECKMANN (1 − exp(−(α /
+/// KAPPA_BECKMANN_ALPHA)²)). That rise was measured under Beckmann coats;
+/// under GGX coats below [`TRACE_GGX`] (whose trapped light is not traced)
+/// the walk asks for the same (κ0 by hand, `GLOSSY_KAPPA`, `examples/glossy_albedo.rs`:
+/// about 0.45, 0.5, 0.6 and 0.65–0.75 over Beckmann 0.1, 0.2, 0.3 and
+/// 0.4–0.5 under GGX 0.05–0.15), where [`KAPPA_GGX`]'s fall with α_b had the
+/// albedo 12 % too dim over Beckmann 0.4 copper under GGX 0.1 (the slab:
+/// −12.0 ± 0.2 % at 0°) and 19 % over Beckmann 0.5. (Under traced coats κ0
+/// only sets the compensation's sampling probability.)
+pub fn kappa0(ggx: bool, alpha: f32, coat_alpha: f32) -> f32 {
     let forced = f32::from_bits(KAPPA_FORCED.load(std::sync::atomic::Ordering::Relaxed));
     if forced >= 0.0 {
         return forced;
     }
-    if ggx || coat_ggx {
+    if ggx {
         let (b, c) = (alpha.clamp(0.0, 0.5), coat_alpha.clamp(0.0, 0.6));
         let [k0, k1, k2, k3] = KAPPA_GGX;
         return (k0 + k1 * b * c - k2 * b * b - k3 * c).clamp(0.2, 0.7);
@@ -1544,8 +1549,7 @@ impl Inner {
             scale: (std::f32::consts::PI * d_avg).recip(),
             // (linear interpolation between entries ≤ 1 stays ≤ 1)
             over: e.iter().any(|&v| v > 1.0),
-            kappa: kappa0(ggx, matches!(interface, Interface::Ggx(_)), alpha, coat_alpha) * t_bar
-                / (t_bar + masked).max(1e-3),
+            kappa: kappa0(ggx, alpha, coat_alpha) * t_bar / (t_bar + masked).max(1e-3),
             beta: beta(coat_alpha, alpha),
         });
         self
