@@ -30,6 +30,11 @@ pub fn m(json: &str) -> Material {
     if let Some(w) = std::env::var("GLOSSY_MIX").ok().and_then(|s| s.parse::<f32>().ok()) {
         lamina_core::models::glossy_coat::MIX_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
     }
+    // GLOSSY_KAPPA=k: κ0 of every glossy base's compensation
+    // (`glossy_coat::KAPPA_FORCED`).
+    if let Some(w) = std::env::var("GLOSSY_KAPPA").ok().and_then(|s| s.parse::<f32>().ok()) {
+        lamina_core::models::glossy_coat::KAPPA_FORCED.store(w.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
     // GLOSSY_RING=0: a mirror under a Beckmann coat without its ring table
     // (`glossy_coat::RING_FORCED`).
     if let Some(w) = std::env::var("GLOSSY_RING").ok().and_then(|s| s.parse::<f32>().ok()) {
