@@ -188,6 +188,11 @@ pub fn builtin() -> Vec<StackSpec> {
         coat("ggx", 0.3, 1.5, beckmann_metal("Cu", 0.2)),
     );
     add(
+        "ggx0.1-copper-beckmann0.4",
+        "GGX 0.1 coat, η 1.5, over Beckmann 0.4 copper (Cu)",
+        coat("ggx", 0.1, 1.5, beckmann_metal("Cu", 0.4)),
+    );
+    add(
         "beckmann0.4-eta1.3-aluminium0.2",
         "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",
         coat("beckmann", 0.4, 1.3, beckmann_metal("Al", 0.2)),

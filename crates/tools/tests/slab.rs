@@ -299,6 +299,18 @@ fn default_form_meets_the_targets_over_rough_aluminium_under_a_beckmann_coat() {
     check_targets(&rows);
 }
 
+/// A clear GGX 0.1 coat over Beckmann 0.4 copper (untraced: the coat is
+/// below `glossy_coat::TRACE_GGX`): every target at 0, 45, 70 and 80° (se
+/// ≈ 0.2 % in albedo, 0.4–1.5 % in the caps at 4096 spp). While κ0 of a
+/// Beckmann base under a GGX coat was GGX's (`glossy_coat::kappa0`), the
+/// albedo was −12.0 / −12.5 / −10.2 / −6.1 ± 0.2 % and the off caps at 45,
+/// 70 and 80° −18.6 / −18.7 / −13.6 % (copper by its RGB η and k).
+#[test]
+fn default_form_meets_the_targets_over_rough_beckmann_copper_under_a_clear_ggx_coat() {
+    let rows = every_measure("ggx0.1-copper-beckmann0.4", 4096);
+    check_targets(&rows);
+}
+
 /// The default form's rows of built-in stack `id` against the slab: every
 /// measure at 0, 45, 70 and 80° (12 rows), printed.
 fn every_measure(id: &str, spp: u32) -> Vec<Row> {
