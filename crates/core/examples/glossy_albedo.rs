@@ -39,6 +39,10 @@ fn main() {
     let coats: Vec<String> = std::env::args().skip(1).collect();
     for coat in &coats {
         let c: Vec<&str> = coat.split(':').collect();
+        if c.len() != 3 || c[1].parse::<f32>().is_err() || c[2].parse::<f32>().is_err() {
+            eprintln!("glossy_albedo: coat {coat:?} is not distribution:alpha:eta (e.g. ggx:0.1:1.5)");
+            std::process::exit(2);
+        }
         for bd in ["beckmann", "ggx"] {
             for ba in [0.1f32, 0.2, 0.3, 0.4, 0.5] {
                 let json = format!(

@@ -743,7 +743,7 @@ pub struct Inner {
     /// scattering's ring energy (the light that enters, meets the base once
     /// and leaves at its first
     /// arrival, summed over the azimuth of wo, traced through the
-    /// interface's microfacets, [`mirror_rings`]) to the direct lobe's,
+    /// interface's microfacets, [`traced_rings`]) to the direct lobe's,
     /// symmetric; the direct lobe is multiplied by it ([`Inner::energy`]).
     /// (Boxed: only those layers carry it.)
     pub ring: Option<Box<Ring>>,
@@ -854,7 +854,7 @@ struct Rings {
     k: f32,
 }
 
-fn mirror_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
+fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
@@ -967,8 +967,9 @@ fn ring_bin(o: usize) -> (f32, f32) {
     (((o as f32 - 0.5) * dx).max(0.0), ((o as f32 + 0.5) * dx).min(1.0))
 }
 
-/// The light a mirror under a Beckmann coat traps at first and sends out
-/// later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
+/// The light a traced base (a mirror under a Beckmann coat, a base of
+/// constant roughness under a GGX coat of α ≥ [`TRACE_GGX`]) traps at first
+/// and sends out later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
 /// f, A = e^{κ (cos φ − 1)} N its azimuthal shape (φ from the mirror
 /// direction; a von Mises law, N = 1 / the mean of e^{κ (cos φ − 1)} over φ,
 /// so the ring energies are M's; κ such that its mean cos φ is the traced
@@ -1633,7 +1634,7 @@ impl Inner {
     /// at α 0) under
     /// `interface` with this interface's direct lobe (its shift and mixture
     /// set, no series, no energy ratio): the single scattering's ring
-    /// energies ([`mirror_rings`]) over the direct lobe's over the same
+    /// energies ([`traced_rings`]) over the direct lobe's over the same
     /// bins (midpoint rule over x and the azimuth), both directions pooled
     /// (the sum of the two traced energies over the sum of the two closed
     /// ones: reciprocal), clamped to [1/4, 4], 1 where the direct lobe
@@ -1679,7 +1680,7 @@ impl Inner {
             specular: Vec4::ONE,
         };
         let rough = d.alpha_u() > crate::microfacet::MIN_ALPHA;
-        let rings = mirror_rings(interface, eta, 16384, rough.then_some(&base as &dyn Bsdf));
+        let rings = traced_rings(interface, eta, 16384, rough.then_some(&base as &dyn Bsdf));
         let ss = rings.ss;
         let mut t = tables.clone();
         t.glossy =
@@ -1761,10 +1762,11 @@ impl Inner {
                 1.0
             }
         };
-        // The azimuth: exp(b cos φ') (φ' from the mirror direction) with b
-        // such that the direct lobe's mean cos φ' in the ring is the traced
-        // single scattering's (bisection; the mean grows with b), b
-        // symmetrised, and the factor's mean over the ring's energy 1.
+        // The azimuth: exp(b cos φ' + b2 cos 2φ') (φ' from the mirror
+        // direction) with (b, b2) such that the direct lobe's mean cos φ'
+        // and cos 2φ' in the ring are the traced single scattering's (the
+        // Newton steps of `solve`), both directions pooled by their traced
+        // energies (`pool`), and the factor's mean over the ring's energy 1.
         let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
         // (b1, b2) minimising the convex ln Σ f e^{b1 c + b2 c2} − b1 t1 −
         // b2 t2 (its minimum matches both means): damped Newton steps, the
@@ -1873,6 +1875,8 @@ impl Inner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bsdf::Context;
+    use crate::material::{ColorMode, Material, Query};
 
     /// Materials of one coat and one base roughness share their glossy
     /// tables while one of them lives (`shared_inner`); another base
@@ -1894,8 +1898,6 @@ mod tests {
         let own = Inner::new(coat, 1.5).with_compensation(coat, 1.5, &t, true, 0.1);
         assert!(*a == own, "shared tables differ from a build of their own");
     }
-    use crate::bsdf::Context;
-    use crate::material::{ColorMode, Material, Query};
 
     fn dir(deg: f32, phi_deg: f32) -> Vec3 {
         let (t, p) = (deg.to_radians(), phi_deg.to_radians());
