@@ -754,6 +754,10 @@ pub struct Inner {
     /// [`Inner::ring`]): then it carries no internal-reflection series,
     /// the light the interface reflects back being [`Inner::trapped`]'s.
     pub traced: bool,
+    /// Whether [`Inner::row`] has the base-roughness correction folded in
+    /// ([`Inner::with_compensation`] folds it first, before it builds the
+    /// tables that evaluate the lobe: the ring ratio, the energy ratio, E).
+    folded: bool,
     /// With [`Inner::ring`]: the direct lobe's azimuthal correction within
     /// each ring ([`Azimuth`]).
     pub azimuth: Option<Box<Azimuth>>,
@@ -1378,6 +1382,7 @@ impl Inner {
             ring: None,
             trapped: None,
             traced: false,
+            folded: false,
             azimuth: None,
         }
     }
@@ -1397,6 +1402,7 @@ impl Inner {
             for (g, h) in row.iter_mut().zip(h) {
                 *g *= h;
             }
+            self.folded = true;
         }
         let white = FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE);
         fn albedo_n<B: Bsdf + crate::models::coating::AlbedoEstimate, const N: usize>(s: &Stack<B>, mu: f32) -> f32 {
@@ -1557,12 +1563,19 @@ impl Inner {
     }
     #[inline]
     /// The widening row of this interface and whether the base-roughness
-    /// correction is folded into it: it is when the base's roughness is a
-    /// constant ([`Inner::with_compensation`] folds it, and only then is
-    /// there a compensation); over a textured one [`Widened::new`] applies
-    /// it per query.
+    /// correction is folded into it: it is for a base of constant
+    /// roughness, from the start of [`Inner::with_compensation`] on; over a
+    /// textured one [`Widened::new`] applies it per query.
+    ///
+    /// Why the flag of its own: it was whether the compensation exists,
+    /// which `with_compensation` sets last, so the tables it builds before
+    /// (the ring ratio, its azimuth, the energy ratio, E) evaluated a lobe
+    /// with the base's correction applied twice, not the lobe they
+    /// correct: under GGX 0.5 / η 1.5 over Beckmann 0.1 copper the traced
+    /// peak at 0° was −25.3 % against the walk, and with the flag −4.6 %
+    /// (`glossy_plane`, 5° caps, 64 walks).
     pub fn widening_row(&self) -> Option<([f32; CORR_MU], bool)> {
-        self.row.map(|r| (r, self.comp.is_some()))
+        self.row.map(|r| (r, self.folded))
     }
 
     pub fn t_in(&self, mu: f32) -> f32 {
