@@ -84,8 +84,9 @@
 //!   64 times). The direct lobe, without the series, is multiplied
 //!   by the ratio of the traced single scattering's ring energies (summed
 //!   over the azimuth of wo) to its own over (μi, μo) ([`Inner::ring`])
-//!   and, within each ring, by exp(b cos φ′ + b₂ cos 2φ′) renormalised so
-//!   that its mean cos φ′ and cos 2φ′ are the traced ones' ([`Azimuth`]),
+//!   and, within each ring, by exp(b cos φ′ + b₂ cos 2φ′ + b₃ cos 3φ′)
+//!   renormalised so that its mean cos φ′, cos 2φ′ and cos 3φ′ are the
+//!   traced ones' ([`Azimuth`]),
 //!   and the light trapped at
 //!   first is a lobe of its own, its traced ring
 //!   mean, forward lean and number of bounces ([`Trapped`]), in place of
@@ -764,9 +765,10 @@ pub struct Inner {
 }
 
 /// Within the ring of (μi, μo), the direct lobe times exp(b cos φ′ + b₂ cos
-/// 2φ′ + ln N), φ′ the azimuth of wo from the mirror direction, (b, b₂)
-/// such that the lobe's mean cos φ′ and mean cos 2φ′ over the ring are the
-/// traced single scattering's (its lean and its width), N keeping the
+/// 2φ′ + b₃ cos 3φ′ + ln N), φ′ the azimuth of wo from the mirror direction,
+/// (b, b₂, b₃) such that the lobe's mean cos φ′, cos 2φ′ and cos 3φ′ over
+/// the ring are the traced single scattering's (its lean, its width and
+/// how peaked it is; b₃ held back by [`AZIMUTH_RIDGE`]), N keeping the
 /// ring's energy (all three symmetric: the two directions' values weighted
 /// by their traced energies). ln N, not N, is interpolated beside b:
 /// interpolated apart, exp(b c) and N (e^−4 where b is 4) multiplied to
@@ -785,11 +787,26 @@ pub struct Inner {
 pub struct Azimuth {
     b: Ring,
     b2: Ring,
+    b3: Ring,
     ln_norm: Ring,
 }
 
-/// The bound of |b| in [`Azimuth`].
-const AZIMUTH_B: f32 = 4.0;
+/// The bound of |b| in [`Azimuth`]. At 4 (until stop 28) the fit of a
+/// narrow lobe at grazing stopped at the box's corner, (b, b₂) = (−4, 4),
+/// which sharpens the peak it had to widen: under GGX 0.5 / η 1.5 over
+/// Beckmann 0.1 copper the mirror cap at 80° was +20.8 % against the walk
+/// (−2.0 % at 12; `glossy_grid`).
+const AZIMUTH_B: f32 = 12.0;
+
+/// The ridge on (b, b₂, b₃) in [`Azimuth`]'s fit: the cos 3φ′ term only
+/// where the traced shape asks for it. Unpenalised, b₂ and b₃ took opposite
+/// large values at neighbouring nodes where the traced lobe is much
+/// narrower than the closed one, and under GGX 0.3 / η 1.5 over the copper
+/// mirror the off cap at 70° went from −5.8 to −19.8 %; with 0.01 that row
+/// stays and the others keep the third moment's gain (`glossy_grid`, 45
+/// stacks × 4 views × 2 caps: the sum of |differences| 1058 → 1019 %, 57 →
+/// 50 cells beyond 5 %).
+const AZIMUTH_RIDGE: [f64; 3] = [0.0, 0.001, 0.01];
 
 /// sin Δ and cos Δ over cos θ outside ([`Inner::shift`]).
 pub type Shift = ([f32; TABLE_RES], [f32; TABLE_RES]);
@@ -855,6 +872,8 @@ struct Rings {
     c1_ss: Ring,
     /// The single scattering's mean cosine of twice the azimuth.
     c2_ss: Ring,
+    /// The single scattering's mean cosine of three times the azimuth.
+    c3_ss: Ring,
     k: f32,
 }
 
@@ -862,7 +881,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
-    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, c2_ss: zero, k: 0.0 };
+    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, c2_ss: zero, c3_ss: zero, k: 0.0 };
     // The R8 sequence (Roberts 2018: the generalised golden ratio of eight
     // dimensions) for the single scattering's eight random numbers (the
     // entry's two, the base's three, the exit's three), PCG32 (one stream
@@ -876,7 +895,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
         let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
-        let mut c2_ss = [0.0f64; RING];
+        let (mut c2_ss, mut c3_ss) = ([0.0f64; RING], [0.0f64; RING]);
         let mut rng = rand_pcg::Pcg32::seed_from_u64(i as u64 + 1);
         for k in 0..n {
             let k = k as f64 + 0.5;
@@ -934,6 +953,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                     ss[bin] += w as f64;
                     c1_ss[bin] += (w * c) as f64;
                     c2_ss[bin] += (w * (2.0 * c * c - 1.0)) as f64;
+                    c3_ss[bin] += (w * c * (4.0 * c * c - 3.0)) as f64;
                 } else {
                     ms[bin] += w as f64;
                     c1[bin] += (w * c) as f64;
@@ -949,10 +969,45 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
             r.c1[i][o] = if ms[o] > 0.0 { (c1[o] / ms[o]) as f32 } else { 0.0 };
             r.c1_ss[i][o] = if ss[o] > 0.0 { (c1_ss[o] / ss[o]) as f32 } else { 0.0 };
             r.c2_ss[i][o] = if ss[o] > 0.0 { (c2_ss[o] / ss[o]) as f32 } else { 0.0 };
+            r.c3_ss[i][o] = if ss[o] > 0.0 { (c3_ss[o] / ss[o]) as f32 } else { 0.0 };
         }
     }
     r.k = if w_all > 0.0 { (kw / w_all) as f32 } else { 2.0 };
     r
+}
+
+/// cos φ, cos 2φ and cos 3φ from c = cos φ (Chebyshev's polynomials).
+#[inline]
+fn cheb3(c: f64) -> [f64; 3] {
+    [c, 2.0 * c * c - 1.0, c * (4.0 * c * c - 3.0)]
+}
+
+/// x with h x = g for a symmetric positive definite 3 × 3 h (Cholesky);
+/// None where h is not.
+fn solve3(h: [[f64; 3]; 3], g: [f64; 3]) -> Option<[f64; 3]> {
+    let mut l = [[0.0f64; 3]; 3];
+    for j in 0..3 {
+        for k in 0..=j {
+            let s = h[j][k] - (0..k).map(|m| l[j][m] * l[k][m]).sum::<f64>();
+            if j == k {
+                if s <= 0.0 {
+                    return None;
+                }
+                l[j][j] = s.sqrt();
+            } else {
+                l[j][k] = s / l[k][k];
+            }
+        }
+    }
+    let mut y = [0.0f64; 3];
+    for j in 0..3 {
+        y[j] = (g[j] - (0..j).map(|m| l[j][m] * y[m]).sum::<f64>()) / l[j][j];
+    }
+    let mut x = [0.0f64; 3];
+    for j in (0..3).rev() {
+        x[j] = (y[j] - (j + 1..3).map(|m| l[m][j] * x[m]).sum::<f64>()) / l[j][j];
+    }
+    Some(x)
 }
 
 /// The steps 1/φ^j (j = 1..D) of Roberts' R_D sequence, φ the positive root
@@ -1775,60 +1830,62 @@ impl Inner {
                 1.0
             }
         };
-        // The azimuth: exp(b cos φ' + b2 cos 2φ') (φ' from the mirror
-        // direction) with (b, b2) such that the direct lobe's mean cos φ'
-        // and cos 2φ' in the ring are the traced single scattering's (the
-        // Newton steps of `solve`), both directions pooled by their traced
-        // energies (`pool`), and the factor's mean over the ring's energy 1.
+        // The azimuth: exp(b cos φ' + b2 cos 2φ' + b3 cos 3φ') (φ' from the
+        // mirror direction) with (b, b2, b3) such that the direct lobe's
+        // mean cos φ', cos 2φ' and cos 3φ' in the ring are the traced single
+        // scattering's (the Newton steps of `solve`), both directions pooled
+        // by their traced energies (`pool`), and the factor's mean over the
+        // ring's energy 1.
         let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
-        // (b1, b2) minimising the convex ln Σ f e^{b1 c + b2 c2} − b1 t1 −
-        // b2 t2 (its minimum matches both means): damped Newton steps, the
-        // Hessian the tilted profile's covariance of (c, c2), b kept in
-        // the box |b| ≤ AZIMUTH_B (a noisy target beyond what the profile
-        // can reach stops at the box).
-        let solve = |i: usize, o: usize| -> (f32, f32) {
+        // b minimising the convex ln Σ f e^{b·c} − b·t + Σ λj bj² / 2 (c =
+        // (cos φ', cos 2φ', cos 3φ'), λ = AZIMUTH_RIDGE; without the ridge
+        // its minimum matches the three means): damped Newton steps, the
+        // Hessian the tilted profile's covariance of c plus the ridge
+        // (solved by Cholesky), b kept in the box |b| ≤ AZIMUTH_B (a noisy
+        // target beyond what the profile can reach stops at the box).
+        let solve = |i: usize, o: usize| -> [f32; 3] {
             let pr = &prof[i * RING + o];
             if closed[i][o] <= 1e-4 * peak || rings.ss[i][o] <= 0.0 {
-                return (0.0, 0.0);
+                return [0.0; 3];
             }
-            let (t1, t2) = (rings.c1_ss[i][o] as f64, rings.c2_ss[i][o] as f64);
-            let (mut b1, mut b2) = (0.0f64, 0.0f64);
+            let t = [rings.c1_ss[i][o] as f64, rings.c2_ss[i][o] as f64, rings.c3_ss[i][o] as f64];
+            let mut b = [0.0f64; 3];
             for _ in 0..40 {
-                let (mut w, mut m1, mut m2, mut s11, mut s12, mut s22) = (0.0f64, 0.0, 0.0, 0.0, 0.0, 0.0);
+                let (mut w, mut m, mut s) = (0.0f64, [0.0f64; 3], [[0.0f64; 3]; 3]);
                 for (f, c) in pr.iter().zip(cphi) {
-                    let (c, c2) = (c as f64, 2.0 * (c as f64) * (c as f64) - 1.0);
-                    let e = *f as f64 * (b1 * c + b2 * c2).exp();
+                    let cs = cheb3(c as f64);
+                    let e = *f as f64 * (b[0] * cs[0] + b[1] * cs[1] + b[2] * cs[2]).exp();
                     w += e;
-                    m1 += e * c;
-                    m2 += e * c2;
-                    s11 += e * c * c;
-                    s12 += e * c * c2;
-                    s22 += e * c2 * c2;
+                    for j in 0..3 {
+                        m[j] += e * cs[j];
+                        for k in 0..3 {
+                            s[j][k] += e * cs[j] * cs[k];
+                        }
+                    }
                 }
                 if w <= 0.0 {
-                    return (0.0, 0.0);
+                    return [0.0; 3];
                 }
-                let (m1, m2) = (m1 / w, m2 / w);
-                let (h11, h12, h22) = (s11 / w - m1 * m1 + 1e-6, s12 / w - m1 * m2, s22 / w - m2 * m2 + 1e-6);
-                let (g1, g2) = (m1 - t1, m2 - t2);
-                let det = h11 * h22 - h12 * h12;
-                if det <= 0.0 {
-                    break;
-                }
-                let (d1, d2) = ((h22 * g1 - h12 * g2) / det, (h11 * g2 - h12 * g1) / det);
-                // At most a step of 1 in either (the Newton step of a flat
+                let m = m.map(|v| v / w);
+                let h: [[f64; 3]; 3] = std::array::from_fn(|j| {
+                    std::array::from_fn(|k| s[j][k] / w - m[j] * m[k] + if j == k { 1e-6 + AZIMUTH_RIDGE[j] } else { 0.0 })
+                });
+                let g: [f64; 3] = std::array::from_fn(|j| m[j] - t[j] + AZIMUTH_RIDGE[j] * b[j]);
+                let Some(d) = solve3(h, g) else { break };
+                // At most a step of 1 in any (the Newton step of a flat
                 // profile can overshoot far).
-                let k = 1.0f64.min(1.0 / d1.abs().max(d2.abs()).max(1e-12));
+                let k = 1.0f64.min(1.0 / d.iter().fold(1e-12f64, |a, v| a.max(v.abs())));
                 let lim = AZIMUTH_B as f64;
-                b1 = (b1 - k * d1).clamp(-lim, lim);
-                b2 = (b2 - k * d2).clamp(-lim, lim);
-                if g1.abs().max(g2.abs()) < 1e-5 {
+                for j in 0..3 {
+                    b[j] = (b[j] - k * d[j]).clamp(-lim, lim);
+                }
+                if g.iter().all(|v| v.abs() < 1e-5) {
                     break;
                 }
             }
-            (b1 as f32, b2 as f32)
+            b.map(|v| v as f32)
         };
-        let b0: Vec<(f32, f32)> = (0..RING * RING).map(|k| solve(k / RING, k % RING)).collect();
+        let b0: Vec<[f32; 3]> = (0..RING * RING).map(|k| solve(k / RING, k % RING)).collect();
         let pool = |t: &dyn Fn(usize, usize) -> f32, i: usize, o: usize| {
             let w = ss[i][o] + ss[o][i];
             if w > 0.0 {
@@ -1837,14 +1894,16 @@ impl Inner {
                 0.0
             }
         };
-        let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o].0, i, o)));
-        let b2: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o].1, i, o)));
+        let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][0], i, o)));
+        let b2: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][1], i, o)));
+        let b3: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][2], i, o)));
         let norm1 = |i: usize, o: usize| {
             let pr = &prof[i * RING + o];
             let (mut a, mut w) = (0.0f64, 0.0f64);
             for (f, c) in pr.iter().zip(cphi) {
                 a += *f as f64;
-                w += (f * (b[i][o] * c + b2[i][o] * (2.0 * c * c - 1.0)).exp()) as f64;
+                let cs = cheb3(c as f64).map(|v| v as f32);
+                w += (f * (b[i][o] * cs[0] + b2[i][o] * cs[1] + b3[i][o] * cs[2]).exp()) as f64;
             }
             if w > 0.0 && a > 0.0 {
                 ((a / w) as f32).ln()
@@ -1854,7 +1913,7 @@ impl Inner {
         };
         // ln N (interpolated beside b, see `Azimuth`).
         let nb: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&norm1, i, o)));
-        (std::array::from_fn(|i| std::array::from_fn(|o| ratio(i, o))), Azimuth { b, b2, ln_norm: nb }, trapped)
+        (std::array::from_fn(|i| std::array::from_fn(|o| ratio(i, o))), Azimuth { b, b2, b3, ln_norm: nb }, trapped)
     }
 
     /// sqrt(r(μi) r(μo)) of [`Inner::energy`] (1 without it), times the
@@ -1868,10 +1927,12 @@ impl Inner {
             let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
             if s2 > 1e-12 {
                 let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
-                let c2 = 2.0 * c * c - 1.0;
-                ring *=
-                    (ring_at(&a.b, mu_i, mu_o) * c + ring_at(&a.b2, mu_i, mu_o) * c2 + ring_at(&a.ln_norm, mu_i, mu_o))
-                        .exp();
+                let (c2, c3) = (2.0 * c * c - 1.0, c * (4.0 * c * c - 3.0));
+                ring *= (ring_at(&a.b, mu_i, mu_o) * c
+                    + ring_at(&a.b2, mu_i, mu_o) * c2
+                    + ring_at(&a.b3, mu_i, mu_o) * c3
+                    + ring_at(&a.ln_norm, mu_i, mu_o))
+                    .exp();
             }
         }
         match &self.energy {
