@@ -1402,8 +1402,9 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 // half vector (symmetric in wi, wo), at cos 0.5 where the
                 // lobe was not evaluated.
                 let f = if fresnel != Vec4::ZERO { fresnel } else { w.lobe.fresnel_at(0.5) * w.lobe.specular };
-                // A mirror under a Beckmann coat: its trapped light traced
-                // (`glossy_coat::Trapped`) in place of the separable lobe.
+                // A traced base (`glossy_coat::Inner::ring`): its trapped
+                // light traced (`glossy_coat::Trapped`) in place of the
+                // separable lobe.
                 value += match g_in.and_then(|g| g.trapped.as_deref()) {
                     Some(t) => t.colour(f) * l.mean_round_trip() * t.value(wi, wo),
                     None => c.colour(f) * l.mean_round_trip() * c.value(wi, wo),

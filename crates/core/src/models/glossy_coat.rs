@@ -77,8 +77,8 @@
 //!   validated): a per-material ratio over cos θ ([`Inner::energy`], the
 //!   direct lobe over a white base each way, 512 points per entry), applied
 //!   as sqrt(r(μi) r(μo)); but
-//! - a mirror under a Beckmann coat, and any base of constant roughness
-//!   under a GGX coat of α ≥ [`TRACE_GGX`], is traced instead, per
+//! - every base of constant roughness under a Beckmann coat (the mirror
+//!   too) and under a GGX coat of α ≥ [`TRACE_GGX`] is traced instead, per
 //!   material: the interface sampled as the walk samples it, in, the base
 //!   (the mirror, or a sample of the white rough base), out or back (up to
 //!   64 times). The direct lobe, without the series, is multiplied
@@ -738,8 +738,8 @@ pub struct Inner {
     /// normal than Snell's (times [`shift_share`]); see [`Inner::shifted`].
     /// (Boxed: only those layers carry it.)
     pub shift: Option<Box<Shift>>,
-    /// For a traced base (a mirror under a Beckmann coat, any base of
-    /// constant roughness under a GGX coat of α ≥ [`TRACE_GGX`]): over
+    /// For a traced base (any base of constant roughness, the mirror too,
+    /// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`]): over
     /// pairs of outside angles (μi, μo), the ratio of the single
     /// scattering's ring energy (the light that enters, meets the base once
     /// and leaves at its first
@@ -798,14 +798,20 @@ pub struct Azimuth {
 /// (−2.0 % at 12; `glossy_grid`).
 const AZIMUTH_B: f32 = 12.0;
 
-/// The ridge on (b, b₂, b₃) in [`Azimuth`]'s fit: the cos 3φ′ term only
-/// where the traced shape asks for it. Unpenalised, b₂ and b₃ took opposite
-/// large values at neighbouring nodes where the traced lobe is much
-/// narrower than the closed one, and under GGX 0.3 / η 1.5 over the copper
-/// mirror the off cap at 70° went from −5.8 to −19.8 %; with 0.01 that row
-/// stays and the others keep the third moment's gain (`glossy_grid`, 45
-/// stacks × 4 views × 2 caps: the sum of |differences| 1058 → 1019 %, 57 →
-/// 50 cells beyond 5 %).
+/// The ridge on (b, b₂, b₃) in [`Azimuth`]'s fit: b₂ and b₃ only where the
+/// traced shape asks for them. For a lobe concentrated about the mirror
+/// direction cos φ′, cos 2φ′ and cos 3φ′ are nearly proportional, and
+/// unpenalised the fit ran along the valley where they trade: b₂ and b₃
+/// took opposite large values at neighbouring nodes (under GGX 0.3 / η 1.5
+/// over the copper mirror the off cap at 70° went from −5.8 to −19.8 %),
+/// and (b, b₂) stopped at (−12, 8.5) under Beckmann 0.4 / η 1.3 over
+/// Beckmann 0.1 copper at 70°, which left the lobe too narrow (−47 %
+/// across the plane 20° from the mirror direction; −5 % with the ridge).
+/// Measured with `glossy_grid` (32 walks; GGX 0.1–0.5 coats and Beckmann
+/// 0.4 / η 1.3 over mirrors and GGX and Beckmann bases 0.05–0.5, 45
+/// stacks × 4 views × 2 caps): the sum of |differences| 1058 % with two
+/// moments, 1020 with three unpenalised, 1019 with a ridge on b₃ alone
+/// (0.01), 1007 with this one; 1021 with 0.01 on b₂.
 const AZIMUTH_RIDGE: [f64; 3] = [0.0, 0.001, 0.01];
 
 /// sin Δ and cos Δ over cos θ outside ([`Inner::shift`]).
@@ -1026,8 +1032,8 @@ fn ring_bin(o: usize) -> (f32, f32) {
     (((o as f32 - 0.5) * dx).max(0.0), ((o as f32 + 0.5) * dx).min(1.0))
 }
 
-/// The light a traced base (a mirror under a Beckmann coat, a base of
-/// constant roughness under a GGX coat of α ≥ [`TRACE_GGX`]) traps at first
+/// The light a traced base (a base of constant roughness, the mirror too,
+/// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`]) traps at first
 /// and sends out later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
 /// f, A = e^{κ (cos φ − 1)} N its azimuthal shape (φ from the mirror
 /// direction; a von Mises law, N = 1 / the mean of e^{κ (cos φ − 1)} over φ,
@@ -1523,7 +1529,17 @@ impl Inner {
         // the mirror direction (the slab's off caps) and the albedo 6 % too
         // bright.
         let forced = f32::from_bits(RING_FORCED.load(std::sync::atomic::Ordering::Relaxed));
-        if forced != 0.0 && matches!(interface, Interface::Ggx(_)) && interface_alpha(interface) >= TRACE_GGX {
+        // So is every rough base under a Beckmann coat (a mirror under one
+        // below): with the lobe the ring ratio is measured against the one
+        // evaluated (`folded`) and the azimuth's third moment, the energy
+        // ratio's errors against the walk over GGX and Beckmann bases of
+        // 0.05–0.5 under Beckmann 0.2–0.6 coats halved (`glossy_grid`).
+        let traced_coat = match interface {
+            Interface::Ggx(_) => interface_alpha(interface) >= TRACE_GGX,
+            Interface::Beckmann(_) => alpha > crate::microfacet::MIN_ALPHA,
+            Interface::Smooth => false,
+        };
+        if forced != 0.0 && traced_coat {
             self.trace(interface, eta, tables, ggx, alpha, forced);
         } else if (mix > 0.0 && ggx) || self.shift.is_some() {
             let direct = |inner: &Inner| -> [f32; COMP_RES] {
