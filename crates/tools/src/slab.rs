@@ -192,6 +192,20 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.1 coat, η 1.5, over Beckmann 0.4 copper (Cu)",
         coat("ggx", 0.1, 1.5, beckmann_metal("Cu", 0.4)),
     );
+    // Rough coats over a narrow Beckmann base (stop 28): the traced GGX
+    // coat's peak at 0° was −21 % and the Beckmann coat's off caps +16 to
+    // +31 % until the traced tables measured the lobe they correct and rough
+    // bases under Beckmann coats were traced (docs/layered.md).
+    add(
+        "ggx0.5-copper-beckmann0.1",
+        "GGX 0.5 coat, η 1.5, over Beckmann 0.1 copper (Cu)",
+        coat("ggx", 0.5, 1.5, beckmann_metal("Cu", 0.1)),
+    );
+    add(
+        "beckmann0.6-copper-beckmann0.1",
+        "Beckmann 0.6 coat, η 1.5, over Beckmann 0.1 copper (Cu)",
+        coat("beckmann", 0.6, 1.5, beckmann_metal("Cu", 0.1)),
+    );
     add(
         "beckmann0.4-eta1.3-aluminium0.2",
         "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",

@@ -291,11 +291,30 @@ fn default_form_meets_the_targets_over_mirrors_under_rough_and_smooth_beckmann_c
 /// A Beckmann 0.4 / η 1.3 coat over Beckmann 0.2 aluminium: at 70° the
 /// lobe evaluated at Snell's directions was 11.8 % too dim in the mirror cap
 /// (docs/slab-14a7403.txt); at the interface's shifted directions every
-/// target holds (+2.0 %). At 0, 45 and 70° only: at 80° its mirror cap is
-/// +10.9 ± 0.3 %, the one row of the slab's set that misses (docs/slab.md).
+/// target held at 0, 45 and 70° but the mirror cap at 80°, +10.9 ± 0.3 %
+/// (docs/slab-4bb7be4.txt). Traced (a rough base under a Beckmann coat,
+/// stop 28): −1.7 ± 0.3 % there, every row (docs/slab-55d848d.txt).
 #[test]
 fn default_form_meets_the_targets_over_rough_aluminium_under_a_beckmann_coat() {
-    let rows = every_measure_at("beckmann0.4-eta1.3-aluminium0.2", 4096, &[0.0, 45.0, 70.0]);
+    let rows = every_measure("beckmann0.4-eta1.3-aluminium0.2", 4096);
+    check_targets(&rows);
+}
+
+/// Rough coats over narrow Beckmann copper (Beckmann 0.1): a traced GGX 0.5
+/// coat, whose peak at 0 and 45° was −21.3 / −21.9 % while the traced tables
+/// measured a lobe with the base's roughness correction applied twice
+/// (`glossy_coat::Inner::widening_row`), and a Beckmann 0.6 coat, whose off
+/// caps were +16.0 / +15.9 / +24.7 / +31.1 % under the energy ratio before
+/// rough bases under Beckmann coats were traced (stop 26, copper by its RGB
+/// η and k; docs/layered.md). Every target at 0, 45, 70 and 80° (se ≈
+/// 0.2–0.4 % in albedo, 0.2–0.6 % in the caps at 4096 spp).
+#[test]
+fn default_form_meets_the_targets_over_narrow_beckmann_copper_under_rough_coats() {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0, 80.0]), ..opts(4096, &["physical"], slab::MEASURES) };
+    let rows =
+        slab::measure(&stacks(&["ggx0.5-copper-beckmann0.1", "beckmann0.6-copper-beckmann0.1"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 24);
     check_targets(&rows);
 }
 
