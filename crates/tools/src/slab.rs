@@ -182,30 +182,21 @@ pub fn builtin() -> Vec<StackSpec> {
         v["distribution"] = json!("beckmann");
         v
     };
-    add(
-        "ggx0.3-copper-beckmann0.2",
-        "GGX 0.3 coat, η 1.5, over Beckmann 0.2 copper (Cu)",
-        coat("ggx", 0.3, 1.5, beckmann_metal("Cu", 0.2)),
-    );
-    add(
-        "ggx0.1-copper-beckmann0.4",
-        "GGX 0.1 coat, η 1.5, over Beckmann 0.4 copper (Cu)",
-        coat("ggx", 0.1, 1.5, beckmann_metal("Cu", 0.4)),
-    );
-    // Rough coats over a narrow Beckmann base (stop 28): the traced GGX
-    // coat's peak at 0° was −21 % and the Beckmann coat's off caps +16 to
-    // +31 % until the traced tables measured the lobe they correct and rough
-    // bases under Beckmann coats were traced (docs/layered.md).
-    add(
-        "ggx0.5-copper-beckmann0.1",
-        "GGX 0.5 coat, η 1.5, over Beckmann 0.1 copper (Cu)",
-        coat("ggx", 0.5, 1.5, beckmann_metal("Cu", 0.1)),
-    );
-    add(
-        "beckmann0.6-copper-beckmann0.1",
-        "Beckmann 0.6 coat, η 1.5, over Beckmann 0.1 copper (Cu)",
-        coat("beckmann", 0.6, 1.5, beckmann_metal("Cu", 0.1)),
-    );
+    // Coats over rough Beckmann copper: a GGX 0.1 coat over Beckmann 0.4
+    // missed 6 of its 12 rows until κ0 followed the base's distribution
+    // (stop 26); rough GGX 0.5 and Beckmann 0.6 coats over narrow Beckmann
+    // 0.1, the peak at 0° −21 % and the off caps +16 to +31 % until the
+    // traced tables measured the lobe they correct and rough bases under
+    // Beckmann coats were traced (stop 28; docs/layered.md).
+    for (d, name, a, b) in
+        [("ggx", "GGX", 0.3, 0.2), ("ggx", "GGX", 0.1, 0.4), ("ggx", "GGX", 0.5, 0.1), ("beckmann", "Beckmann", 0.6, 0.1)]
+    {
+        add(
+            &format!("{d}{a}-copper-beckmann{b}"),
+            &format!("{name} {a} coat, η 1.5, over Beckmann {b} copper (Cu)"),
+            coat(d, a, 1.5, beckmann_metal("Cu", b)),
+        );
+    }
     add(
         "beckmann0.4-eta1.3-aluminium0.2",
         "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",
