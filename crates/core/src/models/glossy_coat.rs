@@ -825,13 +825,19 @@ pub const RING: usize = 24;
 pub type Ring = [[f32; RING]; RING];
 
 /// The GGX coat roughness from which a glossy base under it is traced
-/// ([`Inner::ring`]). Below it the closed lobe is kept: against the walk
-/// (`glossy_grid`, copper), tracing took GGX 0.05 and 0.1 coats over GGX
-/// 0.05 copper from +2.3 / +12.0 % to −18.6 / −11.1 % in the off cap at 80°
-/// (their narrow lobes and small off caps ask for finer tables), while GGX
-/// 0.3 and 0.5 coats over GGX 0–0.2 copper went from +11 to +26 % to
-/// within ±7 %.
-pub const TRACE_GGX: f32 = 0.2;
+/// ([`Inner::ring`]). Below it the closed lobe is kept. At 0.2 (until stop
+/// 28): against the walk (`glossy_grid`, copper), tracing had taken GGX
+/// 0.05 and 0.1 coats over GGX 0.05 copper from +2.3 / +12.0 % to −18.6 /
+/// −11.1 % in the off cap at 80°, while GGX 0.3 and 0.5 coats over GGX 0–0.2
+/// copper went from +11 to +26 % to within ±7 %. With the traced tables
+/// measuring the lobe they correct (`Inner::folded`) and the azimuth in
+/// three moments, GGX 0.1 and 0.15 coats (η 1.5 and 2) over the copper
+/// mirror and GGX and Beckmann copper 0.05–0.5 went from 19 cells beyond
+/// 10 % (of 216: 27 stacks × 4 views × 2 caps; off caps of up to +59 % over
+/// the mirror, +26 % over Beckmann 0.1) to 4 (worst +20.3 %, the mirror's
+/// off cap at 45° under GGX 0.1); GGX 0.05 coats still lose (over the
+/// mirror, off caps −45 % traced against +47 % not).
+pub const TRACE_GGX: f32 = 0.1;
 
 /// Whether the traced bases are traced ([`Inner::ring`],
 /// [`Inner::trapped`]): 0 not (the energy ratio and the separable
