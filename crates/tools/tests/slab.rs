@@ -281,10 +281,7 @@ fn default_form_meets_the_targets_over_a_mirror_under_a_beckmann_coat() {
 /// 70° was +18.4 ± 0.2 % and the smooth coat's off cap at 0° −14.2 ± 1.8 %.
 #[test]
 fn default_form_meets_the_targets_over_mirrors_under_rough_and_smooth_beckmann_coats() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0, 80.0]), ..opts(4096, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&["beckmann0.6-mirror", "beckmann0.2-mirror"]), &o).unwrap();
-    show(&rows);
-    assert_eq!(rows.len(), 24);
+    let rows = every_measure_of(&["beckmann0.6-mirror", "beckmann0.2-mirror"], 4096);
     check_targets(&rows);
 }
 
@@ -310,11 +307,7 @@ fn default_form_meets_the_targets_over_rough_aluminium_under_a_beckmann_coat() {
 /// 0.2–0.4 % in albedo, 0.2–0.6 % in the caps at 4096 spp).
 #[test]
 fn default_form_meets_the_targets_over_narrow_beckmann_copper_under_rough_coats() {
-    let o = Options { views: Some(vec![0.0, 45.0, 70.0, 80.0]), ..opts(4096, &["physical"], slab::MEASURES) };
-    let rows =
-        slab::measure(&stacks(&["ggx0.5-copper-beckmann0.1", "beckmann0.6-copper-beckmann0.1"]), &o).unwrap();
-    show(&rows);
-    assert_eq!(rows.len(), 24);
+    let rows = every_measure_of(&["ggx0.5-copper-beckmann0.1", "beckmann0.6-copper-beckmann0.1"], 4096);
     check_targets(&rows);
 }
 
@@ -333,15 +326,15 @@ fn default_form_meets_the_targets_over_rough_beckmann_copper_under_a_clear_ggx_c
 /// The default form's rows of built-in stack `id` against the slab: every
 /// measure at 0, 45, 70 and 80° (12 rows), printed.
 fn every_measure(id: &str, spp: u32) -> Vec<Row> {
-    every_measure_at(id, spp, &[0.0, 45.0, 70.0, 80.0])
+    every_measure_of(&[id], spp)
 }
 
-/// [`every_measure`] at `views` (3 rows each).
-fn every_measure_at(id: &str, spp: u32, views: &[f32]) -> Vec<Row> {
-    let o = Options { views: Some(views.to_vec()), ..opts(spp, &["physical"], slab::MEASURES) };
-    let rows = slab::measure(&stacks(&[id]), &o).unwrap();
+/// [`every_measure`] of several built-in stacks (12 rows each).
+fn every_measure_of(ids: &[&str], spp: u32) -> Vec<Row> {
+    let o = Options { views: Some(vec![0.0, 45.0, 70.0, 80.0]), ..opts(spp, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(ids), &o).unwrap();
     show(&rows);
-    assert_eq!(rows.len(), 3 * views.len());
+    assert_eq!(rows.len(), 12 * ids.len());
     rows
 }
 
