@@ -1,5 +1,5 @@
 //! What the glossy examples (glossy_azimuth, glossy_cost, glossy_cross,
-//! glossy_depth, glossy_grid, glossy_plane, glossy_probe) share; each includes it with `mod common;`.
+//! glossy_depth, glossy_grid, glossy_plane, glossy_probe, glossy_rings) share; each includes it with `mod common;`.
 use glam::{Vec3, Vec4};
 use lamina_core::bsdf::Context;
 use lamina_core::material::{ColorMode, Material, Query};

@@ -873,27 +873,23 @@ fn ring_at(t: &Ring, mu1: f32, mu2: f32) -> f32 {
 /// mirror, up to 64 times. Per node μi of [`Ring`] (`n` points each), over
 /// the bins of x(μo) at the nearest node: `ss`, ∫ f·cos dω over the bin of
 /// the light that leaves at its first arrival (single scattering); `ms`, of
-/// the rest (trapped at first, it leaves later); `c1`, the rest's mean
-/// cosine of the azimuth of wo from the mirror direction (its forward
-/// lean); `k`, the rest's mean number of base bounces.
+/// the rest (trapped at first, it leaves later); `c_ss` and `c_ms`, their
+/// mean cos φ′, cos 2φ′ and cos 3φ′, φ′ the azimuth of wo from the mirror
+/// direction (the lean, the width and how peaked each is); `bounces`, the
+/// rest's energy by its number of base bounces K (2–64).
 struct Rings {
     ss: Ring,
     ms: Ring,
-    c1: Ring,
-    /// The single scattering's mean cosine of the azimuth, as `c1`.
-    c1_ss: Ring,
-    /// The single scattering's mean cosine of twice the azimuth.
-    c2_ss: Ring,
-    /// The single scattering's mean cosine of three times the azimuth.
-    c3_ss: Ring,
-    k: f32,
+    c_ss: [Ring; 3],
+    c_ms: [Ring; 3],
+    bounces: [f64; 65],
 }
 
 fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
-    let mut r = Rings { ss: zero, ms: zero, c1: zero, c1_ss: zero, c2_ss: zero, c3_ss: zero, k: 0.0 };
+    let mut r = Rings { ss: zero, ms: zero, c_ss: [zero; 3], c_ms: [zero; 3], bounces: [0.0; 65] };
     // The R8 sequence (Roberts 2018: the generalised golden ratio of eight
     // dimensions) for the single scattering's eight random numbers (the
     // entry's two, the base's three, the exit's three), PCG32 (one stream
@@ -901,13 +897,13 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
     // the ring energies next to the normal were 10 % off at 16384 paths
     // under GGX 0.5 over GGX 0.1 (against 262144).
     let a = r_alphas::<8>();
-    let (mut kw, mut w_all) = (0.0f64, 0.0f64);
+    let mut bounces = [0.0f64; 65];
     for i in 0..RING {
         let x = i as f32 / (RING - 1) as f32;
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
-        let (mut ss, mut ms, mut c1, mut c1_ss) = ([0.0f64; RING], [0.0f64; RING], [0.0f64; RING], [0.0f64; RING]);
-        let (mut c2_ss, mut c3_ss) = ([0.0f64; RING], [0.0f64; RING]);
+        let (mut ss, mut ms) = ([0.0f64; RING], [0.0f64; RING]);
+        let (mut c_ss, mut c_ms) = ([[0.0f64; RING]; 3], [[0.0f64; RING]; 3]);
         let mut rng = rand_pcg::Pcg32::seed_from_u64(i as u64 + 1);
         for k in 0..n {
             let k = k as f64 + 0.5;
@@ -961,31 +957,91 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                 // The cosine of the azimuth of wo from the mirror direction (−x).
                 let h = (d.x * d.x + d.y * d.y).sqrt();
                 let c = if h > 1e-6 { -d.x / h } else { 0.0 };
-                if bounce == 0 {
-                    ss[bin] += w as f64;
-                    c1_ss[bin] += (w * c) as f64;
-                    c2_ss[bin] += (w * (2.0 * c * c - 1.0)) as f64;
-                    c3_ss[bin] += (w * c * (4.0 * c * c - 3.0)) as f64;
+                let (e, m) = if bounce == 0 {
+                    (&mut ss, &mut c_ss)
                 } else {
-                    ms[bin] += w as f64;
-                    c1[bin] += (w * c) as f64;
-                    kw += (w * (bounce + 1) as f32) as f64;
-                    w_all += w as f64;
-                }
+                    bounces[bounce as usize + 1] += w as f64;
+                    (&mut ms, &mut c_ms)
+                };
+                e[bin] += w as f64;
+                m[0][bin] += (w * c) as f64;
+                m[1][bin] += (w * (2.0 * c * c - 1.0)) as f64;
+                m[2][bin] += (w * c * (4.0 * c * c - 3.0)) as f64;
                 break;
             }
         }
         for o in 0..RING {
             r.ss[i][o] = (ss[o] / n as f64) as f32;
             r.ms[i][o] = (ms[o] / n as f64) as f32;
-            r.c1[i][o] = if ms[o] > 0.0 { (c1[o] / ms[o]) as f32 } else { 0.0 };
-            r.c1_ss[i][o] = if ss[o] > 0.0 { (c1_ss[o] / ss[o]) as f32 } else { 0.0 };
-            r.c2_ss[i][o] = if ss[o] > 0.0 { (c2_ss[o] / ss[o]) as f32 } else { 0.0 };
-            r.c3_ss[i][o] = if ss[o] > 0.0 { (c3_ss[o] / ss[o]) as f32 } else { 0.0 };
+            for j in 0..3 {
+                r.c_ss[j][i][o] = if ss[o] > 0.0 { (c_ss[j][o] / ss[o]) as f32 } else { 0.0 };
+                r.c_ms[j][i][o] = if ms[o] > 0.0 { (c_ms[j][o] / ms[o]) as f32 } else { 0.0 };
+            }
         }
     }
-    r.k = if w_all > 0.0 { (kw / w_all) as f32 } else { 2.0 };
+    r.bounces = bounces;
     r
+}
+
+/// (b, b₂, b₃) minimising the convex ln Σ f e^{b·c} − b·t + Σ λj bj² / 2
+/// over a profile f at the azimuths of c = (cos φ′, cos 2φ′, cos 3φ′), λ =
+/// [`AZIMUTH_RIDGE`] (without the ridge its minimum matches the profile's
+/// tilted means to t): damped Newton steps, the Hessian the tilted
+/// profile's covariance of c plus the ridge (solved by Cholesky), b kept in
+/// the box |b| ≤ [`AZIMUTH_B`] (a noisy target beyond what the profile can
+/// reach stops at the box).
+fn fit_moments(pr: &[f32], cphi: &[f32], t: [f64; 3]) -> [f32; 3] {
+    let mut b = [0.0f64; 3];
+    for _ in 0..40 {
+        let (mut w, mut m, mut s) = (0.0f64, [0.0f64; 3], [[0.0f64; 3]; 3]);
+        for (f, &c) in pr.iter().zip(cphi) {
+            let cs = cheb3(c as f64);
+            let e = *f as f64 * (b[0] * cs[0] + b[1] * cs[1] + b[2] * cs[2]).exp();
+            w += e;
+            for j in 0..3 {
+                m[j] += e * cs[j];
+                for k in 0..3 {
+                    s[j][k] += e * cs[j] * cs[k];
+                }
+            }
+        }
+        if w <= 0.0 {
+            return [0.0; 3];
+        }
+        let m = m.map(|v| v / w);
+        let h: [[f64; 3]; 3] = std::array::from_fn(|j| {
+            std::array::from_fn(|k| s[j][k] / w - m[j] * m[k] + if j == k { 1e-6 + AZIMUTH_RIDGE[j] } else { 0.0 })
+        });
+        let g: [f64; 3] = std::array::from_fn(|j| m[j] - t[j] + AZIMUTH_RIDGE[j] * b[j]);
+        let Some(d) = solve3(h, g) else { break };
+        // At most a step of 1 in any (the Newton step of a flat profile can
+        // overshoot far).
+        let k = 1.0f64.min(1.0 / d.iter().fold(1e-12f64, |a, v| a.max(v.abs())));
+        let lim = AZIMUTH_B as f64;
+        for j in 0..3 {
+            b[j] = (b[j] - k * d[j]).clamp(-lim, lim);
+        }
+        if g.iter().all(|v| v.abs() < 1e-5) {
+            break;
+        }
+    }
+    b.map(|v| v as f32)
+}
+
+/// ln N keeping a profile's energy under the factor e^{b·c} ([`fit_moments`]):
+/// N = Σ f / Σ f e^{b·c} (0 where either is 0).
+fn ln_norm_of(pr: &[f32], cphi: &[f32], b: [f32; 3]) -> f32 {
+    let (mut a, mut w) = (0.0f64, 0.0f64);
+    for (f, &c) in pr.iter().zip(cphi) {
+        a += *f as f64;
+        let cs = cheb3(c as f64).map(|v| v as f32);
+        w += (f * (b[0] * cs[0] + b[1] * cs[1] + b[2] * cs[2]).exp()) as f64;
+    }
+    if w > 0.0 && a > 0.0 {
+        ((a / w) as f32).ln()
+    } else {
+        0.0
+    }
 }
 
 /// cos φ, cos 2φ and cos 3φ from c = cos φ (Chebyshev's polynomials).
@@ -1040,25 +1096,67 @@ fn ring_bin(o: usize) -> (f32, f32) {
 
 /// The light a traced base (a base of constant roughness, the mirror too,
 /// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`]) traps at first
-/// and sends out later ([`Inner::trapped`]): f = M(μi, μo) A(φ) with M the ring mean of
-/// f, A = e^{κ (cos φ − 1)} N its azimuthal shape (φ from the mirror
-/// direction; a von Mises law, N = 1 / the mean of e^{κ (cos φ − 1)} over φ,
-/// so the ring energies are M's; κ such that its mean cos φ is the traced
-/// lean c1), and the base's Fresnel to the power `k`, the mean number of
-/// base bounces. M and c1 are pooled over both directions (reciprocal)
-/// and over the neighbouring nodes ([`smoothed`]): a node's trapped light is
-/// a few hundred of its paths.
+/// and sends out later ([`Inner::trapped`]): f = M(μi, μo) A(φ′) C(f) with
+/// M the ring mean of f; A = exp(b cos φ′ + b₂ cos 2φ′ + b₃ cos 3φ′ + ln N)
+/// its azimuthal shape (φ′ from the mirror direction; (b, b₂, b₃) such that
+/// its mean cos φ′, cos 2φ′, cos 3φ′ are the traced trapped light's, fitted
+/// as the direct lobe's ([`fit_moments`], over a flat profile), N keeping
+/// the ring energies M's); and C the colour, the mean over the traced
+/// trapped light of the base's Fresnel f to the power of its number of
+/// base bounces ([`Trapped::colour`]). M and the three means are pooled
+/// over both directions (reciprocal) and over the neighbouring nodes
+/// ([`smoothed`]): a node's trapped light is a few hundred of its paths.
 ///
-/// Why von Mises: the shape ((1 + cos φ) / 2)^n it replaced (n = c1 / (1 −
-/// c1)) is 0 straight behind for any lean; the walk's trapped light under
-/// Beckmann 0.3 / η 1.3 at 20° is about as bright behind as ahead, and
-/// there the slab's off cap was −16.5 ± 2.4 %.
+/// Why three moments: until stop 29 A was a von Mises law fitted to the
+/// mean cos φ′ alone (and before it ((1 + cos φ) / 2)^n, 0 straight behind
+/// for any lean, which left the slab's off cap under Beckmann 0.3 / η 1.3
+/// at 20° −16.5 ± 2.4 %: the walk's trapped light there is about as bright
+/// behind as ahead). Over a mirror under a clear GGX 0.1 coat at 80° the
+/// trapped light leaves about the mirror direction, peaked with wide tails
+/// (paths perturbed by few and by many reflections inside), and the von
+/// Mises law matched to its mean was too wide: across the plane 8–12° from
+/// the mirror direction the lobe was 13–15 % too dim against the walk, 30°
+/// across it +70 % (`glossy_cross`); with three moments −7 to −10 % and
+/// +33 %, and 30° towards the normal in the plane −7.8 → −1.7 %
+/// (`glossy_plane`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trapped {
     m: Ring,
-    kappa: Ring,
+    /// (b, b₂, b₃) of the azimuthal shape.
+    b: [Ring; 3],
     ln_norm: Ring,
+    /// The colour's table ([`Trapped::colour`]).
+    colour: [f32; TRAPPED_COLOUR],
+    /// The traced mean number of base bounces of the trapped light.
     pub k: f32,
+}
+
+/// Nodes of [`Trapped::colour`]'s table over the base's Fresnel f in [0, 1].
+pub const TRAPPED_COLOUR: usize = 65;
+
+/// The trapped light's colour table from its traced energies by number of
+/// base bounces K ([`Rings::bounces`]): at f = j / (TRAPPED_COLOUR − 1), the
+/// mean of f^K over them, E[f^K]; and the mean K.
+///
+/// Why not f to the power of the mean K: f^K is convex in K, and the trapped
+/// light's K spreads wide (paths that leave after two bounces beside paths
+/// that stay trapped by total internal reflection for many), so f^{E[K]}
+/// falls below E[f^K]. Under GGX 0.1 / η 1.5 over the copper mirror at 80°
+/// the trapped light's energy was 79 % of the walk's with it (95 % over a
+/// white mirror), and the slab's off cap −12.9 ± 0.6 %.
+fn trapped_colour(bounces: &[f64; 65]) -> ([f32; TRAPPED_COLOUR], f32) {
+    let total: f64 = bounces.iter().sum();
+    if total <= 0.0 {
+        // No trapped light traced: f² (the fewest bounces it could take).
+        return (std::array::from_fn(|j| (j as f32 / (TRAPPED_COLOUR - 1) as f32).powi(2)), 2.0);
+    }
+    let mean = bounces.iter().enumerate().map(|(k, w)| k as f64 * w).sum::<f64>() / total;
+
+    let table = std::array::from_fn(|j| {
+        let f = j as f64 / (TRAPPED_COLOUR - 1) as f64;
+        (bounces.iter().enumerate().map(|(k, w)| w * f.powi(k as i32)).sum::<f64>() / total) as f32
+    });
+    (table, mean as f32)
 }
 
 impl Trapped {
@@ -1072,48 +1170,33 @@ impl Trapped {
         let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
         let a = if s2 > 1e-12 {
             let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
-            (ring_at(&self.kappa, wi.z, wo.z) * (c - 1.0) + ring_at(&self.ln_norm, wi.z, wo.z)).exp()
+            let at = |t: &Ring| ring_at(t, wi.z, wo.z);
+            let c2 = 2.0 * c * c - 1.0;
+            let c3 = c * (2.0 * c2 - 1.0);
+            (at(&self.b[0]) * c + at(&self.b[1]) * c2 + at(&self.b[2]) * c3 + at(&self.ln_norm)).exp()
         } else {
             1.0
         };
         m * a * wo.z
     }
 
-    /// The colour: the base's Fresnel f to the power k, about 1 − k (1 − f)
-    /// for a bright base, exactly f^k.
+    /// The colour: the mean of the base's Fresnel f to the power of the
+    /// number of base bounces over the traced trapped light, E[f^K]
+    /// (linear in a table over f; beyond 1, where a `specular` above 1
+    /// scales the base, f to the power of the mean K).
     #[inline]
     pub fn colour(&self, f: Spectrum) -> Spectrum {
-        f.max(Vec4::ZERO).map(|c| c.powf(self.k))
+        f.map(|c| {
+            if c >= 1.0 {
+                c.powf(self.k)
+            } else {
+                let x = c.max(0.0) * (TRAPPED_COLOUR - 1) as f32;
+                let i = (x as usize).min(TRAPPED_COLOUR - 2);
+                let s = x - i as f32;
+                self.colour[i] * (1.0 - s) + self.colour[i + 1] * s
+            }
+        })
     }
-}
-
-/// The von Mises κ whose mean cos φ is `c` (|c| ≤ 0.95, bisection over
-/// |κ| ≤ 40), and ln N, N = 1 / the mean over φ of e^{κ (cos φ − 1)}
-/// (midpoint rule, 256 points); built once per table node.
-fn von_mises(c: f32) -> (f32, f32) {
-    const K: usize = 256;
-    let moments = |kappa: f64| {
-        let (mut w, mut m) = (0.0f64, 0.0f64);
-        for j in 0..K {
-            let cp = (std::f64::consts::PI * (j as f64 + 0.5) / K as f64).cos();
-            let e = (kappa * (cp - 1.0)).exp();
-            w += e;
-            m += e * cp;
-        }
-        (w / K as f64, m / w.max(1e-300))
-    };
-    let c = c.clamp(-0.95, 0.95) as f64;
-    let (mut lo, mut hi) = (-40.0f64, 40.0f64);
-    for _ in 0..48 {
-        let mid = 0.5 * (lo + hi);
-        if moments(mid).1 < c {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let kappa = 0.5 * (lo + hi);
-    (kappa as f32, -moments(kappa).0.ln() as f32)
 }
 
 /// Σ over the nodes (i′, o′) next to (i, o) (|i′ − i|, |o′ − o| ≤ 1, weights
@@ -1801,20 +1884,28 @@ impl Inner {
         let m: Ring = std::array::from_fn(|i| {
             std::array::from_fn(|o| (smoothed(&ms, i, o) / smoothed(&|_, o| cos_area(o) as f64, i, o)) as f32)
         });
-        let lean: Ring = std::array::from_fn(|i| {
-            std::array::from_fn(|o| {
+        // cos φ' at the profiles' azimuths (φ' from the mirror direction).
+        let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
+        // The trapped light's azimuth: e^{b·c} over a flat profile with the
+        // smoothed traced means of c = (cos φ', cos 2φ', cos 3φ').
+        let flat = [1.0f32; PHI];
+        let tb: Vec<[f32; 3]> = (0..RING * RING)
+            .map(|k| {
+                let (i, o) = (k / RING, k % RING);
                 let w = smoothed(&ms, i, o);
-                if w > 0.0 {
-                    (smoothed(&|i, o| ms(i, o) * rings.c1[i][o] as f64, i, o) / w) as f32
-                } else {
-                    0.0
+                if w <= 0.0 {
+                    return [0.0; 3];
                 }
+                let t = [0, 1, 2].map(|j| smoothed(&|i, o| ms(i, o) * rings.c_ms[j][i][o] as f64, i, o) / w);
+                fit_moments(&flat, &cphi, t)
             })
-        });
-        let vm: Vec<(f32, f32)> = lean.iter().flatten().map(|&c| von_mises(c)).collect();
-        let kappa: Ring = std::array::from_fn(|i| std::array::from_fn(|o| vm[i * RING + o].0));
-        let ln_norm: Ring = std::array::from_fn(|i| std::array::from_fn(|o| vm[i * RING + o].1));
-        let trapped = Trapped { m, kappa, ln_norm, k: rings.k.max(1.0) };
+            .collect();
+        let b_ms: [Ring; 3] =
+            std::array::from_fn(|j| std::array::from_fn(|i| std::array::from_fn(|o| tb[i * RING + o][j])));
+        let ln_norm: Ring =
+            std::array::from_fn(|i| std::array::from_fn(|o| ln_norm_of(&flat, &cphi, tb[i * RING + o])));
+        let (colour, k) = trapped_colour(&rings.bounces);
+        let trapped = Trapped { m, b: b_ms, ln_norm, colour, k };
         let mut closed = [[0.0f32; RING]; RING];
         // The direct lobe's energy over the azimuth per (i, o).
         let mut prof = vec![[0.0f32; PHI]; RING * RING];
@@ -1855,57 +1946,14 @@ impl Inner {
         // The azimuth: exp(b cos φ' + b2 cos 2φ' + b3 cos 3φ') (φ' from the
         // mirror direction) with (b, b2, b3) such that the direct lobe's
         // mean cos φ', cos 2φ' and cos 3φ' in the ring are the traced single
-        // scattering's (the Newton steps of `solve`), both directions pooled
-        // by their traced energies (`pool`), and the factor's mean over the
-        // ring's energy 1.
-        let cphi: [f32; PHI] = std::array::from_fn(|p| -(std::f32::consts::PI * (p as f32 + 0.5) / PHI as f32).cos());
-        // b minimising the convex ln Σ f e^{b·c} − b·t + Σ λj bj² / 2 (c =
-        // (cos φ', cos 2φ', cos 3φ'), λ = AZIMUTH_RIDGE; without the ridge
-        // its minimum matches the three means): damped Newton steps, the
-        // Hessian the tilted profile's covariance of c plus the ridge
-        // (solved by Cholesky), b kept in the box |b| ≤ AZIMUTH_B (a noisy
-        // target beyond what the profile can reach stops at the box).
+        // scattering's ([`fit_moments`] over the direct lobe's profile), both
+        // directions pooled by their traced energies (`pool`), and the
+        // factor's mean over the ring's energy 1.
         let solve = |i: usize, o: usize| -> [f32; 3] {
-            let pr = &prof[i * RING + o];
             if closed[i][o] <= 1e-4 * peak || rings.ss[i][o] <= 0.0 {
                 return [0.0; 3];
             }
-            let t = [rings.c1_ss[i][o] as f64, rings.c2_ss[i][o] as f64, rings.c3_ss[i][o] as f64];
-            let mut b = [0.0f64; 3];
-            for _ in 0..40 {
-                let (mut w, mut m, mut s) = (0.0f64, [0.0f64; 3], [[0.0f64; 3]; 3]);
-                for (f, c) in pr.iter().zip(cphi) {
-                    let cs = cheb3(c as f64);
-                    let e = *f as f64 * (b[0] * cs[0] + b[1] * cs[1] + b[2] * cs[2]).exp();
-                    w += e;
-                    for j in 0..3 {
-                        m[j] += e * cs[j];
-                        for k in 0..3 {
-                            s[j][k] += e * cs[j] * cs[k];
-                        }
-                    }
-                }
-                if w <= 0.0 {
-                    return [0.0; 3];
-                }
-                let m = m.map(|v| v / w);
-                let h: [[f64; 3]; 3] = std::array::from_fn(|j| {
-                    std::array::from_fn(|k| s[j][k] / w - m[j] * m[k] + if j == k { 1e-6 + AZIMUTH_RIDGE[j] } else { 0.0 })
-                });
-                let g: [f64; 3] = std::array::from_fn(|j| m[j] - t[j] + AZIMUTH_RIDGE[j] * b[j]);
-                let Some(d) = solve3(h, g) else { break };
-                // At most a step of 1 in any (the Newton step of a flat
-                // profile can overshoot far).
-                let k = 1.0f64.min(1.0 / d.iter().fold(1e-12f64, |a, v| a.max(v.abs())));
-                let lim = AZIMUTH_B as f64;
-                for j in 0..3 {
-                    b[j] = (b[j] - k * d[j]).clamp(-lim, lim);
-                }
-                if g.iter().all(|v| v.abs() < 1e-5) {
-                    break;
-                }
-            }
-            b.map(|v| v as f32)
+            fit_moments(&prof[i * RING + o], &cphi, [0, 1, 2].map(|j| rings.c_ss[j][i][o] as f64))
         };
         let b0: Vec<[f32; 3]> = (0..RING * RING).map(|k| solve(k / RING, k % RING)).collect();
         let pool = |t: &dyn Fn(usize, usize) -> f32, i: usize, o: usize| {
@@ -1919,20 +1967,7 @@ impl Inner {
         let b: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][0], i, o)));
         let b2: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][1], i, o)));
         let b3: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&|i, o| b0[i * RING + o][2], i, o)));
-        let norm1 = |i: usize, o: usize| {
-            let pr = &prof[i * RING + o];
-            let (mut a, mut w) = (0.0f64, 0.0f64);
-            for (f, c) in pr.iter().zip(cphi) {
-                a += *f as f64;
-                let cs = cheb3(c as f64).map(|v| v as f32);
-                w += (f * (b[i][o] * cs[0] + b2[i][o] * cs[1] + b3[i][o] * cs[2]).exp()) as f64;
-            }
-            if w > 0.0 && a > 0.0 {
-                ((a / w) as f32).ln()
-            } else {
-                0.0
-            }
-        };
+        let norm1 = |i: usize, o: usize| ln_norm_of(&prof[i * RING + o], &cphi, [b[i][o], b2[i][o], b3[i][o]]);
         // ln N (interpolated beside b, see `Azimuth`).
         let nb: Ring = std::array::from_fn(|i| std::array::from_fn(|o| pool(&norm1, i, o)));
         (std::array::from_fn(|i| std::array::from_fn(|o| ratio(i, o))), Azimuth { b, b2, b3, ln_norm: nb }, trapped)
@@ -1954,7 +1989,7 @@ impl Inner {
                     + ring_at(&a.b2, mu_i, mu_o) * c2
                     + ring_at(&a.b3, mu_i, mu_o) * c3
                     + ring_at(&a.ln_norm, mu_i, mu_o))
-                    .exp();
+                .exp();
             }
         }
         match &self.energy {
@@ -2109,6 +2144,30 @@ mod tests {
     /// forward bias, −13.5 % and −17 % with the even lobe (β = 0, what the
     /// slab measured as its misses). The walk's noise here (two seeds) is
     /// under 1 %; the bound 8 % fails the even lobe by more than 5 points.
+    #[test]
+    fn trapped_colour_is_the_mean_of_the_powers() {
+        // Half the trapped light after two base bounces, half after ten: at
+        // f = 0.6 the colour is (0.6² + 0.6¹⁰) / 2 = 0.1830 (the table's
+        // linear interpolation within 0.5 %), not 0.6⁶ = 0.0467 (the power of
+        // the mean, which the colour was until stop 29).
+        let mut bounces = [0.0f64; 65];
+        bounces[2] = 0.25;
+        bounces[10] = 0.25;
+        let (colour, k) = trapped_colour(&bounces);
+        assert_eq!(k, 6.0);
+        let zero = [[0.0f32; RING]; RING];
+        let t = Trapped { m: zero, b: [zero; 3], ln_norm: zero, colour, k };
+        let c = t.colour(Vec4::new(0.6, 0.0, 1.0, 1.2));
+        let want = (0.36 + 0.6f32.powi(10)) / 2.0;
+        assert!((c.x / want - 1.0).abs() < 5e-3, "{} against {want}", c.x);
+        assert_eq!((c.y, c.z), (0.0, 1.0));
+        // Beyond 1 (a `specular` above 1): f to the power of the mean.
+        assert!((c.w / 1.2f32.powi(6) - 1.0).abs() < 1e-5, "{}", c.w);
+        // Monotone in f over the table.
+        let v: Vec<f32> = (0..=200).map(|j| t.colour(Vec4::splat(j as f32 / 200.0)).x).collect();
+        assert!(v.windows(2).all(|w| w[1] >= w[0]), "{v:?}");
+    }
+
     #[test]
     fn trapped_light_leaves_forward_over_a_rough_base() {
         let json = r#"{"type": "roughcoating", "alpha": 0.5, "int_ior": 1.5, "base": {"type": "torrancesparrow", "alpha": 0.5, "eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}}"#;
