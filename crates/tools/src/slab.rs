@@ -168,6 +168,21 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.3 coat, η 1.5, over GGX 0.1 copper (Cu)",
         coat("ggx", 0.3, 1.5, rough_metal("Cu", 0.1)),
     );
+    // A clear GGX 0.1 coat over the copper mirror and over narrow GGX 0.05
+    // copper: traced, their off caps at 80° were −12.9 / −11.5 % while the
+    // trapped light's colour was the base's Fresnel to the power of its
+    // mean number of bounces and its azimuth a von Mises law (stop 29;
+    // docs/layered.md).
+    add(
+        "ggx0.1-copper-mirror",
+        "GGX 0.1 coat, η 1.5, over a smooth conductor (copper, Cu)",
+        coat("ggx", 0.1, 1.5, json!({"type": "smoothconductor", "material": "Cu"})),
+    );
+    add(
+        "ggx0.1-copper0.05",
+        "GGX 0.1 coat, η 1.5, over GGX 0.05 copper (Cu)",
+        coat("ggx", 0.1, 1.5, rough_metal("Cu", 0.05)),
+    );
     // Rough coats over rough conductors and Beckmann coats over glossy bases
     // (issue #12's grid beyond the bench's stacks).
     for b in [0.2, 0.3] {
@@ -188,9 +203,12 @@ pub fn builtin() -> Vec<StackSpec> {
     // 0.1, the peak at 0° −21 % and the off caps +16 to +31 % until the
     // traced tables measured the lobe they correct and rough bases under
     // Beckmann coats were traced (stop 28; docs/layered.md).
-    for (d, name, a, b) in
-        [("ggx", "GGX", 0.3, 0.2), ("ggx", "GGX", 0.1, 0.4), ("ggx", "GGX", 0.5, 0.1), ("beckmann", "Beckmann", 0.6, 0.1)]
-    {
+    for (d, name, a, b) in [
+        ("ggx", "GGX", 0.3, 0.2),
+        ("ggx", "GGX", 0.1, 0.4),
+        ("ggx", "GGX", 0.5, 0.1),
+        ("beckmann", "Beckmann", 0.6, 0.1),
+    ] {
         add(
             &format!("{d}{a}-copper-beckmann{b}"),
             &format!("{name} {a} coat, η 1.5, over Beckmann {b} copper (Cu)"),

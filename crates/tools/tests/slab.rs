@@ -311,6 +311,24 @@ fn default_form_meets_the_targets_over_narrow_beckmann_copper_under_rough_coats(
     check_targets(&rows);
 }
 
+/// A clear GGX 0.1 coat over the copper mirror and over GGX 0.05 copper
+/// (traced), at grazing views: the light trapped by total internal
+/// reflection leaves about the mirror direction after from two to dozens of
+/// base bounces. With its colour the base's Fresnel to the power of the
+/// mean bounce count (below the mean of the powers) and its azimuth a von
+/// Mises law, the off caps at 80° were −12.9 ± 0.6 and −11.5 ± 0.5 % (16384
+/// spp, copper by its RGB η and k; docs/layered.md, stop 29). Every target
+/// at 70 and 80° at 8192 spp (at 0 and 45° these lobes' off caps are too
+/// faint to judge at a suite's sample count: se 2–3 % at 16384 spp).
+#[test]
+fn default_form_meets_the_targets_at_grazing_over_copper_mirror_and_narrow_copper_under_a_clear_ggx_coat() {
+    let o = Options { views: Some(vec![70.0, 80.0]), ..opts(8192, &["physical"], slab::MEASURES) };
+    let rows = slab::measure(&stacks(&["ggx0.1-copper-mirror", "ggx0.1-copper0.05"]), &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 12);
+    check_targets(&rows);
+}
+
 /// A clear GGX 0.1 coat over Beckmann 0.4 copper (untraced: the coat is
 /// below `glossy_coat::TRACE_GGX`): every target at 0, 45, 70 and 80° (se
 /// ≈ 0.2 % in albedo, 0.4–1.5 % in the caps at 4096 spp). While κ0 of a
