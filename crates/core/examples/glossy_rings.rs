@@ -11,9 +11,10 @@
 //! It showed (stop 29) that the traced trapped light's colour, the base's
 //! Fresnel to the power of the mean bounce count, was too dim: under GGX 0.1
 //! / η 1.5 over the copper mirror at 80° the closed albedo was 0.4752
-//! against the walk's 0.4908 (64 walks), over a white mirror (η 1, k 1000,
-//! where the colour is 1) 0.7891 against 0.7849; with the colour the mean
-//! of the powers, 0.5055 over copper (the slab: −4.8 → +1.3 %).
+//! against the walk's 0.5015 (−5.2 %, 64 walks), over a white mirror (η 1,
+//! k 1000, where the colour is 1) 0.7891 against 0.8046 (−1.9 %); with the
+//! colour the mean of the powers, 0.5055 over copper (+0.8 %; the slab:
+//! −4.8 → +1.3 %).
 mod common;
 use glam::Vec3;
 use lamina_core::bsdf::Context;
@@ -64,7 +65,8 @@ fn main() {
     for k in 0..9 {
         let (t0, t1) = ((k * 10) as f32, (k * 10 + 10) as f32);
         let c = ring(&closed, wi, t0.to_radians(), t1.to_radians(), 10, 180);
-        let w = ring(&walk, wi, t0.to_radians(), t1.to_radians(), 10, 90);
+        // The same points for both (the bands are whole bins of 1°).
+        let w = ring(&walk, wi, t0.to_radians(), t1.to_radians(), 10, 180);
         tc += c[0];
         tw += w[0];
         println!(

@@ -89,7 +89,9 @@
 //!   traced ones' ([`Azimuth`]),
 //!   and the light trapped at
 //!   first is a lobe of its own, its traced ring
-//!   mean, forward lean and number of bounces ([`Trapped`]), in place of
+//!   mean, azimuth (three moments, as the direct lobe's) and colour (the
+//!   mean of the base's Fresnel to the powers of its traced bounce
+//!   counts) ([`Trapped`]), in place of
 //!   the separable compensation: at 70° under Beckmann 0.4 / η 1.3 the
 //!   light inside is beyond the critical angle, and the Gaussian spread had
 //!   sent twice the single scattering 30–40° towards the normal (the
