@@ -1406,8 +1406,12 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 // light traced (`glossy_coat::Trapped`) in place of the
                 // separable lobe.
                 value += match g_in.and_then(|g| g.trapped.as_deref()) {
-                    Some(t) => t.colour(f) * l.mean_round_trip() * t.value(wi, wo),
-                    None => c.colour(f) * l.mean_round_trip() * c.value(wi, wo),
+                    // Each base bounce a round trip through the layer: the
+                    // first along the refracted wi and wo (symmetric), the
+                    // others along the trapped light's mean path.
+                    Some(t) => l.absorption(wi_in, wo_in) * t.colour(f, t.round_trip(l.sigma_d)) * t.value(wi, wo),
+                    // (The separable lobe's extra round trips diffuse.)
+                    None => l.absorption(wi_in, wo_in) * c.colour(f, l.mean_round_trip()) * c.value(wi, wo),
                 };
             }
             return (value, pdf);

@@ -885,13 +885,16 @@ struct Rings {
     c_ss: [Ring; 3],
     c_ms: [Ring; 3],
     bounces: [f64; 65],
+    /// The rest's mean 1/|cos θ| over its passes through the layer between
+    /// the first (down) and the last (up).
+    inv_cos: f32,
 }
 
 fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
-    let mut r = Rings { ss: zero, ms: zero, c_ss: [zero; 3], c_ms: [zero; 3], bounces: [0.0; 65] };
+    let mut r = Rings { ss: zero, ms: zero, c_ss: [zero; 3], c_ms: [zero; 3], bounces: [0.0; 65], inv_cos: 1.0 };
     // The R8 sequence (Roberts 2018: the generalised golden ratio of eight
     // dimensions) for the single scattering's eight random numbers (the
     // entry's two, the base's three, the exit's three), PCG32 (one stream
@@ -900,6 +903,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
     // under GGX 0.5 over GGX 0.1 (against 262144).
     let a = r_alphas::<8>();
     let mut bounces = [0.0f64; 65];
+    let mut passes = (0.0f64, 0.0f64);
     for i in 0..RING {
         let x = i as f32 / (RING - 1) as f32;
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
@@ -928,6 +932,9 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
             // −dir). The mirror turns the travel direction up.
             let mut d = s.dir;
             let mut w = s.weight;
+            // Σ 1/|cos| over the passes between the first and the last (up
+            // to a reflection inside and down again).
+            let mut inv = 0.0f32;
             for bounce in 0..64u32 {
                 // The base: the mirror, or a sample of the white rough base
                 // from −d (its weight f·cos/pdf).
@@ -953,6 +960,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                 w *= t.weight;
                 d = -t.dir;
                 if t.reflected {
+                    inv += 1.0 / a.z.max(1e-3) + 1.0 / d.z.abs().max(1e-3);
                     continue;
                 }
                 let bin = (ring_x(d.z.abs()).round() as usize).min(RING - 1);
@@ -963,6 +971,8 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                     (&mut ss, &mut c_ss)
                 } else {
                     bounces[bounce as usize + 1] += w as f64;
+                    passes.0 += (w * inv) as f64;
+                    passes.1 += (w * (2 * bounce) as f32) as f64;
                     (&mut ms, &mut c_ms)
                 };
                 e[bin] += w as f64;
@@ -982,6 +992,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
         }
     }
     r.bounces = bounces;
+    r.inv_cos = if passes.1 > 0.0 { (passes.0 / passes.1) as f32 } else { 1.0 };
     r
 }
 
@@ -1131,14 +1142,18 @@ pub struct Trapped {
     colour: [f32; TRAPPED_COLOUR],
     /// The traced mean number of base bounces of the trapped light.
     pub k: f32,
+    /// The traced mean 1/|cos θ| inside of its passes through the layer
+    /// after the first and before the last ([`Trapped::round_trip`]).
+    pub inv_cos: f32,
 }
 
 /// Nodes of [`Trapped::colour`]'s table over the base's Fresnel f in [0, 1].
 pub const TRAPPED_COLOUR: usize = 65;
 
 /// The trapped light's colour table from its traced energies by number of
-/// base bounces K ([`Rings::bounces`]): at f = j / (TRAPPED_COLOUR − 1), the
-/// mean of f^K over them, E[f^K]; and the mean K.
+/// base bounces K ([`Rings::bounces`]): at x = j / (TRAPPED_COLOUR − 1), the
+/// mean of x^(K − 1) over them (so that f · E[(f b)^(K − 1)] is E[f^K] when
+/// each round trip after the first is absorbed by b); and the mean K.
 ///
 /// Why not f to the power of the mean K: f^K is convex in K, and the trapped
 /// light's K spreads wide (paths that leave after two bounces beside paths
@@ -1149,14 +1164,13 @@ pub const TRAPPED_COLOUR: usize = 65;
 fn trapped_colour(bounces: &[f64; 65]) -> ([f32; TRAPPED_COLOUR], f32) {
     let total: f64 = bounces.iter().sum();
     if total <= 0.0 {
-        // No trapped light traced: f² (the fewest bounces it could take).
-        return (std::array::from_fn(|j| (j as f32 / (TRAPPED_COLOUR - 1) as f32).powi(2)), 2.0);
+        // No trapped light traced: two bounces (the fewest it could take).
+        return (std::array::from_fn(|j| j as f32 / (TRAPPED_COLOUR - 1) as f32), 2.0);
     }
     let mean = bounces.iter().enumerate().map(|(k, w)| k as f64 * w).sum::<f64>() / total;
-
     let table = std::array::from_fn(|j| {
-        let f = j as f64 / (TRAPPED_COLOUR - 1) as f64;
-        (bounces.iter().enumerate().map(|(k, w)| w * f.powi(k as i32)).sum::<f64>() / total) as f32
+        let x = j as f64 / (TRAPPED_COLOUR - 1) as f64;
+        (bounces.iter().enumerate().skip(1).map(|(k, w)| w * x.powi(k as i32 - 1)).sum::<f64>() / total) as f32
     });
     (table, mean as f32)
 }
@@ -1182,15 +1196,19 @@ impl Trapped {
         m * a * wo.z
     }
 
-    /// The colour: the mean of the base's Fresnel f to the power of the
-    /// number of base bounces over the traced trapped light, E[f^K]
-    /// (linear in a table over f; beyond 1, where a `specular` above 1
-    /// scales the base, f to the power of the mean K).
+    /// The colour: over the traced trapped light, the mean of the base's
+    /// Fresnel f to the power of its number of base bounces K, each round
+    /// trip through the layer after the first absorbed by `b`
+    /// ([`Trapped::round_trip`]; the first is the caller's, along wi and
+    /// wo): f E[(f b)^(K − 1)], linear in a table over f b (beyond 1, where
+    /// a `specular` above 1 scales the base, (f b) to the power of the
+    /// mean K − 1).
     #[inline]
-    pub fn colour(&self, f: Spectrum) -> Spectrum {
-        f.map(|c| {
+    pub fn colour(&self, f: Spectrum, b: Spectrum) -> Spectrum {
+        let fb = f * b;
+        f * fb.map(|c| {
             if c >= 1.0 {
-                c.powf(self.k)
+                c.powf(self.k - 1.0)
             } else {
                 let x = c.max(0.0) * (TRAPPED_COLOUR - 1) as f32;
                 let i = (x as usize).min(TRAPPED_COLOUR - 2);
@@ -1198,6 +1216,19 @@ impl Trapped {
                 self.colour[i] * (1.0 - s) + self.colour[i + 1] * s
             }
         })
+    }
+
+    /// The absorption of one round trip through a layer of optical depth
+    /// `sigma_d` at the trapped light's mean path (its traced mean 1/|cos θ|
+    /// inside over the passes after the first and before the last: light
+    /// trapped by total internal reflection travels beyond the critical
+    /// angle, further than along wi and wo).
+    #[inline]
+    pub fn round_trip(&self, sigma_d: Spectrum) -> Spectrum {
+        if sigma_d == Vec4::ZERO {
+            return Vec4::ONE;
+        }
+        (-2.0 * self.inv_cos * sigma_d).map(f32::exp)
     }
 }
 
@@ -1431,11 +1462,15 @@ impl Compensation {
         v * a * a / ((1.0 + 0.5 * b * b * s2 * s2) * (std::f32::consts::PI * self.d_avg))
     }
 
-    /// κ F_ms for the base's Fresnel at cos 0.5.
+    /// κ F_ms for the base's Fresnel f at cos 0.5, each round trip through
+    /// the layer after the first absorbed by `b` (the first is the
+    /// caller's): f (f b) κ e / (1 − f b (1 − e)), the series of bounces
+    /// of a white Kulla–Conty lobe.
     #[inline]
-    pub fn colour(&self, f: Spectrum) -> Spectrum {
+    pub fn colour(&self, f: Spectrum, b: Spectrum) -> Spectrum {
         let e = self.e_avg;
-        f * f * (self.kappa * e) / (Vec4::ONE - f * (1.0 - e)).max(Vec4::splat(1e-3))
+        let fb = f * b;
+        f * fb * (self.kappa * e) / (Vec4::ONE - fb * (1.0 - e)).max(Vec4::splat(1e-3))
     }
 
     /// The probability of proposing the compensation lobe (by the cosine
@@ -1907,7 +1942,7 @@ impl Inner {
         let ln_norm: Ring =
             std::array::from_fn(|i| std::array::from_fn(|o| ln_norm_of(&flat, &cphi, tb[i * RING + o])));
         let (colour, k) = trapped_colour(&rings.bounces);
-        let trapped = Trapped { m, b: b_ms, ln_norm, colour, k };
+        let trapped = Trapped { m, b: b_ms, ln_norm, colour, k, inv_cos: rings.inv_cos };
         let mut closed = [[0.0f32; RING]; RING];
         // The direct lobe's energy over the azimuth per (i, o).
         let mut prof = vec![[0.0f32; PHI]; RING * RING];
@@ -2158,16 +2193,24 @@ mod tests {
         let (colour, k) = trapped_colour(&bounces);
         assert_eq!(k, 6.0);
         let zero = [[0.0f32; RING]; RING];
-        let t = Trapped { m: zero, b: [zero; 3], ln_norm: zero, colour, k };
-        let c = t.colour(Vec4::new(0.6, 0.0, 1.0, 1.2));
+        let t = Trapped { m: zero, b: [zero; 3], ln_norm: zero, colour, k, inv_cos: 2.0 };
+        let c = t.colour(Vec4::new(0.6, 0.0, 1.0, 1.2), Vec4::ONE);
         let want = (0.36 + 0.6f32.powi(10)) / 2.0;
         assert!((c.x / want - 1.0).abs() < 5e-3, "{} against {want}", c.x);
         assert_eq!((c.y, c.z), (0.0, 1.0));
         // Beyond 1 (a `specular` above 1): f to the power of the mean.
         assert!((c.w / 1.2f32.powi(6) - 1.0).abs() < 1e-5, "{}", c.w);
         // Monotone in f over the table.
-        let v: Vec<f32> = (0..=200).map(|j| t.colour(Vec4::splat(j as f32 / 200.0)).x).collect();
+        let v: Vec<f32> = (0..=200).map(|j| t.colour(Vec4::splat(j as f32 / 200.0), Vec4::ONE).x).collect();
         assert!(v.windows(2).all(|w| w[1] >= w[0]), "{v:?}");
+        // An absorbing layer, optical depth 0.1, at the trapped light's mean
+        // 1/cos 2: each round trip after the first e^−0.4, so at f = 0.6
+        // (0.6² e^−0.4 + 0.6¹⁰ e^−3.6) / 2.
+        let b = t.round_trip(Vec4::splat(0.1));
+        assert!((b.x - (-0.4f32).exp()).abs() < 1e-6);
+        let c = t.colour(Vec4::splat(0.6), b);
+        let want = (0.36 * (-0.4f32).exp() + 0.6f32.powi(10) * (-3.6f32).exp()) / 2.0;
+        assert!((c.x / want - 1.0).abs() < 5e-3, "{} against {want}", c.x);
     }
 
     #[test]
