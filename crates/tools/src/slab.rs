@@ -183,6 +183,19 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.1 coat, η 1.5, over GGX 0.05 copper (Cu)",
         coat("ggx", 0.1, 1.5, rough_metal("Cu", 0.05)),
     );
+    // Absorbing layers over a glossy base, traced (GGX 0.2) and not (GGX
+    // 0.05): the trapped light's round trips after the first were not
+    // absorbed (the traced one's albedo at 80° +9.0 %; stop 29).
+    for a in [0.2, 0.05] {
+        let mut absorbing = coat("ggx", a, 1.5, rough_metal("Cu", 0.2));
+        absorbing["sigma_a"] = json!([1.2, 0.3, 0.1]);
+        absorbing["thickness"] = json!(0.5);
+        add(
+            &format!("ggx{a}-absorbing-copper0.2"),
+            &format!("GGX {a} coat, η 1.5, σa·d (0.6, 0.15, 0.05), over GGX 0.2 copper (Cu)"),
+            absorbing,
+        );
+    }
     // Rough coats over rough conductors and Beckmann coats over glossy bases
     // (issue #12's grid beyond the bench's stacks).
     for b in [0.2, 0.3] {

@@ -316,16 +316,31 @@ fn default_form_meets_the_targets_over_narrow_beckmann_copper_under_rough_coats(
 /// reflection leaves about the mirror direction after from two to dozens of
 /// base bounces. With its colour the base's Fresnel to the power of the
 /// mean bounce count (below the mean of the powers) and its azimuth a von
-/// Mises law, the off caps at 80° were −12.9 ± 0.6 and −11.5 ± 0.5 % (16384
-/// spp, copper by its RGB η and k; docs/layered.md, stop 29). Every target
-/// at 70 and 80° at 8192 spp (at 0 and 45° these lobes' off caps are too
-/// faint to judge at a suite's sample count: se 2–3 % at 16384 spp).
+/// Mises law, the off caps at 80° were −12.9 ± 0.6 and −11.5 ± 0.5 % (4096
+/// spp, copper by its RGB η and k; docs/layered.md, stop 29), and at 8192
+/// spp with copper's spectral data −12.6 ± 0.4 and −10.8 ± 0.4 %. Every
+/// target at 70 and 80° at 8192 spp (at 0 and 45° these lobes' off caps are
+/// too faint to judge within the se bound of `check_targets`: se 2–3 % at
+/// 4096 spp).
 #[test]
 fn default_form_meets_the_targets_at_grazing_over_copper_mirror_and_narrow_copper_under_a_clear_ggx_coat() {
     let o = Options { views: Some(vec![70.0, 80.0]), ..opts(8192, &["physical"], slab::MEASURES) };
     let rows = slab::measure(&stacks(&["ggx0.1-copper-mirror", "ggx0.1-copper0.05"]), &o).unwrap();
     show(&rows);
     assert_eq!(rows.len(), 12);
+    check_targets(&rows);
+}
+
+/// Absorbing layers (σa·d (0.6, 0.15, 0.05)) over GGX 0.2 copper, under a
+/// traced GGX 0.2 coat and an untraced GGX 0.05 one: until stop 29 the
+/// trapped light was absorbed by one diffuse round trip, whatever its
+/// number of bounces, and the traced stack's albedo was +6.6 / +8.7 / +9.0
+/// ± 0.3 % at 45 / 70 / 80° (the untraced one's +4.5 % at 45°). Every target
+/// at 0, 45, 70 and 80° (se ≈ 0.2–0.3 % in albedo, 0.1–1.3 % in the caps at
+/// 4096 spp).
+#[test]
+fn default_form_meets_the_targets_with_an_absorbing_layer_over_rough_copper() {
+    let rows = every_measure_of(&["ggx0.2-absorbing-copper0.2", "ggx0.05-absorbing-copper0.2"], 4096);
     check_targets(&rows);
 }
 
