@@ -183,9 +183,10 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.1 coat, η 1.5, over GGX 0.05 copper (Cu)",
         coat("ggx", 0.1, 1.5, rough_metal("Cu", 0.05)),
     );
-    // Absorbing layers over a glossy base, traced (GGX 0.2) and not (GGX
-    // 0.05): the trapped light's round trips after the first were not
-    // absorbed (the traced one's albedo at 80° +9.0 %; stop 29).
+    // Absorbing layers over a glossy base under GGX 0.2 and GGX 0.05 coats
+    // (traced; the second untraced until stop 29): the trapped light's
+    // round trips after the first were not absorbed (the first one's albedo
+    // at 80° +9.0 %; stop 29).
     for a in [0.2, 0.05] {
         let mut absorbing = coat("ggx", a, 1.5, rough_metal("Cu", 0.2));
         absorbing["sigma_a"] = json!([1.2, 0.3, 0.1]);
@@ -228,6 +229,19 @@ pub fn builtin() -> Vec<StackSpec> {
             coat(d, a, 1.5, beckmann_metal("Cu", b)),
         );
     }
+    // A clear GGX 0.05 coat over the copper mirror and over Beckmann 0.3
+    // copper: untraced, their off caps were +24 to +40 % (45–80°) and −17 /
+    // −15 % (70 / 80°); traced since stop 29 (`glossy_coat::TRACE_GGX_NARROW`).
+    add(
+        "ggx0.05-copper-mirror",
+        "GGX 0.05 coat, η 1.5, over a smooth conductor (copper, Cu)",
+        coat("ggx", 0.05, 1.5, json!({"type": "smoothconductor", "material": "Cu"})),
+    );
+    add(
+        "ggx0.05-copper-beckmann0.3",
+        "GGX 0.05 coat, η 1.5, over Beckmann 0.3 copper (Cu)",
+        coat("ggx", 0.05, 1.5, beckmann_metal("Cu", 0.3)),
+    );
     add(
         "beckmann0.4-eta1.3-aluminium0.2",
         "Beckmann 0.4 coat, η 1.3, over Beckmann 0.2 aluminium (Al)",

@@ -331,11 +331,29 @@ fn default_form_meets_the_targets_at_grazing_over_copper_mirror_and_narrow_coppe
     check_targets(&rows);
 }
 
+/// A clear GGX 0.05 coat over Beckmann 0.3 copper (every target at 0, 45,
+/// 70 and 80°, 4096 spp) and over the copper mirror (at 70 and 80°, 8192
+/// spp; at 0 and 45° its off caps are too faint for `check_targets`'s se
+/// bound, se 3–5 % at 4096 spp), traced since stop 29
+/// (`glossy_coat::TRACE_GGX_NARROW`): untraced, the off caps at 70 / 80°
+/// were −16.7 ± 1.0 / −14.7 ± 1.2 % and +34.6 ± 2.2 / +40.3 ± 1.3 %.
+#[test]
+fn default_form_meets_the_targets_under_a_clear_ggx_coat_over_the_copper_mirror_and_beckmann_copper() {
+    let mut rows = every_measure("ggx0.05-copper-beckmann0.3", 4096);
+    let o = Options { views: Some(vec![70.0, 80.0]), ..opts(8192, &["physical"], slab::MEASURES) };
+    let mirror = slab::measure(&stacks(&["ggx0.05-copper-mirror"]), &o).unwrap();
+    show(&mirror);
+    assert_eq!(mirror.len(), 6);
+    rows.extend(mirror);
+    check_targets(&rows);
+}
+
 /// Absorbing layers (σa·d (0.6, 0.15, 0.05)) over GGX 0.2 copper, under a
-/// traced GGX 0.2 coat and an untraced GGX 0.05 one: until stop 29 the
+/// GGX 0.2 coat and a GGX 0.05 one (traced, the second since stop 29,
+/// `glossy_coat::TRACE_GGX`; it was the untraced lobe's test): until stop 29 the
 /// trapped light was absorbed by one diffuse round trip, whatever its
 /// number of bounces, and the traced stack's albedo was +6.6 / +8.7 / +9.0
-/// ± 0.3 % at 45 / 70 / 80° (the untraced one's +4.5 % at 45°). Every target
+/// ± 0.3 % at 45 / 70 / 80° (the GGX 0.05 one's, untraced, +4.5 % at 45°). Every target
 /// at 0, 45, 70 and 80° (se ≈ 0.2–0.3 % in albedo, 0.1–1.3 % in the caps at
 /// 4096 spp).
 #[test]
@@ -344,8 +362,8 @@ fn default_form_meets_the_targets_with_an_absorbing_layer_over_rough_copper() {
     check_targets(&rows);
 }
 
-/// A clear GGX 0.1 coat over Beckmann 0.4 copper (untraced: the coat is
-/// below `glossy_coat::TRACE_GGX`): every target at 0, 45, 70 and 80° (se
+/// A clear GGX 0.1 coat over Beckmann 0.4 copper (untraced until stop 28,
+/// when `glossy_coat::TRACE_GGX` came down to 0.1): every target at 0, 45, 70 and 80° (se
 /// ≈ 0.2 % in albedo, 0.4–1.5 % in the caps at 4096 spp). While κ0 of a
 /// Beckmann base under a GGX coat was GGX's (`glossy_coat::kappa0`), the
 /// albedo was −12.0 / −12.5 / −10.2 / −6.1 ± 0.2 % and the off caps at 45,

@@ -827,7 +827,7 @@ pub const RING: usize = 24;
 pub type Ring = [[f32; RING]; RING];
 
 /// The GGX coat roughness from which a glossy base under it is traced
-/// ([`Inner::ring`]). Below it the closed lobe is kept. At 0.2 (until stop
+/// ([`Inner::ring`]). At 0.2 (until stop
 /// 28): against the walk (`glossy_grid`, copper), tracing had taken GGX
 /// 0.05 and 0.1 coats over GGX 0.05 copper from +2.3 / +12.0 % to −18.6 /
 /// −11.1 % in the off cap at 80°, while GGX 0.3 and 0.5 coats over GGX 0–0.2
@@ -837,9 +837,31 @@ pub type Ring = [[f32; RING]; RING];
 /// mirror and GGX and Beckmann copper 0.05–0.5 went from 19 cells beyond
 /// 10 % (of 216: 27 stacks × 4 views × 2 caps; off caps of up to +59 % over
 /// the mirror, +26 % over Beckmann 0.1) to 4 (worst +20.3 %, the mirror's
-/// off cap at 45° under GGX 0.1); GGX 0.05 coats still lose (over the
-/// mirror, off caps −45 % traced against +47 % not).
+/// off cap at 45° under GGX 0.1); GGX 0.05 coats still lost (over the
+/// mirror, off caps −45 % traced against +47 % not), and over rough bases
+/// they do not need it (see [`TRACE_GGX_NARROW`]).
 pub const TRACE_GGX: f32 = 0.1;
+
+/// Below [`TRACE_GGX`], the GGX coat roughness from which a mirror, a
+/// narrow base (α ≤ [`TRACE_NARROW_BASE`]) or a Beckmann base under it is
+/// traced. With the
+/// trapped light's colour and azimuth mended (stop 29), tracing GGX 0.05
+/// coats paid: against the walk over the copper mirror and GGX and Beckmann
+/// copper (η 1.5 and 2, 14 stacks, all traced) the sum of |differences| 441
+/// → 197 %, cells beyond 10 % 9 → 3 (all three the mirror's off caps:
+/// +15.0 ± 21.6 and −39.8 ± 14.7 % under η 1.5, +12.4 ± 1.1 % under η 2);
+/// in the slab the copper mirror's off caps at 45 / 70 / 80° +24.3 / +34.6
+/// / +40.3 % → −12.1 ± 3.1 / −2.4 / +0.1 %; over Beckmann 0.3 copper the
+/// untraced lobe's off caps at 70 / 80° are −16.7 ± 1.0 / −14.7 ± 1.2 %,
+/// traced −0.8 / −0.4 %. Over rougher GGX bases the closed
+/// lobe meets the targets already (the bench's `coated-conductor`, GGX
+/// 0.05 over GGX 0.25 gold: worst row −2.9 % untraced, −2.2 % traced), and
+/// tracing would cost it 1.17× its eval time (316.3 against 270.0 ns,
+/// `lamina bench --parts ladder`; 1.74× the lossless form's, where issue
+/// #12 allows a coated conductor 1.5×) and 23 KB: it is not traced there.
+pub const TRACE_GGX_NARROW: f32 = 0.05;
+/// The base roughness up to which [`TRACE_GGX_NARROW`] applies.
+pub const TRACE_NARROW_BASE: f32 = 0.1;
 
 /// Whether the traced bases are traced ([`Inner::ring`],
 /// [`Inner::trapped`]): 0 not (the energy ratio and the separable
@@ -1661,7 +1683,10 @@ impl Inner {
         // ratio's errors against the walk over GGX and Beckmann bases of
         // 0.05–0.5 under Beckmann 0.2–0.6 coats halved (`glossy_grid`).
         let traced_coat = match interface {
-            Interface::Ggx(_) => interface_alpha(interface) >= TRACE_GGX,
+            Interface::Ggx(_) => {
+                let a = interface_alpha(interface);
+                a >= TRACE_GGX || (a >= TRACE_GGX_NARROW && (alpha <= TRACE_NARROW_BASE || !ggx))
+            }
             Interface::Beckmann(_) => alpha > crate::microfacet::MIN_ALPHA,
             Interface::Smooth => false,
         };
