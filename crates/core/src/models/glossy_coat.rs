@@ -78,7 +78,9 @@
 //!   direct lobe over a white base each way, 512 points per entry), applied
 //!   as sqrt(r(μi) r(μo)); but
 //! - every base of constant roughness under a Beckmann coat (the mirror
-//!   too) and under a GGX coat of α ≥ [`TRACE_GGX`] is traced instead, per
+//!   too) and under a GGX coat of α ≥ [`TRACE_GGX`] (α ≥
+//!   [`TRACE_GGX_NARROW`] over a mirror, a narrow or a Beckmann base) is
+//!   traced instead, per
 //!   material: the interface sampled as the walk samples it, in, the base
 //!   (the mirror, or a sample of the white rough base), out or back (up to
 //!   64 times). The direct lobe, without the series, is multiplied
@@ -741,7 +743,8 @@ pub struct Inner {
     /// (Boxed: only those layers carry it.)
     pub shift: Option<Box<Shift>>,
     /// For a traced base (any base of constant roughness, the mirror too,
-    /// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`]): over
+    /// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`], or of α ≥
+    /// [`TRACE_GGX_NARROW`] over a mirror, a narrow or a Beckmann base): over
     /// pairs of outside angles (μi, μo), the ratio of the single
     /// scattering's ring energy (the light that enters, meets the base once
     /// and leaves at its first
@@ -1130,7 +1133,8 @@ fn ring_bin(o: usize) -> (f32, f32) {
 }
 
 /// The light a traced base (a base of constant roughness, the mirror too,
-/// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`]) traps at first
+/// under a Beckmann coat or a GGX coat of α ≥ [`TRACE_GGX`], or
+/// [`TRACE_GGX_NARROW`] over a mirror, a narrow or a Beckmann base) traps at first
 /// and sends out later ([`Inner::trapped`]): f = M(μi, μo) A(φ′) C(f) with
 /// M the ring mean of f; A = exp(b cos φ′ + b₂ cos 2φ′ + b₃ cos 3φ′ + ln N)
 /// its azimuthal shape (φ′ from the mirror direction; (b, b₂, b₃) such that
@@ -1385,7 +1389,8 @@ pub const KAPPA_GGX: [f32; 4] = [0.439, 1.601, 0.837, 0.303];
 /// `coat_alpha`: over a GGX base or a mirror [`KAPPA_GGX`]; over a Beckmann
 /// base, under either coat, KAPPA + KAPPA_BECKMANN (1 − exp(−(α /
 /// KAPPA_BECKMANN_ALPHA)²)). That rise was measured under Beckmann coats;
-/// under GGX coats below [`TRACE_GGX`] (whose trapped light is not traced)
+/// under GGX coats below [`TRACE_GGX`] (whose trapped light was not traced
+/// until stop 29, [`TRACE_GGX_NARROW`])
 /// the walk asks for the same (κ0 by hand, `GLOSSY_KAPPA`, `examples/glossy_albedo.rs`:
 /// about 0.45, 0.5, 0.6 and 0.65–0.75 over Beckmann 0.1, 0.2, 0.3 and
 /// 0.4–0.5 under GGX 0.05–0.15), where [`KAPPA_GGX`]'s fall with α_b had the
