@@ -184,7 +184,8 @@ pub fn builtin() -> Vec<StackSpec> {
         coat("ggx", 0.1, 1.5, rough_metal("Cu", 0.05)),
     );
     // Absorbing layers over a glossy base under GGX 0.2 and GGX 0.05 coats
-    // (traced; the second untraced until stop 29): the trapped light's
+    // (the first traced, the second not: `glossy_coat::TRACE_GGX_NARROW`
+    // leaves GGX bases rougher than 0.1 out): the trapped light's
     // round trips after the first were not absorbed (the first one's albedo
     // at 80° +9.0 %; stop 29).
     for a in [0.2, 0.05] {

@@ -349,8 +349,9 @@ fn default_form_meets_the_targets_under_a_clear_ggx_coat_over_the_copper_mirror_
 }
 
 /// Absorbing layers (σa·d (0.6, 0.15, 0.05)) over GGX 0.2 copper, under a
-/// GGX 0.2 coat and a GGX 0.05 one (traced, the second since stop 29,
-/// `glossy_coat::TRACE_GGX`; it was the untraced lobe's test): until stop 29 the
+/// traced GGX 0.2 coat and an untraced GGX 0.05 one (over a GGX base of
+/// α 0.2 a GGX 0.05 coat is not traced, `glossy_coat::TRACE_GGX_NARROW`):
+/// until stop 29 the
 /// trapped light was absorbed by one diffuse round trip, whatever its
 /// number of bounces, and the traced stack's albedo was +6.6 / +8.7 / +9.0
 /// ± 0.3 % at 45 / 70 / 80° (the GGX 0.05 one's, untraced, +4.5 % at 45°). Every target
