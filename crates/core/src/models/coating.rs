@@ -974,9 +974,10 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`):
-    /// transmittances, absorption and the glossy internal-reflection series.
+    /// transmittances, absorption (`absorb`, the layer's round trip along
+    /// wi_in and wo_in) and the glossy internal-reflection series.
     #[inline]
-    fn through_glossy(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3) -> Spectrum {
+    fn through_glossy(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3, absorb: Spectrum) -> Spectrum {
         let l = &self.layers[0];
         let t = l.tables.unwrap();
         let rho = self.base.albedo_estimate();
@@ -989,14 +990,14 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let Some(g) = t.glossy() else {
             let one_way = |w: Vec3, w_in: Vec3| (Vec4::ONE - rho * t.r(w.z) * l.absorption(w_in, w_in)).max(floor);
             let series = (one_way(wi, wi_in) * one_way(wo, wo_in)).map(f32::sqrt).recip();
-            return l.absorption(wi_in, wo_in) * series * (t.t(wi.z) * t.t(wo.z));
+            return absorb * series * (t.t(wi.z) * t.t(wo.z));
         };
         let one_way = |w_in: Vec3| (Vec4::ONE - rho * g.r_in(w_in.z) * l.absorption(w_in, w_in)).max(floor);
         // (A traced direct lobe is single scattering: the light reflected
         // back inside is `Inner::trapped`'s.)
         let series = if g.traced { Vec4::ONE } else { (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip() };
         let tr = (t.t(wi.z) * g.t_in(wi_in.z) * t.t(wo.z) * g.t_in(wo_in.z)).sqrt();
-        l.absorption(wi_in, wo_in) * series * tr
+        absorb * series * tr
     }
 
     /// Whether the lobe below the first layer is proposed by the cosine
@@ -1392,10 +1393,13 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
             if pdf_below {
                 pdf += (1.0 - p) * ((1.0 - q) * p_below * jacobian + q * warp::cosine_hemisphere_pdf(wo));
             }
+            // The round trip along wi_in and wo_in: the direct lobe's and
+            // the trapped light's first.
+            let absorb = l.absorption(wi_in, wo_in);
             if f_below != Vec4::ZERO {
                 let guard = comp.map_or(1.0, |c| c.guard(wi.z) * c.guard(wo.z));
                 let energy = g_in.map_or(1.0, |g| g.energy(wi, wo));
-                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in) * (jacobian * guard * energy);
+                value += f_below * self.through_glossy(wi, wo, wi_in, wo_in, absorb) * (jacobian * guard * energy);
             }
             if let (Some(c), true) = (comp, on) {
                 // The trapped light's colour: the base's Fresnel at the
@@ -1409,9 +1413,9 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                     // Each base bounce a round trip through the layer: the
                     // first along the refracted wi and wo (symmetric), the
                     // others along the trapped light's mean path.
-                    Some(t) => l.absorption(wi_in, wo_in) * t.colour(f, t.round_trip(l.sigma_d)) * t.value(wi, wo),
+                    Some(t) => absorb * t.colour(f, t.round_trip(l.sigma_d)) * t.value(wi, wo),
                     // (The separable lobe's extra round trips diffuse.)
-                    None => l.absorption(wi_in, wo_in) * c.colour(f, l.mean_round_trip()) * c.value(wi, wo),
+                    None => absorb * c.colour(f, l.mean_round_trip()) * c.value(wi, wo),
                 };
             }
             return (value, pdf);

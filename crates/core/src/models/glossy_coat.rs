@@ -909,17 +909,21 @@ struct Rings {
     ms: Ring,
     c_ss: [Ring; 3],
     c_ms: [Ring; 3],
-    bounces: [f64; 65],
+    bounces: [f64; MAX_BOUNCES + 1],
     /// The rest's mean 1/|cos θ| over its passes through the layer between
     /// the first (down) and the last (up).
     inv_cos: f32,
 }
 
+/// The most base bounces a traced path takes before it is dropped.
+const MAX_BOUNCES: usize = 64;
+
 fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
-    let mut r = Rings { ss: zero, ms: zero, c_ss: [zero; 3], c_ms: [zero; 3], bounces: [0.0; 65], inv_cos: 1.0 };
+    let mut r =
+        Rings { ss: zero, ms: zero, c_ss: [zero; 3], c_ms: [zero; 3], bounces: [0.0; MAX_BOUNCES + 1], inv_cos: 1.0 };
     // The R8 sequence (Roberts 2018: the generalised golden ratio of eight
     // dimensions) for the single scattering's eight random numbers (the
     // entry's two, the base's three, the exit's three), PCG32 (one stream
@@ -927,7 +931,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
     // the ring energies next to the normal were 10 % off at 16384 paths
     // under GGX 0.5 over GGX 0.1 (against 262144).
     let a = r_alphas::<8>();
-    let mut bounces = [0.0f64; 65];
+    let mut bounces = [0.0f64; MAX_BOUNCES + 1];
     let mut passes = (0.0f64, 0.0f64);
     for i in 0..RING {
         let x = i as f32 / (RING - 1) as f32;
@@ -960,7 +964,7 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
             // Σ 1/|cos| over the passes between the first and the last (up
             // to a reflection inside and down again).
             let mut inv = 0.0f32;
-            for bounce in 0..64u32 {
+            for bounce in 0..MAX_BOUNCES as u32 {
                 // The base: the mirror, or a sample of the white rough base
                 // from −d (its weight f·cos/pdf).
                 let a = match base {
@@ -1001,9 +1005,9 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                     (&mut ms, &mut c_ms)
                 };
                 e[bin] += w as f64;
-                m[0][bin] += (w * c) as f64;
-                m[1][bin] += (w * (2.0 * c * c - 1.0)) as f64;
-                m[2][bin] += (w * c * (4.0 * c * c - 3.0)) as f64;
+                for (mj, cj) in m.iter_mut().zip(cheb3f(c)) {
+                    mj[bin] += (w * cj) as f64;
+                }
                 break;
             }
         }
@@ -1080,6 +1084,12 @@ fn ln_norm_of(pr: &[f32], cphi: &[f32], b: [f32; 3]) -> f32 {
     } else {
         0.0
     }
+}
+
+/// [`cheb3`] in f32, for the tables' accumulation and the lobes' look-ups.
+#[inline]
+fn cheb3f(c: f32) -> [f32; 3] {
+    [c, 2.0 * c * c - 1.0, c * (4.0 * c * c - 3.0)]
 }
 
 /// cos φ, cos 2φ and cos 3φ from c = cos φ (Chebyshev's polynomials).
@@ -1185,9 +1195,10 @@ pub const TRAPPED_COLOUR: usize = 65;
 /// light's K spreads wide (paths that leave after two bounces beside paths
 /// that stay trapped by total internal reflection for many), so f^{E[K]}
 /// falls below E[f^K]. Under GGX 0.1 / η 1.5 over the copper mirror at 80°
-/// the trapped light's energy was 79 % of the walk's with it (95 % over a
-/// white mirror), and the slab's off cap −12.9 ± 0.6 %.
-fn trapped_colour(bounces: &[f64; 65]) -> ([f32; TRAPPED_COLOUR], f32) {
+/// the closed albedo was 5.2 % below the walk's with it (1.9 % over a white
+/// mirror, where the colour is 1; `examples/glossy_rings.rs`), and the
+/// slab's off cap −12.9 ± 0.6 %.
+fn trapped_colour(bounces: &[f64; MAX_BOUNCES + 1]) -> ([f32; TRAPPED_COLOUR], f32) {
     let total: f64 = bounces.iter().sum();
     if total <= 0.0 {
         // No trapped light traced: two bounces (the fewest it could take).
@@ -1211,10 +1222,8 @@ impl Trapped {
         }
         let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
         let a = if s2 > 1e-12 {
-            let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
+            let [c, c2, c3] = cheb3f(-(wi.x * wo.x + wi.y * wo.y) / s2.sqrt());
             let at = |t: &Ring| ring_at(t, wi.z, wo.z);
-            let c2 = 2.0 * c * c - 1.0;
-            let c3 = c * (2.0 * c2 - 1.0);
             (at(&self.b[0]) * c + at(&self.b[1]) * c2 + at(&self.b[2]) * c3 + at(&self.ln_norm)).exp()
         } else {
             1.0
@@ -2050,8 +2059,7 @@ impl Inner {
         if let Some(a) = &self.azimuth {
             let s2 = (wi.x * wi.x + wi.y * wi.y) * (wo.x * wo.x + wo.y * wo.y);
             if s2 > 1e-12 {
-                let c = -(wi.x * wo.x + wi.y * wo.y) / s2.sqrt();
-                let (c2, c3) = (2.0 * c * c - 1.0, c * (4.0 * c * c - 3.0));
+                let [c, c2, c3] = cheb3f(-(wi.x * wo.x + wi.y * wo.y) / s2.sqrt());
                 ring *= (ring_at(&a.b, mu_i, mu_o) * c
                     + ring_at(&a.b2, mu_i, mu_o) * c2
                     + ring_at(&a.b3, mu_i, mu_o) * c3
@@ -2217,7 +2225,7 @@ mod tests {
         // f = 0.6 the colour is (0.6² + 0.6¹⁰) / 2 = 0.1830 (the table's
         // linear interpolation within 0.5 %), not 0.6⁶ = 0.0467 (the power of
         // the mean, which the colour was until stop 29).
-        let mut bounces = [0.0f64; 65];
+        let mut bounces = [0.0f64; MAX_BOUNCES + 1];
         bounces[2] = 0.25;
         bounces[10] = 0.25;
         let (colour, k) = trapped_colour(&bounces);
