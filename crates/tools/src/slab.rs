@@ -168,6 +168,7 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.3 coat, η 1.5, over GGX 0.1 copper (Cu)",
         coat("ggx", 0.3, 1.5, rough_metal("Cu", 0.1)),
     );
+    let mirror = |m: &str| json!({"type": "smoothconductor", "material": m});
     // A clear GGX 0.1 coat over the copper mirror and over narrow GGX 0.05
     // copper: traced, their off caps at 80° were −12.9 / −11.5 % while the
     // trapped light's colour was the base's Fresnel to the power of its
@@ -176,7 +177,7 @@ pub fn builtin() -> Vec<StackSpec> {
     add(
         "ggx0.1-copper-mirror",
         "GGX 0.1 coat, η 1.5, over a smooth conductor (copper, Cu)",
-        coat("ggx", 0.1, 1.5, json!({"type": "smoothconductor", "material": "Cu"})),
+        coat("ggx", 0.1, 1.5, mirror("Cu")),
     );
     add(
         "ggx0.1-copper0.05",
@@ -236,7 +237,7 @@ pub fn builtin() -> Vec<StackSpec> {
     add(
         "ggx0.05-copper-mirror",
         "GGX 0.05 coat, η 1.5, over a smooth conductor (copper, Cu)",
-        coat("ggx", 0.05, 1.5, json!({"type": "smoothconductor", "material": "Cu"})),
+        coat("ggx", 0.05, 1.5, mirror("Cu")),
     );
     add(
         "ggx0.05-copper-beckmann0.3",
@@ -251,13 +252,12 @@ pub fn builtin() -> Vec<StackSpec> {
     add(
         "beckmann0.4-eta1.3-mirror",
         "Beckmann 0.4 coat, η 1.3, over a smooth conductor (aluminium, Al)",
-        coat("beckmann", 0.4, 1.3, json!({"type": "smoothconductor", "material": "Al"})),
+        coat("beckmann", 0.4, 1.3, mirror("Al")),
     );
     // Beckmann coats over mirrors beyond 0.4 / η 1.3 (traced too): a rough
     // coat's peak at 70° and a smooth one's tail at 0° missed until the
     // traced tables were pooled over both directions and the azimuth
     // matched in two moments (docs/layered.md).
-    let mirror = |m: &str| json!({"type": "smoothconductor", "material": m});
     for (a, eta, m, name) in
         [(0.2, 1.5, "Ag", "silver"), (0.3, 1.3, "Cu", "copper"), (0.5, 1.5, "Cu", "copper"), (0.6, 1.5, "Au", "gold")]
     {
@@ -271,12 +271,12 @@ pub fn builtin() -> Vec<StackSpec> {
     add(
         "ggx0.5-mirror",
         "GGX 0.5 coat, η 1.5, over a smooth conductor (gold, Au)",
-        coat("ggx", 0.5, 1.5, json!({"type": "smoothconductor", "material": "Au"})),
+        coat("ggx", 0.5, 1.5, mirror("Au")),
     );
     add(
         "smooth-mirror",
         "smooth coat, η 1.5, over a smooth conductor (silver, Ag)",
-        json!({"type": "coating", "int_ior": 1.5, "base": {"type": "smoothconductor", "material": "Ag"}}),
+        json!({"type": "coating", "int_ior": 1.5, "base": mirror("Ag")}),
     );
     v
 }
