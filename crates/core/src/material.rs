@@ -498,14 +498,29 @@ impl Material {
     ) -> Result<Self, ParamError> {
         let mut p = Parser { color, max_slot: None, externals, warnings: Vec::new() };
         let mut model = p.model(value, "")?;
+        let slot_count = p.max_slot.map_or(0, |m| m + 1);
         if let Model::Stack(s) = &mut model {
             s.add_coats();
+            if slot_count == 0 {
+                s.add_trapped(color);
+            }
         }
         let components = components_of(&model);
         let flags = components.iter().fold(0, |a, f| a | f);
-        let slot_count = p.max_slot.map_or(0, |m| m + 1);
         let prebound = Prebound::of(&model, color, slot_count);
         Ok(Self { model, prebound, color, flags, components, slot_count, warnings: p.warnings })
+    }
+
+    /// A material of a parsed model without slots, on the general path
+    /// (what a stack's tables are measured with while it is built).
+    pub(crate) fn from_model(model: Model, color: ColorMode) -> Self {
+        let components = components_of(&model);
+        let flags = components.iter().fold(0, |a, f| a | f);
+        Self { model, prebound: Prebound::None, color, flags, components, slot_count: 0, warnings: Vec::new() }
+    }
+
+    pub(crate) fn model_ref(&self) -> &Model {
+        &self.model
     }
 
     /// Union of the lobe flags (Mitsuba's `BSDFFlags` bits).

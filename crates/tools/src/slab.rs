@@ -268,6 +268,45 @@ pub fn builtin() -> Vec<StackSpec> {
             coat("beckmann", a, eta, mirror(m)),
         );
     }
+    // Coats over coated metals: the closed form evaluated the layers below
+    // at the refracted directions and lost what they send beyond the outer
+    // coat's escape cone (albedo −6.6 / −6.9 % at 45 / 70° over copper,
+    // −12.0 / −17.5 / −13.1 % at 45 / 70 / 80° over aluminium, three coats
+    // −7.1 / −6.9 %), and took the way out from outside (a rough GGX 0.5
+    // coat +21 to +25 % in every row); stop 30, `adding::StackTrapped`.
+    let coat_inside = |d: &str, a: f64, ior: f64, ext: f64, base: Value| {
+        let mut c = coat(d, a, ior, base);
+        c["ext_ior"] = json!(ext);
+        c
+    };
+    add(
+        "ggx0.1-over-ggx0.3-copper0.2",
+        "GGX 0.1 coat (1.5) over a GGX 0.3 coat (1.7) over GGX 0.2 copper (Cu)",
+        coat("ggx", 0.1, 1.5, coat_inside("ggx", 0.3, 1.7, 1.5, rough_metal("Cu", 0.2))),
+    );
+    add(
+        "beckmann0.3-over-beckmann0.2-aluminium0.2",
+        "Beckmann 0.3 coat (1.3) over a Beckmann 0.2 coat (1.7) over Beckmann 0.2 aluminium (Al)",
+        coat("beckmann", 0.3, 1.3, coat_inside("beckmann", 0.2, 1.7, 1.3, beckmann_metal("Al", 0.2))),
+    );
+    let mut absorbing = coat_inside("ggx", 0.2, 1.6, 1.5, rough_metal("Au", 0.3));
+    absorbing["sigma_a"] = json!([0.8, 0.4, 0.2]);
+    absorbing["thickness"] = json!(0.5);
+    add(
+        "ggx0.5-over-absorbing-gold0.3",
+        "GGX 0.5 coat (1.5) over a GGX 0.2 coat (1.6), σa·d (0.4, 0.2, 0.1), over GGX 0.3 gold (Au)",
+        coat("ggx", 0.5, 1.5, absorbing),
+    );
+    add(
+        "three-coats-gold0.2",
+        "GGX 0.1 (1.5) over GGX 0.2 (1.6) over GGX 0.3 (1.8) coats over GGX 0.2 gold (Au)",
+        coat(
+            "ggx",
+            0.1,
+            1.5,
+            coat_inside("ggx", 0.2, 1.6, 1.5, coat_inside("ggx", 0.3, 1.8, 1.6, rough_metal("Au", 0.2))),
+        ),
+    );
     add(
         "ggx0.5-mirror",
         "GGX 0.5 coat, η 1.5, over a smooth conductor (gold, Au)",

@@ -375,6 +375,19 @@ fn default_form_meets_the_targets_over_rough_beckmann_copper_under_a_clear_ggx_c
     check_targets(&rows);
 }
 
+/// Coats over coated metals (`adding::StackTrapped` and the way out by the
+/// inside transmittance, stop 30): every target at 0, 45, 70 and 80° (se
+/// ≈ 0.1–0.4 % in albedo, 0.4–1.2 % in the caps at 4096 spp). Before, the
+/// Beckmann stack's albedo was −12.0 / −17.5 / −13.1 ± 0.3 % at 45 / 70 /
+/// 80° (the light the inner coat and the base send beyond the outer coat's
+/// escape cone lost) and the rough GGX 0.5 one's every row +19 to +32 %
+/// (the way out taken as the transmittance from outside).
+#[test]
+fn default_form_meets_the_targets_over_coated_metals() {
+    let rows = every_measure_of(&["beckmann0.3-over-beckmann0.2-aluminium0.2", "ggx0.5-over-absorbing-gold0.3"], 4096);
+    check_targets(&rows);
+}
+
 /// The default form's rows of built-in stack `id` against the slab: every
 /// measure at 0, 45, 70 and 80° (12 rows), printed.
 fn every_measure(id: &str, spp: u32) -> Vec<Row> {

@@ -50,7 +50,7 @@ pub struct StackDiffuse {
     pub eta2: f32,
 }
 
-type Matrix = Vec<[f64; CELLS]>;
+pub type Matrix = Vec<[f64; CELLS]>;
 
 fn zero() -> Matrix {
     vec![[0.0; CELLS]; CELLS]
@@ -205,6 +205,152 @@ fn entry(l: &Layer) -> [Matrix; 4] {
         }
     }
     out
+}
+
+/// Flux reflection matrices over cells, per channel, of a reflector lit
+/// inside the layer above it, by its own importance sampling: `sample(wi,
+/// u1, u2)` gives (wo, f·cos/pdf) for wi in the x–z plane; column i is light
+/// arriving in cell i, `n` samples per cell (an R3 point set).
+pub fn reflection_matrices(sample: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>, n: usize) -> [Matrix; 4] {
+    let mut out: [Matrix; 4] = std::array::from_fn(|_| zero());
+    let w = 1.0 / n as f64;
+    for i in 0..CELLS {
+        for k in 0..n {
+            let [x, u1, u2, u3] = crate::models::coating::rd::<4>(k, i as u32);
+            let mu = ((i as f32 + x) / CELLS as f32).sqrt().max(1e-4);
+            let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+            let Some((wo, v)) = sample(wi, u1, Vec2::new(u2, u3)) else {
+                continue;
+            };
+            if wo.z <= 0.0 || !v.is_finite() {
+                continue;
+            }
+            for (c, m) in out.iter_mut().enumerate() {
+                m[i][cell(wo.z)] += v[c].max(0.0) as f64 * w;
+            }
+        }
+    }
+    out
+}
+
+/// What leaves through `top` (its own reflection excluded) of light
+/// arriving from outside over a reflector of flux matrices `r_b` (per
+/// channel) below it, every inter-reflection between the two included: per
+/// channel, column i (light arriving in cell i of cos θ outside) the flux
+/// per cell outside.
+pub fn over_reflector(top: &Layer, r_b: &[Matrix; 4]) -> [Matrix; 4] {
+    let coat = coat(top);
+    std::array::from_fn(|c| {
+        let up = inv_i_minus(&mul(&r_b[c], &coat[c].r_up));
+        mul(&coat[c].t_up, &mul(&up, &mul(&r_b[c], &coat[c].t_dn)))
+    })
+}
+
+/// The light a coat traps over glossy layers below it, which its closed
+/// form misses (the physical form of a coat over a stack that is not a
+/// Lambert base, `coating.rs`): the closed form evaluates the layers below
+/// at the refracted directions, so what they send beyond the coat's escape
+/// cone, which the coat reflects back to them and which leaves after more
+/// bounces, is lost. Its amount from each direction is measured once per
+/// material, d(μ) = A(μ) − D(μ): A the light that leaves through the coat
+/// over the layers below, every inter-reflection between the coat and them
+/// included ([`over_reflector`], the coat's flux matrices added to the
+/// layers' own, sampled from their closed form), D what the closed form
+/// returns (sampled, the coat's own reflection taken out), both per cell
+/// of cos θ and channel. It is given back as a separable, reciprocal lobe
+/// (the trapped light leaves spread, after several bounces: by
+/// reciprocity where light arriving is trapped most),
+///
+///   f_t cos θo = ρ² d̂(μi) d̂(μo) cos θo / (π d̄),  d̂ = d / ρ_b²,
+///   d̄ = 2 ∫ d̂ μ dμ,
+///
+/// whose integral over wo is d(μi) at ρ = ρ_b: ρ is the albedo estimate of
+/// the layers below at the query, ρ_b the one at which d was measured (the
+/// trapped light meets them at least twice), so that a spectral query,
+/// measured here at four wavelengths and kept grey, takes its own colour.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StackTrapped {
+    /// d̂ per channel at the cells' centres (uniform in μ²).
+    d: [Spectrum; CELLS],
+    /// 1 / (π d̄) per channel (0 where d̄ is 0).
+    scale: Spectrum,
+}
+
+/// Samples per cell of the layers' and of the closed form's flux matrices.
+const TRAPPED_SAMPLES: usize = 2048;
+
+impl StackTrapped {
+    /// The trapped light of `top` (its parameters bound) over the layers
+    /// below it: `below(wi, u1, u2)` samples them (wo, f·cos/pdf, inside
+    /// the coat), `closed(wi, u1, u2)` samples the coat's closed form over
+    /// them without this term (the coat's own reflection lobe's weight
+    /// taken out), `rho` their albedo estimate; `grey` keeps the channels'
+    /// mean. None where nothing is trapped.
+    pub fn new(
+        top: &Layer,
+        below: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>,
+        closed: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>,
+        rho: Spectrum,
+        grey: bool,
+    ) -> Option<Self> {
+        let added = over_reflector(top, &reflection_matrices(below, TRAPPED_SAMPLES));
+        let direct = reflection_matrices(closed, TRAPPED_SAMPLES);
+        let row = |m: &Matrix, i: usize| m[i].iter().sum::<f64>();
+        // The deficit per cell, smoothed over neighbouring cells (each
+        // row is an independent estimate, about 1 % noisy in D).
+        let raw: Vec<[f64; 4]> =
+            (0..CELLS).map(|i| std::array::from_fn(|c| row(&added[c], i) - row(&direct[c], i))).collect();
+        let sigma = 1.5f64;
+        let rho2 = (rho * rho).max(Vec4::splat(1e-4));
+        let mut d = [Vec4::ZERO; CELLS];
+        for (i, di) in d.iter_mut().enumerate() {
+            let (mut acc, mut wsum) = ([0.0f64; 4], 0.0);
+            for (j, r) in raw.iter().enumerate() {
+                let x = (i as f64 - j as f64) / sigma;
+                let w = (-0.5 * x * x).exp();
+                wsum += w;
+                for c in 0..4 {
+                    acc[c] += w * r[c];
+                }
+            }
+            *di = (Vec4::from_array(acc.map(|a| (a / wsum) as f32)).max(Vec4::ZERO)) / rho2;
+        }
+        if grey {
+            for di in d.iter_mut() {
+                *di = Vec4::splat(di.to_array().iter().sum::<f32>() / 4.0);
+            }
+        }
+        // d̄ = 2 ∫ d̂ μ dμ = ∫ d̂ dμ², the mean over the cells.
+        let mean = d.iter().fold(Vec4::ZERO, |a, b| a + *b) / CELLS as f32;
+        if mean.max_element() <= 0.0 {
+            return None;
+        }
+        let scale =
+            Vec4::from_array(mean.to_array().map(|m| if m > 0.0 { std::f32::consts::FRAC_1_PI / m } else { 0.0 }));
+        Some(Self { d, scale })
+    }
+
+    /// d̂ at cos θ = `mu`, linear in μ² between the cells' centres.
+    #[inline]
+    fn at(&self, mu: f32) -> Spectrum {
+        let x = (mu * mu * CELLS as f32 - 0.5).clamp(0.0, (CELLS - 1) as f32);
+        let i = (x as i32 as usize).min(CELLS - 2);
+        let t = x - i as f32;
+        self.d[i] * (1.0 - t) + self.d[i + 1] * t
+    }
+
+    /// f_t cos θo for wi, wo outside, `rho` the albedo estimate of the
+    /// layers below at this query.
+    #[inline]
+    pub fn value(&self, rho: Spectrum, wi: Vec3, wo: Vec3) -> Spectrum {
+        rho * rho * self.at(wi.z) * self.at(wo.z) * self.scale * wo.z
+    }
+
+    /// The trapped light's directional albedo, ∫ f_t cos θo dωo = ρ² d̂(μ).
+    pub fn albedo(&self, rho: Spectrum, mu: f32) -> Spectrum {
+        let on = Vec4::select(self.scale.cmpgt(Vec4::ZERO), Vec4::ONE, Vec4::ZERO);
+        rho * rho * self.at(mu) * on
+    }
 }
 
 impl StackDiffuse {

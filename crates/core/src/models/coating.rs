@@ -78,7 +78,7 @@ pub(crate) use crate::lobe::scatter;
 use crate::lobe::Facet;
 pub use crate::lobe::Interface;
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
-pub use crate::models::adding::StackDiffuse;
+pub use crate::models::adding::{StackDiffuse, StackTrapped};
 use crate::models::glossy_coat::{GlossyLobe, Inner, Widened};
 use crate::spectrum::Spectrum;
 use crate::warp;
@@ -129,6 +129,9 @@ pub struct Tables {
     /// The interface seen from inside, for a glossy base under it (built
     /// only for such a layer, see [`Tables::with_glossy`]).
     pub glossy: Option<Arc<Inner>>,
+    /// The light this coat traps over glossy layers below it (built after
+    /// the stack is parsed, `StackDesc::add_trapped`; the physical form).
+    pub stack_trapped: Option<Arc<StackTrapped>>,
 }
 
 /// The direction at cosine `mu` in the xz plane.
@@ -172,12 +175,13 @@ pub(crate) fn fract(x: f64) -> f64 {
 /// Point `k` of the Rd low-discrepancy sequence (Roberts 2018) in `D`
 /// dimensions, rotated by a shift drawn from `seed`.
 #[inline]
-fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
+pub(crate) fn rd<const D: usize>(k: usize, seed: u32) -> [f32; D] {
     // The generalised golden ratios: x^(D+1) = x + 1.
     let g: f64 = match D {
         1 => 1.618_033_988_749_895,
         2 => 1.324_717_957_244_746,
-        _ => 1.220_744_084_605_759,
+        3 => 1.220_744_084_605_759,
+        _ => 1.167_303_978_261_418_7,
     };
     let h = |x: u32| {
         let mut z = x.wrapping_mul(0x9E37_79B9) ^ 0x85EB_CA6B;
@@ -477,7 +481,7 @@ impl Tables {
         // table the evaluation uses makes a white base under a smooth coat
         // exactly white (tests/coating.rs).
         let f_int = (1.0 - hemispherical(&t_ext) / (eta * eta) as f64).clamp(0.0, 1.0) as f32;
-        Self { r_ext, t_ext, f_int, absorbed, glossy: None }
+        Self { r_ext, t_ext, f_int, absorbed, glossy: None, stack_trapped: None }
     }
 
     /// These tables with the inside directional ones a glossy base under
@@ -502,7 +506,9 @@ impl Tables {
 
     /// Bytes held on the heap.
     pub fn heap_bytes(&self) -> usize {
-        self.absorbed.heap_bytes() + self.glossy.as_ref().map_or(0, |g| g.bytes())
+        self.absorbed.heap_bytes()
+            + self.glossy.as_ref().map_or(0, |g| g.bytes())
+            + self.stack_trapped.as_ref().map_or(0, |_| std::mem::size_of::<StackTrapped>())
     }
 
     #[inline]
@@ -581,6 +587,12 @@ impl<'a> TableRef<'a> {
     #[inline]
     pub(crate) fn glossy(&self) -> Option<&'a Inner> {
         self.lo.glossy.as_deref()
+    }
+    /// The light the coat traps over glossy layers below it (fixed tables
+    /// only: a textured roughness has none).
+    #[inline]
+    pub(crate) fn stack_trapped(&self) -> Option<&'a StackTrapped> {
+        self.lo.stack_trapped.as_deref()
     }
     pub fn fixed(t: &'a Tables) -> Self {
         Self { lo: t, hi: t, w: 0.0 }
@@ -973,14 +985,16 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         Some(w)
     }
 
-    /// The first layer's factor on a widened base (`glossy_coat.rs`):
+    /// The first layer's factor on a widened base (`glossy_coat.rs`) and,
+    /// in the physical form, over glossy layers (`through`):
     /// transmittances, absorption (`absorb`, the layer's round trip along
     /// wi_in and wo_in) and the glossy internal-reflection series.
     #[inline]
     fn through_glossy(&self, wi: Vec3, wo: Vec3, wi_in: Vec3, wo_in: Vec3, absorb: Spectrum) -> Spectrum {
         let l = &self.layers[0];
         let t = l.tables.unwrap();
-        let rho = self.base.albedo_estimate();
+        // (Over a widened base, the base's; over glossy layers, theirs.)
+        let rho = self.below().albedo_estimate();
         let floor = Vec4::splat(1e-3);
         // Light enters at wi with T(μi) and leaves at wo with the inside
         // transmittance T_in(μo'); the geometric mean of the two paths'
@@ -998,6 +1012,19 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let series = if g.traced { Vec4::ONE } else { (one_way(wi_in) * one_way(wo_in)).map(f32::sqrt).recip() };
         let tr = (t.t(wi.z) * g.t_in(wi_in.z) * t.t(wo.z) * g.t_in(wo_in.z)).sqrt();
         absorb * series * tr
+    }
+
+    /// The light the first layer traps over the glossy layers below it
+    /// ([`StackTrapped`], physical form), f · cos θo, attributed to the
+    /// first component below.
+    #[inline]
+    fn stack_trapped(&self, inner: &Context, wi: Vec3, wo: Vec3) -> Spectrum {
+        match self.layers[0].tables.and_then(|t| t.stack_trapped()) {
+            Some(s) if self.form == Form::Physical && inner.is_enabled(flags::GLOSSY_REFLECTION, 0) => {
+                s.value(self.below().albedo_estimate(), wi, wo)
+            }
+            _ => Vec4::ZERO,
+        }
     }
 
     /// Whether the lobe below the first layer is proposed by the cosine
@@ -1086,6 +1113,13 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 let series = (Vec4::ONE - below * t.r_bar(l.sigma_d)).max(Vec4::splat(1e-3)).recip();
                 t.t_abs(wi.z, l.sigma_d) * t.t_abs(wo.z, l.sigma_d) * series
             }
+            // Over glossy layers (inside tables built for a coat over a
+            // stack on a glossy base): the way out through the interface's
+            // transmittance from inside, as over a widened base
+            // ([`Stack::through_glossy`]).
+            Form::Physical if self.layers.len() > 1 && t.glossy().is_some() => {
+                self.through_glossy(wi, wo, wi_in, wo_in, a())
+            }
             Form::Lossless | Form::Physical => a() * self.series(wi, wo, wi_in, wo_in) * (t.t(wi.z) * t.t(wo.z)),
             Form::Published => {
                 let t12 = 1.0 - fresnel::dielectric(wi.z, l.eta).0;
@@ -1153,6 +1187,7 @@ impl<B: Bsdf + AlbedoEstimate> Bsdf for Stack<'_, B> {
         let (Some(wi_in), Some(wo_in)) = (l.inside(wi), l.inside(wo)) else {
             return value;
         };
+        value += self.stack_trapped(&inner, wi, wo);
         let below = self.below().eval(&inner, wi_in, wo_in);
         if below == Vec4::ZERO {
             return value;
@@ -1419,6 +1454,9 @@ impl<B: Bsdf + AlbedoEstimate> Stack<'_, B> {
                 };
             }
             return (value, pdf);
+        }
+        if eval_below {
+            value += self.stack_trapped(&inner, wi, wo);
         }
         let below = self.below();
         let (f_below, p_below) = match (eval_below, pdf_below) {

@@ -11,17 +11,19 @@
 //! their parsers only.
 
 use crate::bsdf::flags;
+use crate::bsdf::Context;
 use crate::material::registry::Declared;
 use crate::material::{
     err, field, sane_nonneg, Bound, ErrorKind, FieldDoc, Fields, FloatParam, Host, ModelDoc, ParamError, Parser, Query,
     SpecParam,
 };
+use crate::material::{ColorMode, Material};
 use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::coat2_lambert::{Coat, Coat2Lambert};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    absorption_nodes, fill_albedos, AlbedoEstimate as _, AlphaTables, Form, Interface, Layer, Sampling, StackDiffuse,
-    TableRef, Tables, MAX_LAYERS,
+    absorption_nodes, fill_albedos, level_albedo, AlbedoEstimate as _, AlphaTables, Form, Interface, Layer, Sampling,
+    StackDiffuse, StackTrapped, TableRef, Tables, MAX_LAYERS,
 };
 use crate::models::lambert::LambertDesc;
 use crate::models::torrance_sparrow::{MicrofacetKind, TorranceSparrowDesc};
@@ -158,6 +160,10 @@ fn interface(smooth: bool, ggx: bool, alpha: f32) -> Interface {
     }
 }
 
+/// The deepest stack whose coats get their trapped light over glossy
+/// layers ([`StackDesc::add_trapped`]).
+pub(crate) const TRAPPED_MAX_LAYERS: usize = 4;
+
 const EMPTY_LAYER: Layer<'static> =
     Layer { interface: Interface::Smooth, eta: 1.0, sigma_d: Vec4::ZERO, specular: Vec4::ONE, tables: None };
 
@@ -228,6 +234,9 @@ fn coating(p: &mut Parser, f: &Fields, smooth: bool) -> Result<Model, ParamError
             }
             _ => (true, None),
         },
+        // Coats over glossy layers: the inside tables for the physical
+        // form's way out (`Stack::through`).
+        Model::Stack(s) if matches!(*s.base, Model::TorranceSparrow(_) | Model::SmoothConductor(_)) => (true, None),
         _ => (false, None),
     };
     let tables = (eta != 1.0).then(|| match alpha {
@@ -330,6 +339,86 @@ impl StackDesc {
             [one] => StackDiffuse::one_coat(one),
             all => StackDiffuse::new(all),
         }));
+    }
+
+    /// The physical form of coats over glossy layers: for each coat with
+    /// coats below it over a glossy base (a microfacet `torrancesparrow` or
+    /// a smooth conductor), the light it traps over them, measured once
+    /// ([`StackTrapped`]), bottom up so that each coat's layers below carry
+    /// their own. Stacks of constant parameters (no slots: the caller
+    /// checks) of at most [`TRAPPED_MAX_LAYERS`] coats; deeper ones keep the
+    /// closed form without it (each level samples the whole stack below it).
+    pub(crate) fn add_trapped(&mut self, color: ColorMode) {
+        if self.form != Form::Physical
+            || self.reference.is_some()
+            || self.layers.len() < 2
+            || self.layers.len() > TRAPPED_MAX_LAYERS
+            || !matches!(*self.base, Model::TorranceSparrow(_) | Model::SmoothConductor(_))
+        {
+            return;
+        }
+        // Spectral materials are measured at four wavelengths and kept grey
+        // (each query takes its colour from its own albedo estimate).
+        let q = match color {
+            ColorMode::Rgb => Query::RGB,
+            ColorMode::Spectral => {
+                Query { wavelengths: Vec4::new(450.0, 510.0, 570.0, 630.0), n_channels: 4, ..Query::RGB }
+            }
+        };
+        let sub = |from: usize, layers: &[LayerDesc]| {
+            Model::Stack(StackDesc {
+                layers: layers[from..].to_vec(),
+                base: self.base.clone(),
+                sampling: self.sampling,
+                form: self.form,
+                reference: None,
+                diffuse: None,
+            })
+        };
+        for k in (0..self.layers.len() - 1).rev() {
+            let l = &self.layers[k];
+            let (FloatParam::Const(alpha), SpecParam::Const(sigma_a), Some(LayerTables::Fixed(t))) =
+                (l.alpha, &l.sigma_a, &l.tables)
+            else {
+                continue;
+            };
+            let top = Layer {
+                interface: interface(l.smooth, l.ggx, sane_nonneg(alpha)),
+                eta: l.eta,
+                sigma_d: sigma_a.max(Vec4::ZERO) * l.thickness,
+                specular: Vec4::ONE,
+                tables: Some(TableRef::fixed(t)),
+            };
+            let below = Material::from_model(sub(k + 1, &self.layers), color);
+            let here = Material::from_model(sub(k, &self.layers), color);
+            let rho = match &below.model_ref() {
+                Model::Stack(s) => s.bind::<TRAPPED_MAX_LAYERS, _>(&q, |b| match b {
+                    Bound::Stack { layers, base, form, .. } => {
+                        layers.iter().rev().fold(base.albedo_estimate(), |a, l| level_albedo(l, a, *form))
+                    }
+                    Bound::Leaf(_) => Vec4::ZERO,
+                }),
+                _ => Vec4::ZERO,
+            };
+            let ctx = Context::default();
+            let ctx0 = Context::component(0);
+            let trapped = StackTrapped::new(
+                &top,
+                |wi, u1, u2| below.sample(&ctx, &q, wi, u1, u2).map(|s| (s.wo, s.weight)),
+                |wi, u1, u2| {
+                    let s = here.sample(&ctx, &q, wi, u1, u2)?;
+                    if s.sampled_component == 0 && s.sampled_type & flags::DELTA != 0 {
+                        return None;
+                    }
+                    Some((s.wo, s.weight - here.eval(&ctx0, &q, wi, s.wo) / s.pdf))
+                },
+                rho,
+                color == ColorMode::Spectral,
+            );
+            if let (Some(trapped), Some(LayerTables::Fixed(t))) = (trapped, &mut self.layers[k].tables) {
+                Arc::make_mut(t).stack_trapped = Some(Arc::new(trapped));
+            }
+        }
     }
 
     /// Bind a stack of at most `N` layers into an array of `N` on the stack
@@ -453,5 +542,119 @@ impl StackDesc {
             + size_of::<Model>()
             + heap_bytes_of(base)
             + added
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::adding::{over_reflector, reflection_matrices};
+    use glam::{Vec2, Vec3};
+
+    const CU: &str = r#""eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]"#;
+
+    /// A GGX 0.1 coat (1.5) over a GGX 0.3 coat (1.7) over GGX 0.2 copper.
+    fn two_coats() -> String {
+        format!(
+            r#"{{"type": "roughcoating", "distribution": "ggx", "alpha": 0.1, "int_ior": 1.5,
+                "base": {{"type": "roughcoating", "distribution": "ggx", "alpha": 0.3, "int_ior": 1.7, "ext_ior": 1.5,
+                "base": {{"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.2, {CU}}}}}}}"#
+        )
+    }
+
+    fn trapped_of(m: &Material) -> StackTrapped {
+        let Model::Stack(s) = m.model_ref() else { panic!("not a stack") };
+        let Some(LayerTables::Fixed(t)) = &s.layers[0].tables else { panic!("no tables") };
+        (**t.stack_trapped.as_ref().expect("no trapped light")).clone()
+    }
+
+    /// Directional albedo of a material at cos `mu` by its own (exact)
+    /// sampling, 2^16 points of a rank-1 lattice.
+    fn albedo(m: &Material, mu: f32) -> Vec4 {
+        let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+        let n = 1 << 16;
+        let mut sum = Vec4::ZERO;
+        for k in 0..n {
+            let u = [
+                (k as f64 + 0.5) / n as f64,
+                (k as f64 * 0.754_877_666_246_692_7).fract(),
+                (k as f64 * 0.569_840_290_998_053_2).fract(),
+            ];
+            if let Some(s) =
+                m.sample(&Context::default(), &Query::RGB, wi, u[0] as f32, Vec2::new(u[1] as f32, u[2] as f32))
+            {
+                sum += s.weight;
+            }
+        }
+        sum / n as f32
+    }
+
+    /// The trapped light's lobe is reciprocal and returns what was measured
+    /// as missing: ∫ f_t cos θo dωo = ρ² d̂(μi) (midpoint rule, 1e-3).
+    #[test]
+    fn stack_trapped_lobe_is_reciprocal_and_integrates_to_its_deficit() {
+        let m = Material::from_json(&two_coats(), ColorMode::Rgb).unwrap();
+        let t = trapped_of(&m);
+        let rho = Vec4::new(0.7, 0.5, 0.4, 0.5);
+        let (a, b) = (crate::testkit::dir(30.0, 0.0), crate::testkit::dir(65.0, 140.0));
+        let (x, y) = (t.value(rho, a, b) / b.z, t.value(rho, b, a) / a.z);
+        assert!((x - y).abs().max_element() < 1e-6 * x.max_element(), "{x} vs {y}");
+        for deg in [0.0f32, 45.0, 75.0] {
+            let wi = crate::testkit::dir(deg, 0.0);
+            let e = crate::testkit::hemisphere(256, 64, |wo| t.value(rho, wi, wo).x as f64);
+            let want = t.albedo(rho, wi.z).x as f64;
+            assert!(want > 0.0 && (e / want - 1.0).abs() < 1e-3, "at {deg}°: {e} vs {want}");
+        }
+    }
+
+    /// With the trapped light, the closed form's albedo over two coats is
+    /// what adding the outer coat's flux matrices to the inner stack's
+    /// gives (the independent computation it is measured from: within 1 %,
+    /// the sampling noise of the two estimates and the cells' resolution),
+    /// where without it the closed form is 6 / 10 / 14 % short at 23 / 44 /
+    /// 65°.
+    #[test]
+    fn closed_form_over_coats_meets_the_added_albedo() {
+        let m = Material::from_json(&two_coats(), ColorMode::Rgb).unwrap();
+        let Model::Stack(s) = m.model_ref() else { panic!() };
+        let inner = Material::from_model(
+            Model::Stack(StackDesc { layers: s.layers[1..].to_vec(), ..s.clone() }),
+            ColorMode::Rgb,
+        );
+        let Some(LayerTables::Fixed(t)) = &s.layers[0].tables else { panic!() };
+        let top = Layer {
+            interface: Interface::Ggx(Ggx::new(0.1, 0.1)),
+            eta: 1.5,
+            sigma_d: Vec4::ZERO,
+            specular: Vec4::ONE,
+            tables: Some(TableRef::fixed(t)),
+        };
+        let ctx = Context::default();
+        let rb = reflection_matrices(
+            |wi, u1, u2| inner.sample(&ctx, &Query::RGB, wi, u1, u2).map(|s| (s.wo, s.weight)),
+            4096,
+        );
+        let added = over_reflector(&top, &rb);
+        let mut bare = s.clone();
+        if let Some(LayerTables::Fixed(t)) = &mut bare.layers[0].tables {
+            Arc::make_mut(t).stack_trapped = None;
+        }
+        let bare = Material::from_model(Model::Stack(bare), ColorMode::Rgb);
+        // Cells 8, 24 and 40 of 48 (cos² θ at their centres): 64.6, 44.4, 23.3°.
+        for i in [8usize, 24, 40] {
+            let mu = ((i as f32 + 0.5) / 48.0).sqrt();
+            let want = (0..3).map(|c| added[c][i].iter().sum::<f64>()).sum::<f64>() / 3.0 + t.r(mu) as f64;
+            let mean = |v: Vec4| ((v.x + v.y + v.z) / 3.0) as f64;
+            let (with, without) = (mean(albedo(&m, mu)), mean(albedo(&bare, mu)));
+            eprintln!(
+                "{:.1}°: added {want:.4}, closed {with:.4}, without the trapped light {without:.4}",
+                mu.acos().to_degrees()
+            );
+            assert!(
+                (with / want - 1.0).abs() < 0.01,
+                "at {:.1}°: closed {with} vs added {want}",
+                mu.acos().to_degrees()
+            );
+        }
     }
 }
