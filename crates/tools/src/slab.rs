@@ -660,7 +660,10 @@ pub fn slab_of(stack: &Value) -> Result<Slab, String> {
         if ty == "roughcoating" && !["beckmann", "ggx"].contains(&dist) {
             return err(&path, format!("unknown distribution {dist:?} (beckmann or ggx)"));
         }
-        let interface = if alpha == 0.0 {
+        // An index-matched coat has no interface (lamina's vanishes
+        // exactly): a smooth dielectric of equal indices passes light
+        // unchanged, where Mitsuba's roughdielectric refuses equal ones.
+        let interface = if alpha == 0.0 || (int_n - ext_n).abs() < 1e-6 {
             json!({"type": "dielectric", "int_ior": int_v, "ext_ior": ext_v})
         } else {
             json!({"type": "roughdielectric", "distribution": dist, "alpha": alpha, "int_ior": int_v, "ext_ior": ext_v})
@@ -1183,6 +1186,23 @@ mod tests {
         assert_eq!(s.base["distribution"], "beckmann");
         assert!(s.volpath);
         assert_eq!(s.base_kind, "glossy");
+    }
+
+    /// An index-matched rough coat (an absorbing layer between two coats of
+    /// the same index) is a smooth dielectric of equal indices in the slab:
+    /// Mitsuba's roughdielectric refuses equal ones ("must differ").
+    #[test]
+    fn an_index_matched_rough_coat_is_no_interface() {
+        let v: Value = serde_json::from_str(
+            r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.5, "int_ior": 1.5,
+                "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.5, "ext_ior": 1.5,
+                         "sigma_a": 1, "base": {"type": "lambert"}}}"#,
+        )
+        .unwrap();
+        let s = slab_of(&v).unwrap();
+        assert_eq!(s.layers[0].0["type"], "roughdielectric");
+        assert_eq!(s.layers[1].0, json!({"type": "dielectric", "int_ior": 1.5, "ext_ior": 1.5}));
+        assert!(s.layers[1].1.is_some());
     }
 
     #[test]
