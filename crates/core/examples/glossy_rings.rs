@@ -58,7 +58,9 @@ fn main() {
     let view: f32 = args[2].parse().unwrap();
     let walks: u32 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(64);
     let depth: u32 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(256);
-    let closed = common::m(json);
+    // RINGS_CLOSED='<json>': the closed form of another material against
+    // this one's walk (e.g. the layers below widened by hand).
+    let closed = common::m(&std::env::var("RINGS_CLOSED").unwrap_or_else(|_| json.clone()));
     let walk = common::walk(json, walks, depth);
     let wi = common::dir(view);
     let (mut tc, mut tw) = (0.0, 0.0);
@@ -75,4 +77,14 @@ fn main() {
         );
     }
     println!("albedo closed {tc:.4} walk {tw:.4} ({:+.1} %)", 100.0 * (tc / tw - 1.0));
+    // The slab's caps: 10° about the mirror direction and 30° off it in
+    // the plane, towards the normal (and beyond it), as `lamina slab`'s.
+    let mirror = glam::Vec3::new(-wi.x, -wi.y, wi.z);
+    let off = common::dir(view - 30.0);
+    let off = glam::Vec3::new(-off.x, off.y, off.z);
+    for (name, c) in [("mirror", mirror), ("off", off)] {
+        let (a, b) = (common::cap(&closed, wi, c, 10.0, 48), common::cap(&walk, wi, c, 10.0, 48));
+        let (a, b) = ((a.x + a.y + a.z) / 3.0, (b.x + b.y + b.z) / 3.0);
+        println!("cap {name}: closed {a:.5} walk {b:.5} ({:+.1} %)", 100.0 * (a / b - 1.0));
+    }
 }
