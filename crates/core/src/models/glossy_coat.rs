@@ -138,7 +138,9 @@
 //! Opaque external (Mitsuba) bases, Gaussian or V-cavity `torrancesparrow`,
 //! a base under more than the innermost coat: the lossless form's
 //! refracted-direction evaluation (no widening), since their roughness is
-//! unknown here. A textured base roughness gets the widening and the inside
+//! unknown here; a coat over coats on a glossy base leaves through its
+//! inside transmittance and gives back the light it traps over them
+//! (`adding::StackTrapped`), but does not widen their lobes. A textured base roughness gets the widening and the inside
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;

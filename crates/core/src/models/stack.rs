@@ -589,6 +589,28 @@ mod tests {
         sum / n as f32
     }
 
+    /// A spectral material measures its trapped light at four wavelengths
+    /// and keeps it grey, each query taking its colour from its own albedo
+    /// estimate: over a grey conductor (η 0.5, k 3 at every wavelength) its
+    /// albedo is the RGB material's (within 0.5 %: the same lobes, d
+    /// measured from other sampling points), and the term is there.
+    #[test]
+    fn spectral_stack_gets_the_rgb_trapped_light_over_a_grey_base() {
+        let json = two_coats().replace(CU, r#""eta": 0.5, "k": 3.0"#);
+        let rgb = Material::from_json(&json, ColorMode::Rgb).unwrap();
+        let spectral = Material::from_json(&json, ColorMode::Spectral).unwrap();
+        trapped_of(&spectral);
+        let q = Query { wavelengths: Vec4::new(420.0, 500.0, 580.0, 660.0), n_channels: 4, ..Query::RGB };
+        for deg in [0.0f32, 45.0, 70.0] {
+            let wi = crate::testkit::dir(deg, 0.0);
+            let a = |m: &Material, q: &Query| {
+                crate::testkit::hemisphere(128, 64, |wo| m.eval(&Context::default(), q, wi, wo).x as f64)
+            };
+            let (x, y) = (a(&rgb, &Query::RGB), a(&spectral, &q));
+            assert!(x > 0.1 && (y / x - 1.0).abs() < 5e-3, "at {deg}°: spectral {y} vs RGB {x}");
+        }
+    }
+
     /// The trapped light's lobe is reciprocal and returns what was measured
     /// as missing: ∫ f_t cos θo dωo = ρ² d̂(μi) (midpoint rule, 1e-3).
     #[test]
