@@ -297,7 +297,7 @@ macro_rules! dispatch {
             Bound::Leaf($b) => $e,
             Bound::Stack { layers, base, sampling, form, reference: None, diffuse, albedos } => {
                 let diffuse = diffuse.map_or(Diffuse::Closed, Diffuse::Tabulated);
-                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse, albedos };
+                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse, albedos, blur: 0.0 };
                 $e
             }
             Bound::Stack { layers, base, sampling, reference: Some(r), .. } => {

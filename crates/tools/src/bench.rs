@@ -935,6 +935,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         form: Form::Lossless,
         diffuse: Diffuse::Closed,
         albedos: &[],
+        blur: 0.0,
     };
     let over_gold = Stack {
         layers: &layer,
@@ -943,6 +944,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         form: Form::Lossless,
         diffuse: Diffuse::Closed,
         albedos: &[],
+        blur: 0.0,
     };
     let mut all: Vec<Job> = Vec::new();
     all.extend(jobs(&over_lambert, &inside));

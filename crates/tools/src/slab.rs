@@ -297,6 +297,14 @@ pub fn builtin() -> Vec<StackSpec> {
         "GGX 0.5 coat (1.5) over a GGX 0.2 coat (1.6), σa·d (0.4, 0.2, 0.1), over GGX 0.3 gold (Au)",
         coat("ggx", 0.5, 1.5, absorbing),
     );
+    // A rough coat over a clear coat on narrow silver: the outer coat's
+    // roughness did not widen the layers below it (mirror caps +151 / +145
+    // / +91 / +47 % at 0 / 45 / 70 / 80°; stop 30, `Stack::blur`).
+    add(
+        "ggx0.5-over-ggx0.05-silver0.1",
+        "GGX 0.5 coat (1.5) over a GGX 0.05 coat (2.0) over GGX 0.1 silver (Ag)",
+        coat("ggx", 0.5, 1.5, coat_inside("ggx", 0.05, 2.0, 1.5, rough_metal("Ag", 0.1))),
+    );
     add(
         "three-coats-gold0.2",
         "GGX 0.1 (1.5) over GGX 0.2 (1.6) over GGX 0.3 (1.8) coats over GGX 0.2 gold (Au)",

@@ -843,6 +843,10 @@ pub struct Stack<'a, B: Bsdf + AlbedoEstimate> {
     /// computed where needed (each level asks for the one below it, so a
     /// deep stack would compute them a quadratic number of times).
     pub albedos: &'a [Spectrum],
+    /// The spread the coats above this level add to light in the medium
+    /// above its first interface (slopes; 0 at the top), which widens the
+    /// base lobe under the innermost coat (physical form).
+    pub blur: f32,
 }
 
 /// The albedo estimates of `layers` over a base of albedo estimate `base`,
@@ -910,7 +914,27 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             _ => Diffuse::Off,
         };
         let albedos = self.albedos.get(1..).unwrap_or(&[]);
-        Stack { layers: &self.layers[1..], base: self.base, sampling: self.sampling, form: self.form, diffuse, albedos }
+        let l = &self.layers[0];
+        // Through the first interface, where a coat below is to widen by it
+        // (physical form): the spread above shrinks by 1/η (Snell's law at
+        // small angles), its own refraction adds α |η − 1| / η.
+        let blur = if self.layers.len() < 2 {
+            0.0
+        } else if self.form != Form::Physical || l.matched() {
+            self.blur
+        } else {
+            let own = crate::models::glossy_coat::interface_alpha(l.interface) * (l.eta - 1.0).abs() / l.eta;
+            (self.blur / l.eta).hypot(own)
+        };
+        Stack {
+            layers: &self.layers[1..],
+            base: self.base,
+            sampling: self.sampling,
+            form: self.form,
+            diffuse,
+            albedos,
+            blur,
+        }
     }
 
     /// The tabulated base term of a query (zero unless this level holds
@@ -977,9 +1001,23 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let (lobe, alpha, ggx) = self.widened_parts()?;
         let l = &self.layers[0];
         // The correction row is the layer's (built with its tables) unless
-        // the coat's roughness is textured.
+        // the coat's roughness is textured or the coats above blur it.
         let inner = l.tables.and_then(|t| t.glossy());
-        let row = inner.and_then(|g| g.widening_row());
+        let row = inner.and_then(|g| g.widening_row()).filter(|_| self.blur == 0.0);
+        // The coats above: their spread, seen through this coat, as the
+        // roughness α_eq = spread / |η − 1| of a coat of this η that spreads
+        // as much, added to this coat's as the widening adds scales (the
+        // exponent P_GGX).
+        // Under GGX coats only: under Beckmann ones it took the Beckmann
+        // stack over aluminium's mirror cap at 45 / 70° from −6.2 / −10.6 to
+        // −9.8 / −11.8 % against the walk (stop 30).
+        let alpha = if self.blur > 0.0 && ggx {
+            let p = crate::models::glossy_coat::P_GGX;
+            let eq = self.blur / (l.eta - 1.0).abs().max(0.1);
+            (alpha.powf(p) + eq.powf(p)).powf(1.0 / p).min(1.0)
+        } else {
+            alpha
+        };
         let mut w = Widened::new(lobe, alpha, ggx, l.eta, row);
         w.mix = inner.map_or(0.0, |g| g.mix);
         Some(w)
@@ -1516,6 +1554,7 @@ mod tests {
                 form,
                 diffuse: Diffuse::Closed,
                 albedos: &[],
+                blur: 0.0,
             };
             let cached = Stack { albedos: &albedos, ..plain };
             assert_eq!(cached.albedo_estimate(), plain.albedo_estimate());

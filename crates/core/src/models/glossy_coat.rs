@@ -140,7 +140,9 @@
 //! refracted-direction evaluation (no widening), since their roughness is
 //! unknown here; a coat over coats on a glossy base leaves through its
 //! inside transmittance and gives back the light it traps over them
-//! (`adding::StackTrapped`), but does not widen their lobes. A textured base roughness gets the widening and the inside
+//! (`adding::StackTrapped`), and the base lobe under the innermost GGX
+//! coat is widened by the spread of the coats above it too (`Stack::blur`;
+//! the inner coats' own reflection lobes are not). A textured base roughness gets the widening and the inside
 //! tables but no compensation.
 //!
 //! Measured (`lamina slab`, 4096 spp × 4 seeds, caps of 10°;
@@ -393,7 +395,7 @@ fn lobe_alpha(l: &GlossyLobe) -> f32 {
 }
 
 /// The roughness of an interface (0 when smooth).
-fn interface_alpha(interface: Interface) -> f32 {
+pub(crate) fn interface_alpha(interface: Interface) -> f32 {
     match interface {
         Interface::Smooth => 0.0,
         Interface::Beckmann(d) => d.alpha_u(),
@@ -1671,6 +1673,7 @@ impl Inner {
                     form: Form::Physical,
                     diffuse,
                     albedos: &[],
+                    blur: 0.0,
                 },
                 mu,
             )
@@ -1945,6 +1948,7 @@ impl Inner {
             form: Form::Physical,
             diffuse: crate::models::coating::Diffuse::Closed,
             albedos: &[],
+            blur: 0.0,
         };
         let ctx = Context::default();
         const SUB: usize = 8;

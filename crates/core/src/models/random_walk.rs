@@ -145,6 +145,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
             form: Form::Physical,
             diffuse: Diffuse::Closed,
             albedos: &[],
+            blur: 0.0,
         }
     }
 
