@@ -611,6 +611,38 @@ mod tests {
         }
     }
 
+    /// Coats over coated metals stay reciprocal and create no light with
+    /// the trapped term and the widening: a GGX 0.5 coat over a GGX 0.05
+    /// coat (η 2) over a perfect GGX 0.1 mirror (η 0, k 1), f(wi, wo) =
+    /// f(wo, wi) to 1e-4 at 24 pairs, the albedo (its own exact sampling,
+    /// 2^16 points) at most 1 + 0.5 % (the estimate's noise) at 0–85°. (It
+    /// is 0.63 / 0.45 / 0.34 at 0 / 60 / 85°, the walk's 0.62 / 0.45 / 0.33
+    /// in `glossy_rings`: the rough single-scattering interfaces lose the
+    /// light their microsurfaces mask.)
+    #[test]
+    fn coats_over_a_coated_white_mirror_are_reciprocal_and_conserve_energy() {
+        let json = r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.5, "int_ior": 1.5,
+            "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.05, "int_ior": 2.0, "ext_ior": 1.5,
+            "base": {"type": "torrancesparrow", "distribution": "ggx", "alpha": 0.1, "eta": 0.0, "k": 1.0}}}"#;
+        let m = Material::from_json(json, ColorMode::Rgb).unwrap();
+        trapped_of(&m);
+        let ctx = Context::default();
+        for k in 0..24 {
+            let (a, b) = (
+                crate::testkit::dir(3.0 + 3.5 * k as f32, 15.0 * k as f32),
+                crate::testkit::dir(80.0 - 3.0 * k as f32, 200.0 - 9.0 * k as f32),
+            );
+            let x = m.eval(&ctx, &Query::RGB, a, b) / b.z;
+            let y = m.eval(&ctx, &Query::RGB, b, a) / a.z;
+            assert!((x - y).abs().max_element() <= 1e-4 * x.max_element().max(1e-3), "pair {k}: {x} vs {y}");
+        }
+        for deg in [0.0f32, 30.0, 60.0, 75.0, 85.0] {
+            let e = albedo(&m, deg.to_radians().cos());
+            eprintln!("albedo at {deg}°: {e}");
+            assert!(e.max_element() < 1.005, "albedo at {deg}°: {e}");
+        }
+    }
+
     /// The trapped light's lobe is reciprocal and returns what was measured
     /// as missing: ∫ f_t cos θo dωo = ρ² d̂(μi) (midpoint rule, 1e-3).
     #[test]
