@@ -6,6 +6,9 @@
 //! not traced (`glossy_coat::RING_FORCED`), for the before and after.
 //! `cargo run --release --example glossy_cost -p lamina-core -- '<json>'`
 //! (Wall-clock: run it on an idle machine, and compare within one run.)
+//! GLOSSY_COST_EVAL=1 builds once and times the eval alone, for an
+//! instruction count of the eval (`valgrind --tool=callgrind
+//! --toggle-collect='*eval_pass*'`, 1 000 000 evals).
 mod common;
 use glam::Vec3;
 use lamina_core::bsdf::Context;
@@ -16,7 +19,8 @@ fn main() {
         eprintln!("usage: glossy_cost '<material json>'");
         std::process::exit(2);
     };
-    for _ in 0..3 {
+    let eval_only = std::env::var("GLOSSY_COST_EVAL").is_ok_and(|v| v == "1");
+    for _ in 0..if eval_only { 0 } else { 3 } {
         let t = std::time::Instant::now();
         let m = common::m(&json);
         println!("build {:.3} s ({} heap bytes)", t.elapsed().as_secs_f64(), m.heap_bytes());
@@ -24,10 +28,12 @@ fn main() {
     let m = common::m(&json);
     // A second material alike while the first lives shares its glossy
     // tables (`glossy_coat::shared_inner`).
-    let t = std::time::Instant::now();
-    let twin = common::m(&json);
-    println!("build {:.3} s beside a live one alike", t.elapsed().as_secs_f64());
-    drop(twin);
+    if !eval_only {
+        let t = std::time::Instant::now();
+        let twin = common::m(&json);
+        println!("build {:.3} s beside a live one alike", t.elapsed().as_secs_f64());
+        drop(twin);
+    }
     let n = 200_000;
     // Weyl sequences over (θi, θo, φo): the same pairs every run.
     let dirs: Vec<(Vec3, Vec3)> = (0..n)
@@ -43,11 +49,15 @@ fn main() {
     let mut sum = 0.0f32;
     for _ in 0..5 {
         let t = std::time::Instant::now();
-        for (wi, wo) in &dirs {
-            sum += m.eval(&Context::default(), &Query::RGB, *wi, *wo).x;
-        }
+        sum += eval_pass(&m, &dirs);
         best = best.min(t.elapsed().as_secs_f64());
     }
     // (The sum keeps the evals from being optimised away.)
     println!("eval {:.1} ns (sum {sum:.1})", best / n as f64 * 1e9);
+}
+
+/// One pass of evals over `dirs` (a function of its own, for callgrind).
+#[inline(never)]
+fn eval_pass(m: &lamina_core::material::Material, dirs: &[(Vec3, Vec3)]) -> f32 {
+    dirs.iter().map(|(wi, wo)| m.eval(&Context::default(), &Query::RGB, *wi, *wo).x).sum()
 }

@@ -503,6 +503,7 @@ impl Material {
             s.add_coats();
             if slot_count == 0 {
                 s.add_trapped(color);
+                s.add_blurred();
             }
         }
         let components = components_of(&model);
@@ -521,6 +522,13 @@ impl Material {
 
     pub(crate) fn model_ref(&self) -> &Model {
         &self.model
+    }
+
+    /// The model, to take a table out in a test (a stack binds per query,
+    /// so nothing prebound goes stale).
+    #[cfg(test)]
+    pub(crate) fn model_mut(&mut self) -> &mut Model {
+        &mut self.model
     }
 
     /// Union of the lobe flags (Mitsuba's `BSDFFlags` bits).

@@ -132,6 +132,34 @@ pub struct Tables {
     /// The light this coat traps over glossy layers below it (built after
     /// the stack is parsed, `StackDesc::add_trapped`; the physical form).
     pub stack_trapped: Option<Arc<StackTrapped>>,
+    /// The innermost coat's widening under the coats above it, computed
+    /// once (`StackDesc::add_blurred`; see [`Stack::widened`]).
+    pub blurred: Option<Blurred>,
+}
+
+/// The roughness by which the innermost GGX coat widens the base lobe when
+/// the coats above blur it too, and the widening's correction row for it
+/// (the base-roughness correction folded in), for one blur and one base
+/// roughness: a material's constants, computed once instead of per query.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blurred {
+    pub blur: f32,
+    pub base_alpha: f32,
+    pub alpha: f32,
+    pub row: [f32; crate::models::glossy_coat::CORR_MU],
+}
+
+impl Blurred {
+    /// The coats above: their spread `blur`, seen through a coat of
+    /// roughness `alpha` and relative IOR `eta`, as the roughness α_eq =
+    /// spread / |η − 1| of a coat of this η that spreads as much, added to
+    /// this coat's as the widening adds scales (the exponent P_GGX).
+    #[inline]
+    pub fn alpha(alpha: f32, blur: f32, eta: f32) -> f32 {
+        let p = crate::models::glossy_coat::P_GGX;
+        let eq = blur / (eta - 1.0).abs().max(0.1);
+        (alpha.powf(p) + eq.powf(p)).powf(1.0 / p).min(1.0)
+    }
 }
 
 /// The direction at cosine `mu` in the xz plane.
@@ -481,7 +509,7 @@ impl Tables {
         // table the evaluation uses makes a white base under a smooth coat
         // exactly white (tests/coating.rs).
         let f_int = (1.0 - hemispherical(&t_ext) / (eta * eta) as f64).clamp(0.0, 1.0) as f32;
-        Self { r_ext, t_ext, f_int, absorbed, glossy: None, stack_trapped: None }
+        Self { r_ext, t_ext, f_int, absorbed, glossy: None, stack_trapped: None, blurred: None }
     }
 
     /// These tables with the inside directional ones a glossy base under
@@ -593,6 +621,11 @@ impl<'a> TableRef<'a> {
     #[inline]
     pub(crate) fn stack_trapped(&self) -> Option<&'a StackTrapped> {
         self.lo.stack_trapped.as_deref()
+    }
+    /// The innermost coat's widening under the coats above (fixed tables only).
+    #[inline]
+    pub(crate) fn blurred(&self) -> Option<&'a Blurred> {
+        self.lo.blurred.as_ref()
     }
     pub fn fixed(t: &'a Tables) -> Self {
         Self { lo: t, hi: t, w: 0.0 }
@@ -881,6 +914,22 @@ pub(crate) fn level_albedo(l: &Layer, below: Spectrum, form: Form) -> Spectrum {
     }
 }
 
+/// The spread below layer `l` of light that has the spread `blur` above it
+/// (the coats' above; slopes), where a coat below is to widen by it
+/// (physical form): the spread above shrinks by 1/η through the interface
+/// (Snell's law at small angles), its own refraction adds α |η − 1| / η.
+#[inline]
+pub(crate) fn carried_blur(blur: f32, l: &Layer, form: Form) -> f32 {
+    if form != Form::Physical || l.matched() {
+        return blur;
+    }
+    let own = crate::models::glossy_coat::interface_alpha(l.interface) * (l.eta - 1.0).abs() / l.eta;
+    // (Not hypot: the spreads are far from overflow, and hypotf's guard
+    // against it was 1.7 % of a two-coat stack's eval.)
+    let above = blur / l.eta;
+    (above * above + own * own).sqrt()
+}
+
 /// How a stack evaluates the light that meets its base.
 #[derive(Clone, Copy, Debug)]
 pub enum Diffuse<'a> {
@@ -914,18 +963,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             _ => Diffuse::Off,
         };
         let albedos = self.albedos.get(1..).unwrap_or(&[]);
-        let l = &self.layers[0];
-        // Through the first interface, where a coat below is to widen by it
-        // (physical form): the spread above shrinks by 1/η (Snell's law at
-        // small angles), its own refraction adds α |η − 1| / η.
-        let blur = if self.layers.len() < 2 {
-            0.0
-        } else if self.form != Form::Physical || l.matched() {
-            self.blur
-        } else {
-            let own = crate::models::glossy_coat::interface_alpha(l.interface) * (l.eta - 1.0).abs() / l.eta;
-            (self.blur / l.eta).hypot(own)
-        };
+        let blur = if self.layers.len() < 2 { 0.0 } else { carried_blur(self.blur, &self.layers[0], self.form) };
         Stack {
             layers: &self.layers[1..],
             base: self.base,
@@ -1004,23 +1042,40 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         // the coat's roughness is textured or the coats above blur it.
         let inner = l.tables.and_then(|t| t.glossy());
         let row = inner.and_then(|g| g.widening_row()).filter(|_| self.blur == 0.0);
-        // The coats above: their spread, seen through this coat, as the
-        // roughness α_eq = spread / |η − 1| of a coat of this η that spreads
-        // as much, added to this coat's as the widening adds scales (the
-        // exponent P_GGX).
-        // Under GGX coats only: under Beckmann ones it took the Beckmann
-        // stack over aluminium's mirror cap at 45 / 70° from −6.2 / −10.6 to
-        // −9.8 / −11.8 % against the walk (stop 30).
-        let alpha = if self.blur > 0.0 && ggx {
-            let p = crate::models::glossy_coat::P_GGX;
-            let eq = self.blur / (l.eta - 1.0).abs().max(0.1);
-            (alpha.powf(p) + eq.powf(p)).powf(1.0 / p).min(1.0)
+        // The coats above widen it too ([`Blurred::alpha`]), under GGX
+        // coats only: under Beckmann ones it took the Beckmann stack over
+        // aluminium's mirror cap at 45 / 70° from −6.2 / −10.6 to −9.8 /
+        // −11.8 % against the walk (stop 30). The material's build
+        // computed the roughness and row for its blur; a query of another
+        // (a textured coat or base) derives them.
+        let (alpha, row) = if self.blur > 0.0 && ggx {
+            match l.tables.and_then(|t| t.blurred()) {
+                Some(b) if b.blur == self.blur && b.base_alpha == lobe.alpha_u && lobe.alpha_v == lobe.alpha_u => {
+                    (b.alpha, Some((b.row, true)))
+                }
+                _ => (Blurred::alpha(alpha, self.blur, l.eta), None),
+            }
         } else {
-            alpha
+            (alpha, row)
         };
         let mut w = Widened::new(lobe, alpha, ggx, l.eta, row);
         w.mix = inner.map_or(0.0, |g| g.mix);
         Some(w)
+    }
+
+    /// The innermost coat's widening under the coats above it, as
+    /// [`Stack::widened`] derives it for this level's blur: for a material's
+    /// build (`StackDesc::add_blurred`). None where the coats above do not
+    /// blur it (no blur, a Beckmann coat) or the base lobe is anisotropic.
+    pub(crate) fn blurred(&self) -> Option<Blurred> {
+        let (lobe, alpha, ggx) = self.widened_parts()?;
+        if self.blur <= 0.0 || !ggx || lobe.alpha_v != lobe.alpha_u {
+            return None;
+        }
+        let eta = self.layers[0].eta;
+        let a = Blurred::alpha(alpha, self.blur, eta);
+        let row = crate::models::glossy_coat::folded_row(&lobe, ggx, a, eta);
+        Some(Blurred { blur: self.blur, base_alpha: lobe.alpha_u, alpha: a, row })
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`) and,

@@ -379,6 +379,21 @@ pub fn base_row(coat_ggx: bool, base_ggx: bool, coat_alpha: f32, base_alpha: f32
     row
 }
 
+/// The correction row `g` of a coat of roughness `coat_alpha` times the
+/// base-roughness correction for the base `lobe` under it.
+#[inline]
+fn with_base_row(g: [f32; CORR_MU], lobe: &GlossyLobe, coat_ggx: bool, coat_alpha: f32) -> [f32; CORR_MU] {
+    let h = base_row(coat_ggx, lobe.ggx, coat_alpha, lobe_alpha(lobe));
+    std::array::from_fn(|j| g[j] * h[j])
+}
+
+/// The widening's correction row of a coat (roughness `coat_alpha`,
+/// relative IOR `eta`) over the base `lobe`, the base-roughness correction
+/// folded in: what [`Widened::new`] derives when nothing is precomputed.
+pub fn folded_row(lobe: &GlossyLobe, coat_ggx: bool, coat_alpha: f32, eta: f32) -> [f32; CORR_MU] {
+    with_base_row(correction_row(coat_ggx, coat_alpha, eta), lobe, coat_ggx, coat_alpha)
+}
+
 /// A multiplier on the correction, 1 except while `lamina glossy-fit`
 /// (`examples/glossy_fit.rs`) searches the table's values.
 pub static FIT_SCALE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0x3f80_0000);
@@ -442,14 +457,10 @@ impl Widened {
         row: Option<([f32; CORR_MU], bool)>,
     ) -> Self {
         let (c, p, q) = if coat_ggx { (WIDEN_GGX, P_GGX, Q_GGX) } else { (WIDEN_BECKMANN, P_BECKMANN, Q_BECKMANN) };
-        let with_base = |g: [f32; CORR_MU]| {
-            let h = base_row(coat_ggx, lobe.ggx, coat_alpha, lobe_alpha(&lobe));
-            std::array::from_fn(|j| g[j] * h[j])
-        };
         let g = match row {
             Some((row, true)) => row,
-            Some((g, false)) => with_base(g),
-            None => with_base(correction_row(coat_ggx, coat_alpha, eta)),
+            Some((g, false)) => with_base_row(g, &lobe, coat_ggx, coat_alpha),
+            None => folded_row(&lobe, coat_ggx, coat_alpha, eta),
         };
         Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta, mix: 0.0 }
     }
@@ -684,9 +695,8 @@ pub(crate) fn shared_inner(
     alpha: f32,
     build: impl FnOnce() -> Inner,
 ) -> std::sync::Arc<Inner> {
-    use std::sync::atomic::Ordering::Relaxed;
-    use std::sync::{Arc, Mutex, Weak};
-    static LIVE: Mutex<Vec<(SharedKey, Weak<Inner>)>> = Mutex::new(Vec::new());
+    use std::sync::Mutex;
+    static LIVE: Mutex<crate::models::Live<SharedKey, Inner>> = Mutex::new(Vec::new());
     let interface_key = match interface {
         Interface::Smooth => (0, 0, 0),
         Interface::Beckmann(d) => (1, d.alpha_u().to_bits(), d.alpha_v().to_bits()),
@@ -697,22 +707,16 @@ pub(crate) fn shared_inner(
         eta: eta.to_bits(),
         ggx,
         alpha: alpha.to_bits(),
-        forced: [&MIX_FORCED, &RING_FORCED, &SHIFT_FORCED, &KAPPA_FORCED, &BETA_FORCED].map(|f| f.load(Relaxed)),
+        forced: forced_constants(),
     };
-    let find = |live: &[(SharedKey, Weak<Inner>)]| live.iter().find(|(k, _)| *k == key).and_then(|(_, w)| w.upgrade());
-    if let Some(a) = LIVE.lock().ok().and_then(|live| find(&live)) {
-        return a;
-    }
-    // Built outside the lock: other materials' builds go on meanwhile.
-    let a = Arc::new(build());
-    if let Ok(mut live) = LIVE.lock() {
-        if let Some(b) = find(&live) {
-            return b; // another thread built the same tables meanwhile
-        }
-        live.retain(|(_, w)| w.strong_count() > 0);
-        live.push((key, Arc::downgrade(&a)));
-    }
-    a
+    crate::models::shared(&LIVE, key, || Some(build())).expect("a build that always gives tables")
+}
+
+/// The examples' forced constants ([`MIX_FORCED`] and the others), which
+/// whatever is built from the glossy tables depends on.
+pub(crate) fn forced_constants() -> [u32; 5] {
+    use std::sync::atomic::Ordering::Relaxed;
+    [&MIX_FORCED, &RING_FORCED, &SHIFT_FORCED, &KAPPA_FORCED, &BETA_FORCED].map(|f| f.load(Relaxed))
 }
 
 /// The interface seen from inside: directional transmittance and

@@ -32,6 +32,36 @@ pub use ward::{Ward, WardNormalization};
 
 use crate::gaussian::Gaussian;
 use crate::microfacet::{Beckmann, Ggx};
+use std::sync::{Arc, Mutex, Weak};
+
+/// What live materials hold of one kind of table, by what it depends on.
+pub(crate) type Live<K, V> = Vec<(K, Weak<V>)>;
+
+/// The tables of `key`, built by `build` only when no live material holds
+/// them already (Mitsuba rebuilds a material whenever a parameter changes,
+/// and a scene's materials alike share one build). Entries are weak, so the
+/// tables go with the last material that holds them; a build of nothing
+/// (None) is not kept. Built outside the lock, so that other materials'
+/// builds go on meanwhile; a poisoned lock builds without sharing.
+pub(crate) fn shared<K: PartialEq, V>(
+    live: &Mutex<Live<K, V>>,
+    key: K,
+    build: impl FnOnce() -> Option<V>,
+) -> Option<Arc<V>> {
+    let find = |live: &Live<K, V>| live.iter().find(|(k, _)| *k == key).and_then(|(_, w)| w.upgrade());
+    if let Some(a) = live.lock().ok().and_then(|live| find(&live)) {
+        return Some(a);
+    }
+    let a = Arc::new(build()?);
+    if let Ok(mut live) = live.lock() {
+        if let Some(b) = find(&live) {
+            return Some(b); // another thread built the same tables meanwhile
+        }
+        live.retain(|(_, w)| w.strong_count() > 0);
+        live.push((key, Arc::downgrade(&a)));
+    }
+    Some(a)
+}
 
 // The registry: every model, one line each, in the order of `MODELS` (the
 // docs' table, the C ABI's model indices). `Variant(its description) =>

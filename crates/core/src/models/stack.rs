@@ -22,14 +22,14 @@ use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::coat2_lambert::{Coat, Coat2Lambert};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    absorption_nodes, fill_albedos, level_albedo, AlbedoEstimate as _, AlphaTables, Form, Interface, Layer, Sampling,
-    StackDiffuse, StackTrapped, TableRef, Tables, MAX_LAYERS,
+    absorption_nodes, carried_blur, fill_albedos, AlbedoEstimate as _, AlphaTables, Diffuse, Form, Interface, Layer,
+    Sampling, Stack, StackDiffuse, StackTrapped, TableRef, Tables, MAX_LAYERS,
 };
 use crate::models::lambert::LambertDesc;
 use crate::models::torrance_sparrow::{MicrofacetKind, TorranceSparrowDesc};
-use crate::models::{bind_leaf, components_of, heap_bytes_of, Masking, Model};
+use crate::models::{bind_leaf, components_of, heap_bytes_of, Live, Masking, Model};
 use glam::Vec4;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// `roughcoating`: a rough dielectric interface over an absorbing layer.
 pub(crate) struct RoughCoating;
@@ -140,6 +140,11 @@ pub(crate) struct LayerDesc {
     /// None when index-matched (no interface).
     pub(crate) tables: Option<LayerTables>,
 }
+
+/// What a coat's trapped light depends on: the parameters of its layers and
+/// of those below it (without their tables), the base, the sampling, the
+/// colour mode and the examples' forced constants.
+type TrappedKey = (Vec<LayerDesc>, Model, Sampling, ColorMode, [u32; 5]);
 
 /// The interface tables of a layer: one set for a constant roughness, a set
 /// per roughness for a textured one.
@@ -389,35 +394,78 @@ impl StackDesc {
                 specular: Vec4::ONE,
                 tables: Some(TableRef::fixed(t)),
             };
-            let below = Material::from_model(sub(k + 1, &self.layers), color);
-            let here = Material::from_model(sub(k, &self.layers), color);
-            let rho = match &below.model_ref() {
-                Model::Stack(s) => s.bind::<TRAPPED_MAX_LAYERS, _>(&q, |b| match b {
-                    Bound::Stack { layers, base, form, .. } => {
-                        layers.iter().rev().fold(base.albedo_estimate(), |a, l| level_albedo(l, a, *form))
-                    }
-                    Bound::Leaf(_) => Vec4::ZERO,
-                }),
-                _ => Vec4::ZERO,
-            };
-            let ctx = Context::default();
-            let ctx0 = Context::component(0);
-            let trapped = StackTrapped::new(
-                &top,
-                |wi, u1, u2| below.sample(&ctx, &q, wi, u1, u2).map(|s| (s.wo, s.weight)),
-                |wi, u1, u2| {
-                    let s = here.sample(&ctx, &q, wi, u1, u2)?;
-                    if s.sampled_component == 0 && s.sampled_type & flags::DELTA != 0 {
-                        return None;
-                    }
-                    Some((s.wo, s.weight - here.eval(&ctx0, &q, wi, s.wo) / s.pdf))
-                },
-                rho,
-                color == ColorMode::Spectral,
-            );
+            // Materials alike share the term while one of them lives: it
+            // depends on the parameters of the stack from this coat down
+            // (the key holds them without their tables, which they
+            // determine: a key holding them would keep them alive).
+            static LIVE: Mutex<Live<TrappedKey, StackTrapped>> = Mutex::new(Vec::new());
+            let params = self.layers[k..].iter().map(|l| LayerDesc { tables: None, ..l.clone() }).collect();
+            let key =
+                (params, (*self.base).clone(), self.sampling, color, crate::models::glossy_coat::forced_constants());
+            let trapped = crate::models::shared(&LIVE, key, || {
+                let below = Material::from_model(sub(k + 1, &self.layers), color);
+                let here = Material::from_model(sub(k, &self.layers), color);
+                let rho = match &below.model_ref() {
+                    Model::Stack(s) => s.bind::<TRAPPED_MAX_LAYERS, _>(&q, |b| match b {
+                        Bound::Stack { layers, base, form, .. } => {
+                            let mut a = [Vec4::ZERO; TRAPPED_MAX_LAYERS];
+                            fill_albedos(layers, base.albedo_estimate(), *form, &mut a[..layers.len()]);
+                            a[0]
+                        }
+                        Bound::Leaf(_) => Vec4::ZERO,
+                    }),
+                    _ => Vec4::ZERO,
+                };
+                let ctx = Context::default();
+                let ctx0 = Context::component(0);
+                StackTrapped::new(
+                    &top,
+                    |wi, u1, u2| below.sample(&ctx, &q, wi, u1, u2).map(|s| (s.wo, s.weight)),
+                    |wi, u1, u2| {
+                        let s = here.sample(&ctx, &q, wi, u1, u2)?;
+                        if s.sampled_component == 0 && s.sampled_type & flags::DELTA != 0 {
+                            return None;
+                        }
+                        Some((s.wo, s.weight - here.eval(&ctx0, &q, wi, s.wo) / s.pdf))
+                    },
+                    rho,
+                    color == ColorMode::Spectral,
+                )
+            });
             if let (Some(trapped), Some(LayerTables::Fixed(t))) = (trapped, &mut self.layers[k].tables) {
-                Arc::make_mut(t).stack_trapped = Some(Arc::new(trapped));
+                Arc::make_mut(t).stack_trapped = Some(trapped);
             }
+        }
+    }
+
+    /// The innermost coat's widening under the coats above it
+    /// ([`Stack::blurred`]), computed once for the stack's constant
+    /// parameters rather than per query (a correction row and three powers
+    /// a query; the caller checks that there are no slots). A query whose
+    /// blur or base roughness differs derives its own.
+    pub(crate) fn add_blurred(&mut self) {
+        let n = self.layers.len();
+        if self.form != Form::Physical || self.reference.is_some() || !(2..=MAX_LAYERS).contains(&n) {
+            return;
+        }
+        let blurred = self.bind::<MAX_LAYERS, _>(&Query::RGB, |b| match b {
+            Bound::Stack { layers, base, sampling, form, .. } => {
+                let blur = layers[..n - 1].iter().fold(0.0, |b, l| carried_blur(b, l, *form));
+                let inner = Stack {
+                    layers: &layers[n - 1..],
+                    base,
+                    sampling: *sampling,
+                    form: *form,
+                    diffuse: Diffuse::Closed,
+                    albedos: &[],
+                    blur,
+                };
+                inner.blurred()
+            }
+            Bound::Leaf(_) => None,
+        });
+        if let (Some(b), Some(LayerTables::Fixed(t))) = (blurred, &mut self.layers[n - 1].tables) {
+            Arc::make_mut(t).blurred = Some(b);
         }
     }
 
@@ -441,11 +489,12 @@ impl StackDesc {
         }
         let layers = &bound[..self.layers.len().min(N)];
         let base = bind_leaf(&self.base, q);
-        // Each level's albedo estimate, once, from three layers on (one
-        // layer asks only for its base's, which the base holds; two ask for
-        // the inner level's twice, what filling costs).
+        // Each level's albedo estimate, once, from two layers on (one layer
+        // asks only for its base's, which the base holds; two over a glossy
+        // base ask for the inner level's three times or more: the series,
+        // the trapped light, the way out).
         let mut albedos = [Vec4::ZERO; N];
-        let albedos = if layers.len() >= 3 && self.reference.is_none() {
+        let albedos = if layers.len() >= 2 && self.reference.is_none() {
             fill_albedos(layers, base.albedo_estimate(), self.form, &mut albedos);
             &albedos[..layers.len()]
         } else {
@@ -710,5 +759,59 @@ mod tests {
                 mu.acos().to_degrees()
             );
         }
+    }
+
+    /// Materials alike share their trapped light while one of them lives
+    /// (a second one costs no sampling), and another outer roughness gets
+    /// its own; the shared term is what a build of its own gives.
+    #[test]
+    fn trapped_light_is_shared_by_materials_alike() {
+        let tables = |m: &Material| {
+            let Model::Stack(s) = m.model_ref() else { panic!("not a stack") };
+            let Some(LayerTables::Fixed(t)) = &s.layers[0].tables else { panic!("no tables") };
+            t.stack_trapped.clone().expect("no trapped light")
+        };
+        let a = Material::from_json(&two_coats(), ColorMode::Rgb).unwrap();
+        let b = Material::from_json(&two_coats(), ColorMode::Rgb).unwrap();
+        let other = Material::from_json(&two_coats().replacen("0.1", "0.15", 1), ColorMode::Rgb).unwrap();
+        assert!(Arc::ptr_eq(&tables(&a), &tables(&b)), "materials alike");
+        assert!(!Arc::ptr_eq(&tables(&a), &tables(&other)), "another outer roughness");
+        // Once no material holds it, the next one builds its own (unless
+        // a test running beside this one holds one alike), which is equal.
+        let kept = (*tables(&a)).clone();
+        drop((a, b));
+        let own = Material::from_json(&two_coats(), ColorMode::Rgb).unwrap();
+        assert!(*tables(&own) == kept, "a build of its own differs from the shared term");
+    }
+
+    /// The innermost coat's widening under the coats above, computed once
+    /// per material (`add_blurred`), gives every value the per-query
+    /// derivation gives (bit for bit: the same arithmetic), and a stack
+    /// that the coats above do not blur (a Beckmann innermost coat) has
+    /// none.
+    #[test]
+    fn blurred_widening_once_per_material_equals_the_per_query_one() {
+        let json = two_coats().replace(r#""alpha": 0.3, "int_ior": 1.7"#, r#""alpha": 0.05, "int_ior": 1.8"#);
+        let m = Material::from_json(&json, ColorMode::Rgb).unwrap();
+        let mut plain = m.clone();
+        let strip = |m: &mut Material| {
+            let Model::Stack(s) = m.model_mut() else { panic!("not a stack") };
+            let Some(LayerTables::Fixed(t)) = &mut s.layers[1].tables else { panic!("no tables") };
+            let had = t.blurred.is_some();
+            Arc::make_mut(t).blurred = None;
+            had
+        };
+        assert!(strip(&mut plain), "no widening computed at the build");
+        let ctx = Context::default();
+        for (i, o) in [(0.0, 10.0), (30.0, 35.0), (60.0, 55.0), (75.0, 80.0), (45.0, 0.0)] {
+            let (wi, wo) = (crate::testkit::dir(i, 0.0), crate::testkit::dir(o, 180.0));
+            let (x, y) = (m.eval(&ctx, &Query::RGB, wi, wo), plain.eval(&ctx, &Query::RGB, wi, wo));
+            assert!(x == y && x.x > 0.0, "at {i}° / {o}°: {x} once per material, {y} per query");
+            assert_eq!(m.pdf(&ctx, &Query::RGB, wi, wo), plain.pdf(&ctx, &Query::RGB, wi, wo));
+        }
+        let beckmann =
+            json.replacen(r#""distribution": "ggx", "alpha": 0.05"#, r#""distribution": "beckmann", "alpha": 0.05"#, 1);
+        let mut b = Material::from_json(&beckmann, ColorMode::Rgb).unwrap();
+        assert!(!strip(&mut b), "a Beckmann innermost coat is not blurred");
     }
 }
