@@ -297,7 +297,8 @@ macro_rules! dispatch {
             Bound::Leaf($b) => $e,
             Bound::Stack { layers, base, sampling, form, reference: None, diffuse, albedos } => {
                 let diffuse = diffuse.map_or(Diffuse::Closed, Diffuse::Tabulated);
-                let $b = Stack { layers, base, sampling: *sampling, form: *form, diffuse, albedos, blur: 0.0 };
+                let $b =
+                    Stack { layers, base, sampling: *sampling, form: *form, diffuse, albedos, blur: 0.0, above: None };
                 $e
             }
             Bound::Stack { layers, base, sampling, reference: Some(r), .. } => {
@@ -502,8 +503,10 @@ impl Material {
         if let Model::Stack(s) = &mut model {
             s.add_coats();
             if slot_count == 0 {
-                s.add_trapped(color);
+                // (The widening first: the trapped light is measured
+                // against the closed form the material evaluates.)
                 s.add_blurred();
+                s.add_trapped(color);
             }
         }
         let components = components_of(&model);

@@ -936,6 +936,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         diffuse: Diffuse::Closed,
         albedos: &[],
         blur: 0.0,
+        above: None,
     };
     let over_gold = Stack {
         layers: &layer,
@@ -945,6 +946,7 @@ pub fn tir_term(o: &Options) -> Vec<(&'static str, f64, f64)> {
         diffuse: Diffuse::Closed,
         albedos: &[],
         blur: 0.0,
+        above: None,
     };
     let mut all: Vec<Job> = Vec::new();
     all.extend(jobs(&over_lambert, &inside));

@@ -391,6 +391,27 @@ fn default_form_meets_the_targets_over_coated_metals() {
     check_targets(&rows);
 }
 
+/// A rough coat over a clear coat on a mirror: GGX 0.2 (1.5) over GGX 0.1
+/// (1.8 in 1.5) over the copper mirror, its albedo and mirror caps at 45,
+/// 70 and 80° (se ≈ 0.2–0.3 % at 4096 spp). The innermost coat's widening
+/// by the coat above takes the angular shape of that coat's own law
+/// (`glossy_coat::Above`, stop 31); with the shape of the inner coat's law
+/// the mirror caps were +16.8 / +18.4 / +11.3 ± 0.3 %, now +2.2 / −0.5 /
+/// +0.8 %. (The off cap at 80°, +18.4 ± 0.5 %, is still a miss: not
+/// measured here; the stack is not in the set for it.)
+#[test]
+fn default_form_meets_the_mirror_caps_of_a_rough_coat_over_a_clear_coat_on_a_mirror() {
+    let json = r#"{"type": "roughcoating", "distribution": "ggx", "alpha": 0.2, "int_ior": 1.5,
+        "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.1, "int_ior": 1.8, "ext_ior": 1.5,
+        "base": {"type": "smoothconductor", "material": "Cu"}}}"#;
+    let spec = StackSpec::new("ggx0.2-over-ggx0.1-copper-mirror", "GGX 0.2 over GGX 0.1 over the copper mirror", json);
+    let o = Options { views: Some(vec![45.0, 70.0, 80.0]), ..opts(4096, &["physical"], &["albedo", "lobe-mirror"]) };
+    let rows = slab::measure(&[spec], &o).unwrap();
+    show(&rows);
+    assert_eq!(rows.len(), 6);
+    check_targets(&rows);
+}
+
 /// The default form's rows of built-in stack `id` against the slab: every
 /// measure at 0, 45, 70 and 80° (12 rows), printed.
 fn every_measure(id: &str, spp: u32) -> Vec<Row> {

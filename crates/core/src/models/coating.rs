@@ -147,6 +147,8 @@ pub struct Blurred {
     pub base_alpha: f32,
     pub alpha: f32,
     pub row: [f32; crate::models::glossy_coat::CORR_MU],
+    /// The angular shape of the blur (the coat just above, GGX).
+    pub above: Option<crate::models::glossy_coat::Above>,
 }
 
 impl Blurred {
@@ -880,6 +882,9 @@ pub struct Stack<'a, B: Bsdf + AlbedoEstimate> {
     /// above its first interface (slopes; 0 at the top), which widens the
     /// base lobe under the innermost coat (physical form).
     pub blur: f32,
+    /// The coat just above this level's first layer, if any (the angular
+    /// shape of the blur, [`crate::models::glossy_coat::Above`]).
+    pub above: Option<&'a Layer<'a>>,
 }
 
 /// The albedo estimates of `layers` over a base of albedo estimate `base`,
@@ -972,6 +977,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             diffuse,
             albedos,
             blur,
+            above: Some(&self.layers[0]),
         }
     }
 
@@ -1048,34 +1054,40 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         // −11.8 % against the walk (stop 30). The material's build
         // computed the roughness and row for its blur; a query of another
         // (a textured coat or base) derives them.
-        let (alpha, row) = if self.blur > 0.0 && ggx {
-            match l.tables.and_then(|t| t.blurred()) {
-                Some(b) if b.blur == self.blur && b.base_alpha == lobe.alpha_u && lobe.alpha_v == lobe.alpha_u => {
-                    (b.alpha, Some((b.row, true)))
-                }
-                _ => (Blurred::alpha(alpha, self.blur, l.eta), None),
-            }
-        } else {
-            (alpha, row)
+        let pre = || {
+            let b = l.tables.and_then(|t| t.blurred())?;
+            (b.blur == self.blur && b.base_alpha == lobe.alpha_u && lobe.alpha_v == lobe.alpha_u).then_some(*b)
+        };
+        let (alpha, row, above) = match (self.blur > 0.0 && ggx).then(|| pre().or_else(|| self.blurred())).flatten() {
+            Some(b) => (b.alpha, Some((b.row, true)), b.above),
+            None => (alpha, row, None),
         };
         let mut w = Widened::new(lobe, alpha, ggx, l.eta, row);
         w.mix = inner.map_or(0.0, |g| g.mix);
+        w.above = above;
         Some(w)
     }
 
     /// The innermost coat's widening under the coats above it, as
     /// [`Stack::widened`] derives it for this level's blur: for a material's
     /// build (`StackDesc::add_blurred`). None where the coats above do not
-    /// blur it (no blur, a Beckmann coat) or the base lobe is anisotropic.
+    /// blur it (no blur, a Beckmann coat).
     pub(crate) fn blurred(&self) -> Option<Blurred> {
+        use crate::models::glossy_coat as gc;
         let (lobe, alpha, ggx) = self.widened_parts()?;
-        if self.blur <= 0.0 || !ggx || lobe.alpha_v != lobe.alpha_u {
+        if self.blur <= 0.0 || !ggx {
             return None;
         }
         let eta = self.layers[0].eta;
         let a = Blurred::alpha(alpha, self.blur, eta);
-        let row = crate::models::glossy_coat::folded_row(&lobe, ggx, a, eta);
-        Some(Blurred { blur: self.blur, base_alpha: lobe.alpha_u, alpha: a, row })
+        let row = gc::folded_row(&lobe, ggx, a, eta);
+        let above = self.above.filter(|l| !l.matched() && matches!(l.interface, Interface::Ggx(_))).map(|l| {
+            let (alpha_a, eta_a) = (gc::interface_alpha(l.interface), l.eta);
+            let g = gc::correction_row(true, alpha_a, eta_a);
+            let eq = self.blur / (eta - 1.0).abs().max(0.1);
+            gc::Above::new(alpha, eq, eta, &row, eta_a, g)
+        });
+        Some(Blurred { blur: self.blur, base_alpha: lobe.alpha_u, alpha: a, row, above })
     }
 
     /// The first layer's factor on a widened base (`glossy_coat.rs`) and,
@@ -1610,6 +1622,7 @@ mod tests {
                 diffuse: Diffuse::Closed,
                 albedos: &[],
                 blur: 0.0,
+                above: None,
             };
             let cached = Stack { albedos: &albedos, ..plain };
             assert_eq!(cached.albedo_estimate(), plain.albedo_estimate());

@@ -435,6 +435,84 @@ pub struct Widened {
     /// shape: non-zero only for a mirror under a Beckmann coat (set from
     /// [`Inner::mix`] by the stack).
     pub mix: f32,
+    /// The coats above, where they blur the lobe too: the angular shape of
+    /// their spread (set by the stack, [`Above`]).
+    pub above: Option<Above>,
+}
+
+/// The spread of the coats above the innermost one, per direction: the
+/// coat just above widens light in the medium between the two by its own
+/// law, c α_a k_a(μa) g_a(μa) at its outside cosine μa, which refraction
+/// into the innermost coat compresses by cos θ / (η cos θ') (Snell's
+/// Jacobian); the innermost coat's widening of the roughness it is given
+/// (`Blurred::alpha`) grows with the angle by its own tilt and row. The
+/// blur's equivalent roughness α_eq is scaled per direction by the ratio
+/// of the two shapes (1 at normal incidence), before it is added to the
+/// coat's own roughness.
+///
+/// Why: a GGX 0.2 coat (η 1.5) over a GGX 0.1 coat (relative η 1.2) over
+/// the copper mirror had its mirror caps 17 / 18 / 11 % too bright at 45 /
+/// 70 / 80° (stop 30): the outer interface's spread grows with the angle
+/// faster than the inner one's law makes it grow.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Above {
+    /// The innermost coat's own roughness and the coats above's α_eq.
+    pub alpha: f32,
+    pub eq: f32,
+    /// The relative IOR of the coat just above and its correction row.
+    pub eta: f32,
+    pub g: [f32; CORR_MU],
+    /// The inner shape over the outer one at normal incidence.
+    pub norm: f32,
+    /// α^P, α_eq^P and 1 / (α^P + α_eq^P) (P = [`P_GGX`]).
+    own: f32,
+    eq_p: f32,
+    inv_total: f32,
+}
+
+impl Above {
+    /// The blurred roughness's ratio to its value at normal incidence, for
+    /// a direction of cosine `mu` above the innermost coat (`mu_in` inside
+    /// it), whose own widening has the tilt (`eta`, `q`) and row `g`.
+    #[inline]
+    fn ratio(&self, eta: f32, q: f32, g: &[f32; CORR_MU], mu: f32, mu_in: f32) -> f32 {
+        let sin2 = (1.0 - mu * mu) * self.eta * self.eta;
+        let mu_a = (1.0 - sin2).max(0.0).sqrt().max(1e-3);
+        let (ka, ka0) = tilt(self.eta, mu_a, mu);
+        let (k, k0) = tilt(eta, mu, mu_in);
+        let outer = (ka0 + q * (ka - ka0)) * correction_at(&self.g, mu_a) * mu / (eta * mu_in.max(1e-3));
+        let inner = (k0 + q * (k - k0)) * correction_at(g, mu);
+        let m = self.norm * outer / inner.max(1e-6);
+        // ((α^P + (α_eq m)^P) / (α^P + α_eq^P))^(1/P), P = 4/3 by a cube
+        // root and two square roots (a third of two powf's instructions).
+        let c = m.cbrt();
+        let c2 = c * c;
+        let r = (self.own + self.eq_p * (c2 * c2)) * self.inv_total;
+        let q = r.sqrt().sqrt();
+        q * q * q
+    }
+
+    /// The shape of the blur `eq` (the coats above's α_eq) added to a coat
+    /// of roughness `alpha` and relative IOR `eta` whose widening row is
+    /// `g`, the coat just above having relative IOR `eta_a` and the
+    /// correction row `g_a`.
+    pub fn new(alpha: f32, eq: f32, eta: f32, g: &[f32; CORR_MU], eta_a: f32, g_a: [f32; CORR_MU]) -> Self {
+        let (_, k0) = tilt(eta, 1.0, 1.0);
+        let (_, ka0) = tilt(eta_a, 1.0, 1.0);
+        let inner = k0 * correction_at(g, 1.0);
+        let outer = ka0 * correction_at(&g_a, 1.0) / eta;
+        let (own, eq_p) = (alpha.powf(P_GGX), eq.powf(P_GGX));
+        Self {
+            alpha,
+            eq,
+            eta: eta_a,
+            g: g_a,
+            norm: inner / outer.max(1e-6),
+            own,
+            eq_p,
+            inv_total: 1.0 / (own + eq_p).max(1e-12),
+        }
+    }
 }
 
 /// The GGX share of a mirror's lobe under a Beckmann coat at normal
@@ -462,7 +540,18 @@ impl Widened {
             Some((g, false)) => with_base_row(g, &lobe, coat_ggx, coat_alpha),
             None => folded_row(&lobe, coat_ggx, coat_alpha, eta),
         };
-        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta, mix: 0.0 }
+        Self { lobe, c_alpha: c * coat_alpha, p, q, g: Self::scaled(g), eta, mix: 0.0, above: None }
+    }
+
+    /// The widening scale of a direction of cosine `mu` outside (`mu_in`
+    /// inside): [`widening`], shaped by the coats above ([`Above`]).
+    #[inline]
+    fn scale(&self, mu: f32, mu_in: f32) -> f32 {
+        let s = widening(self.c_alpha, self.q, self.eta, mu, mu_in, &self.g);
+        match &self.above {
+            Some(a) if s > 0.0 => s * a.ratio(self.eta, self.q, &self.g, mu, mu_in),
+            _ => s,
+        }
     }
 
     /// The row times [`FIT_SCALE`] (1 outside the fit).
@@ -548,8 +637,8 @@ impl Widened {
         if wi_in.dot(h) <= 0.0 || wo_in.dot(h) <= 0.0 {
             return (Vec4::ZERO, 0.0, Vec4::ZERO);
         }
-        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
-        let eo = widening(self.c_alpha, self.q, self.eta, mu_o, wo_in.z, &self.g);
+        let ei = self.scale(mu_i, wi_in.z);
+        let eo = self.scale(mu_o, wo_in.z);
         let pdf = if want_pdf {
             let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
             // The density of the sampler below, written as it computes it
@@ -613,7 +702,7 @@ impl Widened {
     /// outside cosine); None when it leaves below the surface.
     #[inline]
     pub fn sample(&self, wi_in: Vec3, mu_i: f32, u: Vec2) -> Option<Vec3> {
-        let ei = widening(self.c_alpha, self.q, self.eta, mu_i, wi_in.z, &self.g);
+        let ei = self.scale(mu_i, wi_in.z);
         let (su, sv) = self.alphas(ei, ei, 1.0 - mu_i);
         // The mixture: u.x picks the shape and is reused, rescaled.
         let w = if self.mix == 0.0 { 0.0 } else { self.mix_at(self.tilt_ratio(mu_i)) };
@@ -1678,6 +1767,7 @@ impl Inner {
                     diffuse,
                     albedos: &[],
                     blur: 0.0,
+                    above: None,
                 },
                 mu,
             )
@@ -1953,6 +2043,7 @@ impl Inner {
             diffuse: crate::models::coating::Diffuse::Closed,
             albedos: &[],
             blur: 0.0,
+            above: None,
         };
         let ctx = Context::default();
         const SUB: usize = 8;

@@ -146,6 +146,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> RandomWalk<'a, B> {
             diffuse: Diffuse::Closed,
             albedos: &[],
             blur: 0.0,
+            above: None,
         }
     }
 

@@ -459,6 +459,7 @@ impl StackDesc {
                     diffuse: Diffuse::Closed,
                     albedos: &[],
                     blur,
+                    above: Some(&layers[n - 2]),
                 };
                 inner.blurred()
             }
