@@ -49,6 +49,10 @@ fn variants(name: &str) -> Vec<(String, bool)> {
         "roughcoating" => &[
             r#"{"alpha": 0.6, "int_ior": 1.3, "sigma_a": 2.0, "base": {"type": "torrancesparrow", "alpha": 0.05, "eta": [0.2, 0.9, 1.1], "k": [3.9, 2.4, 2.2]}}"#,
             r#"{"alpha": 0.3, "int_ior": 0.8, "base": {"type": "roughcoating", "alpha": 0.1, "base": {"type": "smoothconductor"}}}"#,
+            // GGX over GGX over a mirror: the innermost coat's widening by
+            // the coat above, with its angular shape (`glossy_coat::Above`),
+            // and the trapped light.
+            r#"{"distribution": "ggx", "alpha": 0.2, "int_ior": 1.5, "base": {"type": "roughcoating", "distribution": "ggx", "alpha": 0.1, "int_ior": 1.8, "ext_ior": 1.5, "base": {"type": "smoothconductor", "eta": [0.2, 0.9, 1.1], "k": [3.9, 2.4, 2.2]}}}"#,
         ],
         "coating" => &[r#"{"thickness": 1, "sigma_a": [0.5, 1, 2], "base": {"type": "lambert", "reflectance": 0.9}}"#],
         "ward" => &[r#"{"alpha_u": 0.01, "alpha_v": 0.8, "normalization": "duer"}"#],
