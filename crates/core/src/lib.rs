@@ -26,6 +26,7 @@ pub mod lobe;
 pub mod material;
 pub mod microfacet;
 pub mod models;
+pub(crate) mod par;
 pub mod spectrum;
 #[doc(hidden)]
 pub mod testkit;

@@ -211,10 +211,14 @@ fn entry(l: &Layer) -> [Matrix; 4] {
 /// inside the layer above it, by its own importance sampling: `sample(wi,
 /// u1, u2)` gives (wo, f·cos/pdf) for wi in the x–z plane; column i is light
 /// arriving in cell i, `n` samples per cell (an R3 point set).
-pub fn reflection_matrices(sample: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>, n: usize) -> [Matrix; 4] {
-    let mut out: [Matrix; 4] = std::array::from_fn(|_| zero());
+pub fn reflection_matrices(
+    sample: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)> + Sync,
+    n: usize,
+) -> [Matrix; 4] {
     let w = 1.0 / n as f64;
-    for i in 0..CELLS {
+    // Column i per channel; the columns are independent (in parallel).
+    let column = |i: usize| {
+        let mut col = [[0.0f64; CELLS]; 4];
         for k in 0..n {
             let [x, u1, u2, u3] = crate::models::coating::rd::<4>(k, i as u32);
             let mu = ((i as f32 + x) / CELLS as f32).sqrt().max(1e-4);
@@ -225,12 +229,14 @@ pub fn reflection_matrices(sample: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spe
             if wo.z <= 0.0 || !v.is_finite() {
                 continue;
             }
-            for (c, m) in out.iter_mut().enumerate() {
-                m[i][cell(wo.z)] += v[c].max(0.0) as f64 * w;
+            for (c, m) in col.iter_mut().enumerate() {
+                m[cell(wo.z)] += v[c].max(0.0) as f64 * w;
             }
         }
-    }
-    out
+        col
+    };
+    let cols = crate::par::map(CELLS, column);
+    std::array::from_fn(|c| cols.iter().map(|col| col[c]).collect())
 }
 
 /// What leaves through `top` (its own reflection excluded) of light
@@ -288,8 +294,8 @@ impl StackTrapped {
     /// mean. None where nothing is trapped.
     pub fn new(
         top: &Layer,
-        below: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>,
-        closed: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)>,
+        below: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)> + Sync,
+        closed: impl Fn(Vec3, f32, Vec2) -> Option<(Vec3, Spectrum)> + Sync,
         rho: Spectrum,
         grey: bool,
     ) -> Option<Self> {

@@ -1015,7 +1015,7 @@ struct Rings {
 /// The most base bounces a traced path takes before it is dropped.
 const MAX_BOUNCES: usize = 64;
 
-fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crate::bsdf::Bsdf>) -> Rings {
+fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&(dyn crate::bsdf::Bsdf + Sync)>) -> Rings {
     use crate::lobe::{sample_interface, Select};
     use rand::{Rng, SeedableRng};
     let zero = [[0.0; RING]; RING];
@@ -1028,9 +1028,11 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
     // the ring energies next to the normal were 10 % off at 16384 paths
     // under GGX 0.5 over GGX 0.1 (against 262144).
     let a = r_alphas::<8>();
-    let mut bounces = [0.0f64; MAX_BOUNCES + 1];
-    let mut passes = (0.0f64, 0.0f64);
-    for i in 0..RING {
+    // Each node is independent (its own point set and PCG32 stream), so the
+    // nodes are traced in parallel (`par::map`) and summed in order.
+    let node = |i: usize| {
+        let mut bounces = [0.0f64; MAX_BOUNCES + 1];
+        let mut passes = (0.0f64, 0.0f64);
         let x = i as f32 / (RING - 1) as f32;
         let mu = (1.0 - x * x).clamp(1e-3, 1.0);
         let wi = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
@@ -1108,6 +1110,11 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                 break;
             }
         }
+        (ss, ms, c_ss, c_ms, bounces, passes)
+    };
+    let mut bounces = [0.0f64; MAX_BOUNCES + 1];
+    let mut passes = (0.0f64, 0.0f64);
+    for (i, (ss, ms, c_ss, c_ms, b, p)) in crate::par::map(RING, node).into_iter().enumerate() {
         for o in 0..RING {
             r.ss[i][o] = (ss[o] / n as f64) as f32;
             r.ms[i][o] = (ms[o] / n as f64) as f32;
@@ -1116,6 +1123,10 @@ fn traced_rings(interface: Interface, eta: f32, n: usize, base: Option<&dyn crat
                 r.c_ms[j][i][o] = if ms[o] > 0.0 { (c_ms[j][o] / ms[o]) as f32 } else { 0.0 };
             }
         }
+        for (a, x) in bounces.iter_mut().zip(b) {
+            *a += x;
+        }
+        passes = (passes.0 + p.0, passes.1 + p.1);
     }
     r.bounces = bounces;
     r.inv_cos = if passes.1 > 0.0 { (passes.0 / passes.1) as f32 } else { 1.0 };
@@ -2028,7 +2039,7 @@ impl Inner {
             specular: Vec4::ONE,
         };
         let rough = d.alpha_u() > crate::microfacet::MIN_ALPHA;
-        let rings = traced_rings(interface, eta, 16384, rough.then_some(&base as &dyn Bsdf));
+        let rings = traced_rings(interface, eta, 16384, rough.then_some(&base as &(dyn Bsdf + Sync)));
         let ss = rings.ss;
         let mut t = tables.clone();
         t.glossy =
@@ -2204,6 +2215,36 @@ mod tests {
         let t = Tables::with_absorption(coat, 1.5, &[]);
         let own = Inner::new(coat, 1.5).with_compensation(coat, 1.5, &t, true, 0.1);
         assert!(*a == own, "shared tables differ from a build of their own");
+    }
+
+    /// The traced rings are the same on one core as on several (each node
+    /// its own point set and stream, summed in order): a traced coat over
+    /// a rough base and over the mirror, bit for bit.
+    #[test]
+    fn traced_rings_do_not_depend_on_the_thread_count() {
+        use crate::models::torrance_sparrow::{Masking, TorranceSparrow};
+        let coat = Interface::Ggx(Ggx::new(0.5, 0.5));
+        let base = TorranceSparrow {
+            distribution: Ggx::new(0.1, 0.1),
+            masking: Masking::Smith,
+            sample_visible: true,
+            fresnel: FresnelTerm::conductor(Vec4::ZERO, Vec4::ONE),
+            specular: Vec4::ONE,
+        };
+        let build = |serial: bool| {
+            crate::par::SERIAL.store(serial, std::sync::atomic::Ordering::Relaxed);
+            let r = (
+                traced_rings(coat, 1.5, 2048, Some(&base as &(dyn crate::bsdf::Bsdf + Sync))),
+                traced_rings(coat, 1.5, 2048, None),
+            );
+            crate::par::SERIAL.store(false, std::sync::atomic::Ordering::Relaxed);
+            r
+        };
+        let (one, many) = (build(true), build(false));
+        for (a, b) in [(&one.0, &many.0), (&one.1, &many.1)] {
+            assert!(a.ss == b.ss && a.ms == b.ms && a.c_ss == b.c_ss && a.c_ms == b.c_ms);
+            assert!(a.bounces == b.bounces && a.inv_cos == b.inv_cos, "{:?} vs {:?}", a.bounces, b.bounces);
+        }
     }
 
     fn dir(deg: f32, phi_deg: f32) -> Vec3 {

@@ -364,12 +364,15 @@ impl StackDesc {
         }
         // Spectral materials are measured at four wavelengths and kept grey
         // (each query takes its colour from its own albedo estimate).
-        let q = match color {
+        // (A function, not a value: a query holds a raw pointer, so the
+        // sampling closures below, run on several threads, build their own.)
+        let query = move || match color {
             ColorMode::Rgb => Query::RGB,
             ColorMode::Spectral => {
                 Query { wavelengths: Vec4::new(450.0, 510.0, 570.0, 630.0), n_channels: 4, ..Query::RGB }
             }
         };
+        let q = query();
         let sub = |from: usize, layers: &[LayerDesc]| {
             Model::Stack(StackDesc {
                 layers: layers[from..].to_vec(),
@@ -420,8 +423,9 @@ impl StackDesc {
                 let ctx0 = Context::component(0);
                 StackTrapped::new(
                     &top,
-                    |wi, u1, u2| below.sample(&ctx, &q, wi, u1, u2).map(|s| (s.wo, s.weight)),
+                    |wi, u1, u2| below.sample(&ctx, &query(), wi, u1, u2).map(|s| (s.wo, s.weight)),
                     |wi, u1, u2| {
+                        let q = query();
                         let s = here.sample(&ctx, &q, wi, u1, u2)?;
                         if s.sampled_component == 0 && s.sampled_type & flags::DELTA != 0 {
                             return None;
