@@ -159,8 +159,13 @@ impl Blurred {
     #[inline]
     pub fn alpha(alpha: f32, blur: f32, eta: f32) -> f32 {
         let p = crate::models::glossy_coat::P_GGX;
-        let eq = blur / (eta - 1.0).abs().max(0.1);
-        (alpha.powf(p) + eq.powf(p)).powf(1.0 / p).min(1.0)
+        (alpha.powf(p) + Self::eq(blur, eta).powf(p)).powf(1.0 / p).min(1.0)
+    }
+
+    /// α_eq = spread / |η − 1| (|η − 1| at least 0.1).
+    #[inline]
+    pub fn eq(blur: f32, eta: f32) -> f32 {
+        blur / (eta - 1.0).abs().max(0.1)
     }
 }
 
@@ -924,7 +929,7 @@ pub(crate) fn level_albedo(l: &Layer, below: Spectrum, form: Form) -> Spectrum {
 /// (physical form): the spread above shrinks by 1/η through the interface
 /// (Snell's law at small angles), its own refraction adds α |η − 1| / η.
 #[inline]
-pub(crate) fn carried_blur(blur: f32, l: &Layer, form: Form) -> f32 {
+fn carried_blur(blur: f32, l: &Layer, form: Form) -> f32 {
     if form != Form::Physical || l.matched() {
         return blur;
     }
@@ -979,6 +984,17 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
             blur,
             above: Some(&self.layers[0]),
         }
+    }
+
+    /// The innermost level of a stack of two layers or more (its last
+    /// layer over the base), as the levels above hand it down
+    /// ([`Stack::below`]: the blur carried, the coat just above).
+    pub(crate) fn innermost(&self) -> Stack<'a, B> {
+        let mut s = self.below();
+        while s.layers.len() > 1 {
+            s = s.below();
+        }
+        s
     }
 
     /// The tabulated base term of a query (zero unless this level holds
@@ -1084,8 +1100,7 @@ impl<'a, B: Bsdf + AlbedoEstimate> Stack<'a, B> {
         let above = self.above.filter(|l| !l.matched() && matches!(l.interface, Interface::Ggx(_))).map(|l| {
             let (alpha_a, eta_a) = (gc::interface_alpha(l.interface), l.eta);
             let g = gc::correction_row(true, alpha_a, eta_a);
-            let eq = self.blur / (eta - 1.0).abs().max(0.1);
-            gc::Above::new(alpha, eq, eta, &row, eta_a, g)
+            gc::Above::new(alpha, Blurred::eq(self.blur, eta), eta, &row, eta_a, g)
         });
         Some(Blurred { blur: self.blur, base_alpha: lobe.alpha_u, alpha: a, row, above })
     }

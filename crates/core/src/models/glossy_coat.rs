@@ -456,14 +456,11 @@ pub struct Widened {
 /// faster than the inner one's law makes it grow.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Above {
-    /// The innermost coat's own roughness and the coats above's α_eq.
-    pub alpha: f32,
-    pub eq: f32,
     /// The relative IOR of the coat just above and its correction row.
-    pub eta: f32,
-    pub g: [f32; CORR_MU],
+    eta: f32,
+    g: [f32; CORR_MU],
     /// The inner shape over the outer one at normal incidence.
-    pub norm: f32,
+    norm: f32,
     /// α^P, α_eq^P and 1 / (α^P + α_eq^P) (P = [`P_GGX`]).
     own: f32,
     eq_p: f32,
@@ -473,15 +470,14 @@ pub struct Above {
 impl Above {
     /// The blurred roughness's ratio to its value at normal incidence, for
     /// a direction of cosine `mu` above the innermost coat (`mu_in` inside
-    /// it), whose own widening has the tilt (`eta`, `q`) and row `g`.
+    /// it), of relative IOR `eta` and tilt weight `q`, whose own widening
+    /// shape there is `inner` (its tilt times its row: [`widening`] over c α).
     #[inline]
-    fn ratio(&self, eta: f32, q: f32, g: &[f32; CORR_MU], mu: f32, mu_in: f32) -> f32 {
+    fn ratio(&self, eta: f32, q: f32, mu: f32, mu_in: f32, inner: f32) -> f32 {
         let sin2 = (1.0 - mu * mu) * self.eta * self.eta;
         let mu_a = (1.0 - sin2).max(0.0).sqrt().max(1e-3);
         let (ka, ka0) = tilt(self.eta, mu_a, mu);
-        let (k, k0) = tilt(eta, mu, mu_in);
         let outer = (ka0 + q * (ka - ka0)) * correction_at(&self.g, mu_a) * mu / (eta * mu_in.max(1e-3));
-        let inner = (k0 + q * (k - k0)) * correction_at(g, mu);
         let m = self.norm * outer / inner.max(1e-6);
         // ((α^P + (α_eq m)^P) / (α^P + α_eq^P))^(1/P), P = 4/3 by a cube
         // root and two square roots (a third of two powf's instructions).
@@ -502,16 +498,7 @@ impl Above {
         let inner = k0 * correction_at(g, 1.0);
         let outer = ka0 * correction_at(&g_a, 1.0) / eta;
         let (own, eq_p) = (alpha.powf(P_GGX), eq.powf(P_GGX));
-        Self {
-            alpha,
-            eq,
-            eta: eta_a,
-            g: g_a,
-            norm: inner / outer.max(1e-6),
-            own,
-            eq_p,
-            inv_total: 1.0 / (own + eq_p).max(1e-12),
-        }
+        Self { eta: eta_a, g: g_a, norm: inner / outer.max(1e-6), own, eq_p, inv_total: 1.0 / (own + eq_p).max(1e-12) }
     }
 }
 
@@ -549,7 +536,8 @@ impl Widened {
     fn scale(&self, mu: f32, mu_in: f32) -> f32 {
         let s = widening(self.c_alpha, self.q, self.eta, mu, mu_in, &self.g);
         match &self.above {
-            Some(a) if s > 0.0 => s * a.ratio(self.eta, self.q, &self.g, mu, mu_in),
+            // (s > 0: c α > 0; s / c α is the shape `widening` computed.)
+            Some(a) if s > 0.0 => s * a.ratio(self.eta, self.q, mu, mu_in, s / self.c_alpha),
             _ => s,
         }
     }

@@ -22,8 +22,8 @@ use crate::microfacet::{BeckmannExact, Distribution, Ggx};
 use crate::models::coat2_lambert::{Coat, Coat2Lambert};
 use crate::models::coat_lambert::CoatLambert;
 use crate::models::coating::{
-    absorption_nodes, carried_blur, fill_albedos, AlbedoEstimate as _, AlphaTables, Diffuse, Form, Interface, Layer,
-    Sampling, Stack, StackDiffuse, StackTrapped, TableRef, Tables, MAX_LAYERS,
+    absorption_nodes, fill_albedos, AlbedoEstimate as _, AlphaTables, Diffuse, Form, Interface, Layer, Sampling, Stack,
+    StackDiffuse, StackTrapped, TableRef, Tables, MAX_LAYERS,
 };
 use crate::models::lambert::LambertDesc;
 use crate::models::torrance_sparrow::{MicrofacetKind, TorranceSparrowDesc};
@@ -454,18 +454,17 @@ impl StackDesc {
         }
         let blurred = self.bind::<MAX_LAYERS, _>(&Query::RGB, |b| match b {
             Bound::Stack { layers, base, sampling, form, .. } => {
-                let blur = layers[..n - 1].iter().fold(0.0, |b, l| carried_blur(b, l, *form));
-                let inner = Stack {
-                    layers: &layers[n - 1..],
+                let top = Stack {
+                    layers,
                     base,
                     sampling: *sampling,
                     form: *form,
                     diffuse: Diffuse::Closed,
                     albedos: &[],
-                    blur,
-                    above: Some(&layers[n - 2]),
+                    blur: 0.0,
+                    above: None,
                 };
-                inner.blurred()
+                top.innermost().blurred()
             }
             Bound::Leaf(_) => None,
         });
